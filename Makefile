@@ -1,0 +1,62 @@
+# Thin wrapper over CMake (the build truth). On a fresh Debian 12 machine
+# `make test` and `make demo` do all the set-up themselves (deps -> build -> run).
+#   make deps      install missing Debian packages (apt-get, via sudo when not root)
+#   make build     Release build into build/ (PORTABLE=1: generic x86-64; SANITIZE=1: ASan+UBSan)
+#   make test      build and run the GoogleTest suite (ctest)
+#   make demo      the main job on simulated data
+#   make bench     the benchmarks (lsf bench ...)
+#   make install   install lsf, headers and data under PREFIX (default /usr/local)
+#   make clean     remove build trees
+SHELL     := /bin/bash
+JOBS      ?= $(shell nproc)
+PREFIX    ?= /usr/local
+BUILD_DIR ?= build
+CMAKE_FLAGS :=
+ifeq ($(PORTABLE),1)
+  CMAKE_FLAGS += -DLSF_NATIVE=OFF
+endif
+ifeq ($(SANITIZE),1)
+  BUILD_DIR   := build-sanitize
+  CMAKE_FLAGS += -DLSF_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo
+else
+  CMAKE_FLAGS += -DCMAKE_BUILD_TYPE=Release
+endif
+
+DEB_PACKAGES := cmake g++ make pkg-config libeigen3-dev libdnnl-dev libgtest-dev \
+                libyaml-cpp-dev libpng-dev
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+.PHONY: all deps build test demo bench install clean
+
+all: build
+
+deps:
+	@missing=""; for p in $(DEB_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "deps: installing$$missing"; \
+	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	else echo "deps: all Debian packages present"; fi
+
+$(BUILD_DIR)/CMakeCache.txt:
+	cmake -S . -B $(BUILD_DIR) $(CMAKE_FLAGS)
+
+build: deps
+	cmake -S . -B $(BUILD_DIR) $(CMAKE_FLAGS) > /dev/null
+	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) --timeout 600
+
+demo: build
+	./tools/demo.sh $(BUILD_DIR)/bin/lsf
+
+bench: build
+	$(BUILD_DIR)/bin/lsf bench ops
+
+install: build
+	cmake --install $(BUILD_DIR) --prefix $(PREFIX)
+
+clean:
+	rm -rf build build-sanitize

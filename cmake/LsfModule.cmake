@@ -1,0 +1,59 @@
+# Helpers that turn a folder of sources into a library or a test binary.
+# Sources are globbed (CONFIGURE_DEPENDS) so adding a file needs no CMake edit.
+
+# lsf_add_module(NAME dir [dir ...] [DEPS target ...])
+function(lsf_add_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  set(srcs "")
+  foreach(dir ${M_UNPARSED_ARGUMENTS})
+    file(GLOB_RECURSE s CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/${dir}/*.cpp)
+    list(APPEND srcs ${s})
+  endforeach()
+  if(srcs)
+    add_library(${name} STATIC ${srcs})
+    target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+    if(M_DEPS)
+      target_link_libraries(${name} PUBLIC ${M_DEPS})
+    endif()
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${CMAKE_SOURCE_DIR})
+    if(M_DEPS)
+      target_link_libraries(${name} INTERFACE ${M_DEPS})
+    endif()
+  endif()
+endfunction()
+
+# Every folder tests/<name>/ holding *.cpp becomes the binary test_<name>. It links
+# lsf_<name> when that module exists (tests/io -> lsf_io), else everything, so one
+# module's tests build without the rest. The real-data folder is passed in.
+function(lsf_add_tests)
+  file(GLOB dirs LIST_DIRECTORIES true ${CMAKE_SOURCE_DIR}/tests/*)
+  foreach(d ${dirs})
+    get_filename_component(n ${d} NAME)
+    if(NOT IS_DIRECTORY ${d} OR n STREQUAL "fuzz")
+      continue()
+    endif()
+    file(GLOB_RECURSE s CONFIGURE_DEPENDS ${d}/*.cpp)
+    if(NOT s)
+      continue()
+    endif()
+    add_executable(test_${n} ${s})
+    target_include_directories(test_${n} PRIVATE ${CMAKE_SOURCE_DIR})
+    if(TARGET lsf_${n})
+      set(under_test lsf_${n})
+    else()
+      set(under_test lsf_detectors)
+    endif()
+    target_link_libraries(test_${n} PRIVATE ${under_test} GTest::gtest GTest::gtest_main)
+    if(TARGET lsf AND n STREQUAL "apps")
+      add_dependencies(test_${n} lsf)
+    endif()
+    target_compile_definitions(test_${n} PRIVATE
+        LSF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+        LSF_REAL_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real"
+        LSF_BIN="${CMAKE_BINARY_DIR}/bin/lsf")
+    gtest_discover_tests(test_${n} DISCOVERY_TIMEOUT 60
+        PROPERTIES ENVIRONMENT "LSF_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  endforeach()
+endfunction()
