@@ -58,9 +58,12 @@ lsf_add_module(lsf_geometry lib/geometry DEPS lsf_core)
 lsf_add_module(lsf_io       lib/io       DEPS lsf_core lsf_geometry)
 lsf_add_module(lsf_eval     lib/eval     DEPS lsf_core lsf_geometry lsf_io)
 lsf_add_module(lsf_sparse   lib/sparse   DEPS lsf_core)
-lsf_add_module(lsf_sim      lib/sim      DEPS lsf_core lsf_geometry lsf_io)
+lsf_add_module(lsf_beams    lib/beams    DEPS lsf_core)
+lsf_add_module(lsf_sim      lib/sim      DEPS lsf_core lsf_geometry lsf_io lsf_beams)
+lsf_add_module(lsf_augment  lib/augment  DEPS lsf_core lsf_geometry lsf_io lsf_beams)
 add_library(lsf_lib INTERFACE)
-target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval lsf_sparse lsf_sim)
+target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval lsf_sparse lsf_beams
+                                        lsf_sim lsf_augment)
 
 # ---- nn/ and detectors/ ----
 lsf_add_module(lsf_nn        nn        DEPS lsf_lib)
