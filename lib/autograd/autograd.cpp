@@ -1,0 +1,100 @@
+// Graph recording and the reverse walk (see autograd.h).
+#include "lib/autograd/autograd.h"
+
+#include <unordered_map>
+#include <unordered_set>
+
+#include "lib/ops/ops.h"
+
+namespace lsf {
+namespace {
+thread_local bool g_grad_enabled = true;
+}
+
+bool grad_enabled() { return g_grad_enabled; }
+NoGradGuard::NoGradGuard() : prev_(g_grad_enabled) { g_grad_enabled = false; }
+NoGradGuard::~NoGradGuard() { g_grad_enabled = prev_; }
+
+bool needs_grad(std::initializer_list<const Tensor*> inputs) {
+    if (!g_grad_enabled) return false;
+    for (const Tensor* t : inputs)
+        if (t && t->defined() && t->requires_grad()) return true;
+    return false;
+}
+
+void record(Tensor& out, const char* name, const std::vector<Tensor>& inputs, BackwardFn backward) {
+    auto node = std::make_shared<Node>();
+    node->name = name;
+    node->backward = std::move(backward);
+    node->inputs.reserve(inputs.size());
+    for (const Tensor& t : inputs)
+        node->inputs.push_back(t.defined() && t.requires_grad() ? t.impl_ptr() : nullptr);
+    out.impl().grad_fn = std::move(node);
+    out.impl().requires_grad = true;
+}
+
+void backward(const Tensor& root) {
+    LSF_CHECK(root.numel() == 1, "backward() needs a one-element tensor, got %s (pass a gradient instead)",
+              root.str().c_str());
+    backward(root, Tensor::ones(root.shape(), root.dtype()));
+}
+
+void backward(const Tensor& root, const Tensor& grad_root) {
+    LSF_CHECK(root.requires_grad(), "backward(): the tensor does not require grad (no recorded history)");
+    check_same_shape(root, grad_root, "backward() gradient");
+    // Reverse topological order by iterative post-order DFS over grad_fn edges.
+    std::vector<Node*> order;
+    std::unordered_set<Node*> seen;
+    std::vector<std::pair<Node*, size_t>> stack;
+    if (Node* r = root.impl().grad_fn.get()) {
+        stack.push_back({r, 0});
+        seen.insert(r);
+    }
+    while (!stack.empty()) {
+        auto& [n, i] = stack.back();
+        if (i < n->inputs.size()) {
+            TensorImpl* in = n->inputs[i++].get();
+            Node* m = in ? in->grad_fn.get() : nullptr;
+            if (m && seen.insert(m).second) stack.push_back({m, 0});
+        } else {
+            order.push_back(n);
+            stack.pop_back();
+        }
+    }
+    auto accumulate = [](std::shared_ptr<TensorImpl>& slot, const Tensor& g) {
+        if (!slot) slot = g.clone().impl_ptr();
+        else {
+            Tensor acc(slot);
+            add_(acc, g);
+        }
+    };
+    NoGradGuard no_grad;
+    std::unordered_map<Node*, std::shared_ptr<TensorImpl>> grads;  // gradient of each node's output
+    if (root.is_leaf()) {
+        accumulate(root.impl().grad, grad_root);
+        return;
+    }
+    grads[root.impl().grad_fn.get()] = grad_root.clone().impl_ptr();
+    for (auto it = order.rbegin(); it != order.rend(); ++it) {
+        Node* n = *it;
+        auto git = grads.find(n);
+        if (git == grads.end()) continue;  // no gradient reached this node
+        Tensor g(git->second);
+        grads.erase(git);
+        Grads in_grads = n->backward(g);
+        LSF_CHECK(in_grads.size() == n->inputs.size(), "op %s: backward returned %zu gradients for %zu inputs",
+                  n->name, in_grads.size(), n->inputs.size());
+        for (size_t i = 0; i < n->inputs.size(); ++i) {
+            TensorImpl* in = n->inputs[i].get();
+            if (!in || !in_grads[i].defined()) continue;
+            const Tensor& gi = in_grads[i];
+            LSF_CHECK(gi.shape() == in->shape && gi.dtype() == in->dtype,
+                      "op %s: gradient %zu is %s but the input is %s(%s)", n->name, i, gi.str().c_str(),
+                      dtype_name(in->dtype), shape_str(in->shape).c_str());
+            if (in->grad_fn) accumulate(grads[in->grad_fn.get()], gi);
+            else accumulate(in->grad, gi);
+        }
+    }
+}
+
+}  // namespace lsf
