@@ -65,13 +65,13 @@ add_library(lsf_lib INTERFACE)
 target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval lsf_sparse lsf_beams
                                         lsf_sim lsf_augment)
 
-# ---- nn/ and detectors/ ----
+# ---- nn/ and detectors/ (detectors read OpenPCDet YAML configs: yaml-cpp from here up) ----
+find_package(yaml-cpp REQUIRED)
 lsf_add_module(lsf_nn        nn        DEPS lsf_lib)
-lsf_add_module(lsf_detectors detectors DEPS lsf_nn)
+lsf_add_module(lsf_detectors detectors DEPS lsf_nn yaml-cpp)
 
 # ---- apps/: the one `lsf` program ----
 if(LSF_BUILD_APPS)
-  find_package(yaml-cpp REQUIRED)
   find_package(PNG REQUIRED)
   file(GLOB_RECURSE LSF_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
   add_executable(lsf ${LSF_APP_SOURCES})
