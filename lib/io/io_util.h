@@ -1,0 +1,27 @@
+// Small file helpers shared by the readers and writers of lib/io: whole-file reads with clear
+// errors, and atomic writes (NAME.tmp.PID, then rename) so a crash never leaves a half file.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace lsf {
+
+std::vector<uint8_t> read_file_bytes(const std::string& path);  // throws naming the file
+std::string read_file_text(const std::string& path);
+bool file_exists(const std::string& path);
+int64_t file_size(const std::string& path);  // -1 when missing
+
+// Writes bytes to path.tmp.PID, flushes, renames over path. Creates no directories.
+void write_file_atomic(const std::string& path, const void* data, size_t n);
+void write_file_atomic(const std::string& path, const std::string& text);
+
+// Shortest "%.Ng" text (N = 1..17) that reads back to exactly v.
+std::string format_double_exact(double v);
+// Strict number parse of a whole token: no trailing characters. Returns false on failure.
+bool parse_double(const std::string& tok, double* out);
+bool parse_int(const std::string& tok, long long* out);
+// Split on blanks (space, tab, \r).
+std::vector<std::string> split_blanks(const std::string& line);
+
+}  // namespace lsf

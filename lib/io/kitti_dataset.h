@@ -1,0 +1,72 @@
+// A KITTI-format dataset root opened as an index of frames, loaded lazily (OpenPCDet
+// pcdet/datasets/kitti/kitti_dataset.py): the split file (ImageSets/<split>.txt, all frames of
+// the velodyne folder when there is none), class filtering, MIN_POINTS_OF_GT, the
+// POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY). Opening a 20k-frame root
+// reads only the split file (or one directory listing); each frame is read by load(i).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "lib/geometry/box.h"
+#include "lib/io/kitti.h"
+#include "lib/io/point_cloud.h"
+
+namespace lsf {
+
+struct KittiDatasetOptions {
+    std::string split = "train";             // ImageSets/<split>.txt; missing file -> every frame
+    std::string subset = "training";         // training/ or testing/
+    std::string velodyne_dir = "velodyne";   // or velodyne_reduced, modes/16, ...
+    int num_point_features = 4;              // floats per point in the .bin
+    bool load_ring = true;                   // read ring/NNNNNN.bin when it exists
+    bool load_labels = true;                 // false for testing/
+    std::vector<std::string> classes;        // kept label types; empty = all but DontCare
+    int min_points_of_gt = 0;                // drop GT boxes with fewer LiDAR points (0 = keep all)
+    bool crop_range = false;                 // keep points inside point_cloud_range
+    std::array<double, 6> point_cloud_range{0, -40, -3, 70.4, 40, 1};  // x0 y0 z0 x1 y1 z1
+    bool fov_points_only = false;            // keep points projecting into image_2 (needs the PNG)
+};
+
+struct KittiFrame {
+    std::string id;                       // "000123"
+    PointCloud points;                    // after the crops
+    std::vector<KittiObject> objects;     // kept labels (camera frame)
+    std::vector<Box3D> boxes;             // the same, as LiDAR boxes (OpenPCDet convention)
+    std::vector<int> num_points_in_box;   // points inside each box (after the crops)
+    Calib calib;
+    int image_width = 0, image_height = 0;  // from image_2/NNNNNN.png when read (FOV crop)
+};
+
+class KittiDataset {
+public:
+    KittiDataset(const std::string& root, KittiDatasetOptions opts = {});
+
+    int64_t size() const { return int64_t(ids_.size()); }
+    const std::string& id(int64_t i) const;
+    const std::vector<std::string>& ids() const { return ids_; }
+    const KittiDatasetOptions& options() const { return opts_; }
+
+    KittiFrame load(int64_t i) const;  // reads and processes one frame
+
+    // Paths of a frame's files (they may not exist).
+    std::string velodyne_path(const std::string& id) const;
+    std::string ring_path(const std::string& id) const;
+    std::string label_path(const std::string& id) const;
+    std::string calib_path(const std::string& id) const;
+    std::string image_path(const std::string& id) const;
+
+private:
+    std::string root_, base_;
+    KittiDatasetOptions opts_;
+    std::vector<std::string> ids_;
+};
+
+// Width and height from a PNG's IHDR chunk (no libpng in lib/). Throws on a non-PNG.
+std::array<int, 2> read_png_size(const std::string& path);
+
+// The ids of <root>/<subset>/<velodyne_dir>/*.bin, sorted.
+std::vector<std::string> list_frame_ids(const std::string& dir, const std::string& ext = ".bin");
+
+}  // namespace lsf

@@ -1,0 +1,31 @@
+# libFuzzer targets for the lib/io readers (configure with -DLSF_FUZZ=ON and
+# CMAKE_CXX_COMPILER=clang++; needs clang-14 and libclang-rt-14-dev). tools/run_fuzzers.sh builds
+# them in build-fuzz and runs each for a fixed time budget from tests/fuzz/corpus/<reader>/.
+# The parsers are compiled here from their sources with fuzzer + ASan + UBSan instrumentation,
+# so the rest of the engine is not needed.
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "LSF_FUZZ needs clang++ (libFuzzer): cmake -DCMAKE_CXX_COMPILER=clang++ -DLSF_FUZZ=ON")
+endif()
+
+set(LSF_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1)
+add_library(lsf_io_fuzz STATIC
+    ${CMAKE_SOURCE_DIR}/lib/core/check.cpp
+    ${CMAKE_SOURCE_DIR}/lib/geometry/transforms.cpp
+    ${CMAKE_SOURCE_DIR}/lib/io/io_util.cpp
+    ${CMAKE_SOURCE_DIR}/lib/io/point_cloud.cpp
+    ${CMAKE_SOURCE_DIR}/lib/io/pcd.cpp
+    ${CMAKE_SOURCE_DIR}/lib/io/ply.cpp
+    ${CMAKE_SOURCE_DIR}/lib/io/kitti.cpp)
+target_include_directories(lsf_io_fuzz PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_options(lsf_io_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                                           -fno-omit-frame-pointer -g -O1)
+
+set(LSF_FUZZ_TARGETS fuzz_points_bin fuzz_nuscenes_bin fuzz_pcd fuzz_ply fuzz_kitti_label fuzz_kitti_calib
+                     fuzz_image_set)
+foreach(t ${LSF_FUZZ_TARGETS})
+  add_executable(${t} ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
+  target_link_libraries(${t} PRIVATE lsf_io_fuzz)
+  target_compile_options(${t} PRIVATE ${LSF_FUZZ_FLAGS})
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+endforeach()
+add_custom_target(fuzzers DEPENDS ${LSF_FUZZ_TARGETS})
