@@ -77,6 +77,9 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& w, const Tensor& b, int s
 // unbiased var for the running estimate); in eval uses the running statistics.
 Tensor batch_norm(const Tensor& x, const Tensor& gamma, const Tensor& beta, Tensor& running_mean,
                   Tensor& running_var, bool training, double momentum = 0.01, double eps = 1e-3);
+// relu(batch_norm(...)) in one pass (OpenPCDet's BN + ReLU pairs); same arguments and statistics.
+Tensor batch_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta, Tensor& running_mean,
+                       Tensor& running_var, bool training, double momentum = 0.01, double eps = 1e-3);
 Tensor dropout(const Tensor& x, double p, bool training, uint64_t seed);
 Tensor softmax(const Tensor& x, int64_t axis);
 Tensor log_softmax(const Tensor& x, int64_t axis);
