@@ -27,6 +27,7 @@ endfunction()
 # Every folder tests/<name>/ holding *.cpp becomes the binary test_<name>. It links
 # lsf_<name> when that module exists (tests/io -> lsf_io), else everything, so one
 # module's tests build without the rest. The real-data folder is passed in.
+set(LSF_CLI_TEST_DIRS apps sim)
 function(lsf_add_tests)
   file(GLOB dirs LIST_DIRECTORIES true ${CMAKE_SOURCE_DIR}/tests/*)
   foreach(d ${dirs})
@@ -46,7 +47,8 @@ function(lsf_add_tests)
       set(under_test lsf_detectors)
     endif()
     target_link_libraries(test_${n} PRIVATE ${under_test} GTest::gtest GTest::gtest_main)
-    if(TARGET lsf AND n STREQUAL "apps")
+    # Folders whose tests run the built `lsf` command (LSF_BIN) rebuild it first.
+    if(TARGET lsf AND n IN_LIST LSF_CLI_TEST_DIRS)
       add_dependencies(test_${n} lsf)
     endif()
     target_compile_definitions(test_${n} PRIVATE
