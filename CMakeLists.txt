@@ -67,8 +67,8 @@ target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval ls
 
 # ---- nn/ and detectors/ (detectors read OpenPCDet YAML configs: yaml-cpp from here up) ----
 find_package(yaml-cpp REQUIRED)
-lsf_add_module(lsf_nn        nn        DEPS lsf_lib)
-lsf_add_module(lsf_detectors detectors DEPS lsf_nn yaml-cpp)
+lsf_add_module(lsf_nn        nn        DEPS lsf_core)
+lsf_add_module(lsf_detectors detectors DEPS lsf_nn lsf_lib yaml-cpp)
 
 # ---- apps/: the one `lsf` program ----
 if(LSF_BUILD_APPS)

@@ -56,6 +56,8 @@ function(lsf_add_tests)
         LSF_REAL_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data/real"
         LSF_BIN="${CMAKE_BINARY_DIR}/bin/lsf")
     gtest_discover_tests(test_${n} DISCOVERY_TIMEOUT 60
-        PROPERTIES ENVIRONMENT "LSF_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+        # ctest runs two test processes at once on 2 cores: OpenMP threads must sleep, not
+        # spin, while they wait, or oversubscription makes small-op tests 10-40x slower.
+        PROPERTIES ENVIRONMENT "LSF_SOURCE_DIR=${CMAKE_SOURCE_DIR};OMP_WAIT_POLICY=passive")
   endforeach()
 endfunction()
