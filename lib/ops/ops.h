@@ -41,7 +41,8 @@ Tensor sqrt(const Tensor& x);
 Tensor abs(const Tensor& x);
 Tensor clamp(const Tensor& x, double lo, double hi);  // gradient 0 outside [lo, hi]
 
-// ---- reductions (ops_reduce.cpp); axes may be negative; keepdim keeps size-1 axes ----
+// ---- reductions (ops_reduce.cpp; max/argmax: ops_reduce_max.cpp); axes may be negative; keepdim keeps
+// size-1 axes ----
 Tensor sum(const Tensor& x);  // all elements -> shape ()
 Tensor sum(const Tensor& x, const std::vector<int64_t>& axes, bool keepdim = false);
 Tensor mean(const Tensor& x);
@@ -56,7 +57,7 @@ Tensor matmul(const Tensor& a, const Tensor& b);  // (M, K) x (K, N) or batched 
 Tensor linear(const Tensor& x, const Tensor& weight, const Tensor& bias);  // x (N, I), W (O, I), b (O) or undefined
 Tensor transpose2d(const Tensor& x);  // (M, N) -> (N, M)
 
-// ---- shape and indexing (ops_shape.cpp) ----
+// ---- shape and indexing (reshape, permute: ops_view.cpp; the rest: ops_shape.cpp) ----
 Tensor reshape(const Tensor& x, const Shape& shape);  // one -1 allowed; shares storage
 Tensor permute(const Tensor& x, const std::vector<int64_t>& perm);
 Tensor concat(const std::vector<Tensor>& xs, int64_t axis);
@@ -84,7 +85,7 @@ Tensor dropout(const Tensor& x, double p, bool training, uint64_t seed);
 Tensor softmax(const Tensor& x, int64_t axis);
 Tensor log_softmax(const Tensor& x, int64_t axis);
 
-// ---- losses (elementwise unless noted; reduce with sum/mean) ----
+// ---- losses (ops_loss.cpp; elementwise unless noted; reduce with sum/mean) ----
 Tensor smooth_l1(const Tensor& pred, const Tensor& target, double beta);  // OpenPCDet WeightedSmoothL1Loss core
 // Sigmoid focal loss per element (OpenPCDet SigmoidFocalClassificationLoss): logits and 0/1 targets.
 Tensor sigmoid_focal_loss(const Tensor& logits, const Tensor& targets, double alpha = 0.25, double gamma = 2.0);
