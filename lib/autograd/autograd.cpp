@@ -61,20 +61,27 @@ void backward(const Tensor& root, const Tensor& grad_root) {
             stack.pop_back();
         }
     }
-    auto accumulate = [](std::shared_ptr<TensorImpl>& slot, const Tensor& g) {
+    // A leaf owns its .grad (nn may point it into a gradient arena): the first gradient is copied,
+    // later ones are added in place. An intermediate node's gradient is transient: the first one is
+    // shared (no copy of an activation-sized tensor), later ones are summed out of place, because a
+    // shared gradient may also be held by another slot (add's backward returns g twice).
+    auto accumulate_leaf = [](std::shared_ptr<TensorImpl>& slot, const Tensor& g) {
         if (!slot) slot = g.clone().impl_ptr();
         else {
             Tensor acc(slot);
             add_(acc, g);
         }
     };
+    auto accumulate_node = [](std::shared_ptr<TensorImpl>& slot, const Tensor& g) {
+        slot = slot ? add(Tensor(slot), g).impl_ptr() : g.impl_ptr();
+    };
     NoGradGuard no_grad;
     std::unordered_map<Node*, std::shared_ptr<TensorImpl>> grads;  // gradient of each node's output
     if (root.is_leaf()) {
-        accumulate(root.impl().grad, grad_root);
+        accumulate_leaf(root.impl().grad, grad_root);
         return;
     }
-    grads[root.impl().grad_fn.get()] = grad_root.clone().impl_ptr();
+    grads[root.impl().grad_fn.get()] = grad_root.impl_ptr();
     for (auto it = order.rbegin(); it != order.rend(); ++it) {
         Node* n = *it;
         auto git = grads.find(n);
@@ -91,8 +98,8 @@ void backward(const Tensor& root, const Tensor& grad_root) {
             LSF_CHECK(gi.shape() == in->shape && gi.dtype() == in->dtype,
                       "op %s: gradient %zu is %s but the input is %s(%s)", n->name, i, gi.str().c_str(),
                       dtype_name(in->dtype), shape_str(in->shape).c_str());
-            if (in->grad_fn) accumulate(grads[in->grad_fn.get()], gi);
-            else accumulate(in->grad, gi);
+            if (in->grad_fn) accumulate_node(grads[in->grad_fn.get()], gi);
+            else accumulate_leaf(in->grad, gi);
         }
     }
 }
