@@ -1,0 +1,57 @@
+# Simulated kitti-like data written by `lsf simulate` (KITTI layout, Car labels all around the
+# sensor, no camera images), cropped for 2-core training. Differences from kitti_dataset.yaml:
+# 51.2 x 51.2 m in front (KITTI 70.4 x 80 m), 0.1 m voxels in x/y (KITTI 0.05 m: 4x fewer BEV
+# pixels, coarser localisation), no gt_sampling (no object database), no FOV crop (no images).
+DATASET: 'KittiDataset'
+DATA_PATH: '../data/sim_kitti'
+
+POINT_CLOUD_RANGE: [0, -25.6, -3, 51.2, 25.6, 1]
+
+DATA_SPLIT: {
+    'train': train,
+    'test': val
+}
+
+INFO_PATH: {
+    'train': [kitti_infos_train.pkl],
+    'test': [kitti_infos_val.pkl],
+}
+
+GET_ITEM_LIST: ["points"]
+FOV_POINTS_ONLY: False
+
+DATA_AUGMENTOR:
+    DISABLE_AUG_LIST: ['placeholder']
+    AUG_CONFIG_LIST:
+        - NAME: random_world_flip
+          ALONG_AXIS_LIST: ['x']
+
+        - NAME: random_world_rotation
+          WORLD_ROT_ANGLE: [-0.78539816, 0.78539816]
+
+        - NAME: random_world_scaling
+          WORLD_SCALE_RANGE: [0.95, 1.05]
+
+POINT_FEATURE_ENCODING: {
+    encoding_type: absolute_coordinates_encoding,
+    used_feature_list: ['x', 'y', 'z', 'intensity'],
+    src_feature_list: ['x', 'y', 'z', 'intensity'],
+}
+
+DATA_PROCESSOR:
+    - NAME: mask_points_and_boxes_outside_range
+      REMOVE_OUTSIDE_BOXES: True
+
+    - NAME: shuffle_points
+      SHUFFLE_ENABLED: {
+        'train': True,
+        'test': False
+      }
+
+    - NAME: transform_points_to_voxels
+      VOXEL_SIZE: [0.1, 0.1, 0.1]
+      MAX_POINTS_PER_VOXEL: 5
+      MAX_NUMBER_OF_VOXELS: {
+        'train': 16000,
+        'test': 20000
+      }

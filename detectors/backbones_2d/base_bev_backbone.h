@@ -1,0 +1,35 @@
+// BaseBEVBackbone (pcdet/models/backbones_2d/base_bev_backbone.py; DETECTORS.md §4): per level a
+// block [ZeroPad2d(1), Conv3x3 stride s (no bias), BN, ReLU, LAYER_NUMS x (Conv3x3, BN, ReLU)] and
+// a deblock [ConvTranspose2d k = s = UPSAMPLE_STRIDE (no bias), BN, ReLU]; the deblock outputs are
+// concatenated into spatial_features_2d. Module names match OpenPCDet's state_dict
+// (blocks.0.1.weight, deblocks.1.0.weight, ...). BN eps 1e-3, momentum 0.01.
+#pragma once
+#include <memory>
+#include <vector>
+
+#include "detectors/config/schema.h"
+#include "lib/core/rng.h"
+#include "nn/module.h"
+
+namespace lsf::det {
+
+struct Backbone2dOutput {
+    Tensor spatial_features_2d;       // (B, sum NUM_UPSAMPLE_FILTERS, H / s, W / s), s = the BEV stride factor
+    std::vector<Tensor> block_outputs;  // per level (B, NUM_FILTERS[i], H_i, W_i) (spatial_features_%dx)
+};
+
+class BaseBEVBackbone : public nn::Module {
+public:
+    BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input_channels, Rng& rng);
+    // spatial_features (B, input_channels, H, W) f32 (HeightCompression's output).
+    Backbone2dOutput forward(const Tensor& spatial_features);
+    int64_t num_bev_features() const { return num_bev_features_; }
+    int64_t input_channels() const { return input_channels_; }
+
+private:
+    BaseBEVBackboneConfig cfg_;
+    int64_t input_channels_, num_bev_features_ = 0;
+    std::shared_ptr<nn::ModuleList<nn::Sequential>> blocks_, deblocks_;
+};
+
+}  // namespace lsf::det

@@ -1,0 +1,50 @@
+// A detection dataset as OpenPCDet's DatasetTemplate + KittiDataset see it (pcdet/datasets/
+// dataset.py prepare_data, kitti/kitti_dataset.py __getitem__): frames of a KITTI-format root
+// (real KITTI, converted Waymo or `lsf simulate` output; lib/io/kitti_dataset.h) filtered to
+// CLASS_NAMES, augmented in training (DATA_AUGMENTOR: world flip / rotation / scaling, replayed
+// by lib/augment), reduced to used_feature_list, then DATA_PROCESSOR (data_processor.h).
+// Each item draws from its own RNG stream (seed, epoch, index): results do not depend on order.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "detectors/config/schema.h"
+#include "detectors/datasets/processor/data_processor.h"
+#include "lib/io/kitti_dataset.h"
+
+namespace lsf::det {
+
+class DetectionDataset {
+public:
+    // split: "" = DATA_SPLIT.train (training) or DATA_SPLIT.test.
+    DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training, const std::string& split = "");
+
+    int64_t size() const { return kitti_->size(); }
+    const std::string& frame_id(int64_t i) const { return kitti_->id(i); }
+    const KittiDataset& kitti() const { return *kitti_; }
+    bool training() const { return training_; }
+
+    // One processed frame; rng seeds augmentation and shuffling.
+    FrameData get_item(int64_t i, Rng& rng) const;
+    FrameData get_item(int64_t i, uint64_t seed, int64_t epoch) const;
+
+private:
+    DetectorConfig cfg_;
+    bool training_;
+    std::unique_ptr<KittiDataset> kitti_;
+    std::vector<int> used_columns_;  // columns of the stored points that used_feature_list keeps
+};
+
+// One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time
+// pipeline: used features, crop, voxels. No labels.
+FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc);
+
+// The frames of a batch, as SECONDNet::forward and loss want them.
+struct Batch {
+    std::vector<FrameData> frames;
+    std::vector<const sparse::Voxels*> voxels() const;
+    std::vector<GtBoxes> gt() const;
+};
+
+}  // namespace lsf::det

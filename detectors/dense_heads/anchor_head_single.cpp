@@ -1,0 +1,84 @@
+// AnchorHeadSingle: construction, forward and box decoding (see anchor_head_single.h); the loss
+// is in anchor_head_loss.cpp.
+#include "detectors/dense_heads/anchor_head_single.h"
+
+#include <cmath>
+
+#include "lib/geometry/anchors.h"
+#include "lib/ops/ops.h"
+#include "nn/init.h"
+
+namespace lsf::det {
+
+AnchorHeadSingle::AnchorHeadSingle(const AnchorHeadConfig& cfg, const std::vector<std::string>& class_names,
+                                   int64_t input_channels, const std::vector<double>& point_cloud_range,
+                                   const std::vector<double>& voxel_size, Rng& rng)
+    : nn::Module("AnchorHeadSingle"),
+      cfg_(cfg),
+      num_class_(cfg.class_agnostic ? 1 : int(class_names.size())),
+      input_channels_(input_channels),
+      anchors_(build_anchor_set(cfg, class_names, point_cloud_range, voxel_size)) {
+    assigner_ = std::make_unique<AxisAlignedTargetAssigner>(cfg, anchors_);
+    const int64_t A = anchors_.num_anchors_per_location;
+    conv_cls_ = register_module("conv_cls", std::make_shared<nn::Conv2d>(input_channels, A * num_class_, 1, 1, 0, true, rng));
+    conv_box_ = register_module("conv_box", std::make_shared<nn::Conv2d>(input_channels, A * 7, 1, 1, 0, true, rng));
+    if (cfg.use_direction_classifier)
+        conv_dir_cls_ = register_module(
+            "conv_dir_cls", std::make_shared<nn::Conv2d>(input_channels, A * cfg.num_dir_bins, 1, 1, 0, true, rng));
+    const double pi = 0.01;  // init_weights: prior probability of a positive
+    nn::constant_(conv_cls_->bias, -std::log((1 - pi) / pi));
+    nn::normal_(conv_box_->weight, 0.0, 0.001, rng);
+}
+
+DenseHeadOutput AnchorHeadSingle::forward(const Tensor& x) {
+    LSF_CHECK(x.dim() == 4 && x.size(1) == input_channels_ && x.size(2) == anchors_.ny && x.size(3) == anchors_.nx,
+              "AnchorHeadSingle: expected spatial_features_2d (B, %lld, %d, %d), got %s", (long long)input_channels_,
+              anchors_.ny, anchors_.nx, x.str().c_str());
+    const int64_t B = x.size(0), N = anchors_.count();
+    auto to_anchor_order = [&](const Tensor& y, int64_t per_anchor) {  // (B, A*C, H, W) -> (B, N, C)
+        return reshape(permute(y, {0, 2, 3, 1}), {B, N, per_anchor});
+    };
+    DenseHeadOutput out;
+    out.cls_preds = to_anchor_order(conv_cls_->forward(x), num_class_);
+    out.box_preds = to_anchor_order(conv_box_->forward(x), 7);
+    if (conv_dir_cls_) out.dir_cls_preds = to_anchor_order(conv_dir_cls_->forward(x), cfg_.num_dir_bins);
+    return out;
+}
+
+std::vector<AnchorTargets> AnchorHeadSingle::assign_targets(const std::vector<GtBoxes>& gt) const {
+    std::vector<AnchorTargets> t;
+    for (const GtBoxes& g : gt) t.push_back(assigner_->assign(g));
+    return t;
+}
+
+PredictedBoxes AnchorHeadSingle::predict_boxes(const DenseHeadOutput& out) const {
+    const int64_t B = out.cls_preds.size(0), N = anchors_.count();
+    check_shape(out.box_preds, {B, N, 7}, "AnchorHeadSingle box_preds");
+    PredictedBoxes p;
+    p.batch = B;
+    p.num_anchors = N;
+    p.num_class = num_class_;
+    p.cls_logits = out.cls_preds.to(DType::f32).to_vector<float>();
+    const std::vector<float> codes = out.box_preds.to(DType::f32).to_vector<float>();
+    p.boxes.resize(codes.size());
+    std::vector<float> dir;
+    if (out.dir_cls_preds.defined()) dir = out.dir_cls_preds.to(DType::f32).to_vector<float>();
+    const ResidualCoder coder;
+    const int bins = cfg_.num_dir_bins;
+    for (int64_t b = 0; b < B; ++b) {
+        float* boxes = p.boxes.data() + b * N * 7;
+        coder.decode(codes.data() + b * N * 7, anchors_.anchors.data(), int(N), boxes);
+        if (dir.empty()) continue;
+        for (int64_t n = 0; n < N; ++n) {
+            const float* d = dir.data() + (b * N + n) * bins;
+            int best = 0;
+            for (int k = 1; k < bins; ++k)
+                if (d[k] > d[best]) best = k;
+            boxes[n * 7 + 6] =
+                float(apply_direction_bin(boxes[n * 7 + 6], best, cfg_.dir_offset, cfg_.dir_limit_offset, bins));
+        }
+    }
+    return p;
+}
+
+}  // namespace lsf::det

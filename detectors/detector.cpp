@@ -1,0 +1,85 @@
+// build_detector and the SECONDNet / SECONDNetIoU adapters (see detector.h).
+#include "detectors/detector.h"
+
+#include "detectors/config/config.h"
+#include "detectors/second_net_iou.h"
+#include "nn/checkpoint.h"
+#include "lib/autograd/autograd.h"
+
+namespace lsf::det {
+namespace {
+
+void add_rpn_terms(const RpnLoss& l, LossTerms* t) {
+    t->terms.push_back({"rpn_loss_cls", l.cls.item()});
+    t->terms.push_back({"rpn_loss_loc", l.loc.item()});
+    t->terms.push_back({"rpn_loss_dir", l.dir.item()});
+    t->terms.push_back({"rpn_loss", l.total.item()});
+}
+
+class SecondAdapter : public Detector3D {
+public:
+    SecondAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    nn::Module& module() override { return net_; }
+    LossTerms training_loss(const Batch& b) override {
+        const RpnLoss l = net_.loss(net_.forward(b.voxels()), b.gt());
+        LossTerms t{l.total, {}};
+        add_rpn_terms(l, &t);
+        return t;
+    }
+    std::vector<Detections> predict(const Batch& b) override {
+        LSF_CHECK(!net_.is_training(), "SECONDNet predict: call module().eval() first");
+        NoGradGuard ng;
+        return net_.post_processing(net_.forward(b.voxels()));
+    }
+
+private:
+    SECONDNet net_;
+};
+
+class SecondIouAdapter : public Detector3D {
+public:
+    SecondIouAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    nn::Module& module() override { return net_; }
+    LossTerms training_loss(const Batch& b) override {
+        const std::vector<GtBoxes> gt = b.gt();
+        const SecondNetIouLoss l = net_.loss(net_.forward_iou(b.voxels(), &gt), gt);
+        LossTerms t{l.total, {}};
+        add_rpn_terms(l.rpn, &t);
+        t.terms.push_back({"rcnn_loss_iou", l.rcnn_iou.item()});
+        t.terms.push_back({"loss", l.total.item()});
+        return t;
+    }
+    std::vector<Detections> predict(const Batch& b) override {
+        LSF_CHECK(!net_.is_training(), "SECONDNetIoU predict: call module().eval() first");
+        NoGradGuard ng;
+        return net_.post_processing(net_.forward_iou(b.voxels(), nullptr));
+    }
+    std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.sampler_rng()}}; }
+
+private:
+    SECONDNetIoU net_;
+};
+
+}  // namespace
+
+LoadedDetector load_detector(const std::string& ckpt_path) {
+    const nn::CheckpointData data = nn::checkpoint_read(ckpt_path);
+    const std::string* text = data.find_text("config");
+    LSF_CHECK(text != nullptr && !text->empty(), "%s: the checkpoint carries no config", ckpt_path.c_str());
+    LoadedDetector l;
+    l.cfg = load_config_string(*text, ckpt_path);
+    Rng rng(0);
+    l.det = build_detector(l.cfg, rng);
+    nn::load_model_state(ckpt_path, l.det->module());
+    l.det->module().eval();
+    return l;
+}
+
+std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng) {
+    if (cfg.model.name == "SECONDNet") return std::make_unique<SecondAdapter>(cfg, rng);
+    if (cfg.model.name == "SECONDNetIoU") return std::make_unique<SecondIouAdapter>(cfg, rng);
+    throw Error("config " + cfg.source_file + ": MODEL.NAME '" + cfg.model.name +
+                "' is not implemented (SECONDNet, SECONDNetIoU)");
+}
+
+}  // namespace lsf::det

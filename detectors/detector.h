@@ -1,0 +1,47 @@
+// The detector interface the commands and trainers use (OpenPCDet's Detector3DTemplate seen from
+// tools/: build_network by MODEL.NAME, a training loss with named terms, predictions after
+// post-processing). SECONDNet and SECONDNetIoU are the two variants (detectors/second_net*.h).
+#pragma once
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "detectors/config/schema.h"
+#include "detectors/datasets/dataset.h"
+#include "detectors/model_utils/post_processing.h"
+#include "lib/core/rng.h"
+#include "nn/module.h"
+
+namespace lsf::det {
+
+struct LossTerms {
+    Tensor total;                                       // scalar, differentiable
+    std::vector<std::pair<std::string, double>> terms;  // rpn_loss_cls, rpn_loss_loc, ... (OpenPCDet tb_dict names)
+};
+
+class Detector3D {
+public:
+    virtual ~Detector3D() = default;
+    virtual nn::Module& module() = 0;
+    // Training-mode forward + loss of a batch (the module must be in train mode).
+    virtual LossTerms training_loss(const Batch& batch) = 0;
+    // Eval-mode forward (no gradient recorded) + post-processing, one Detections per frame; the
+    // module must be in eval mode (checked).
+    virtual std::vector<Detections> predict(const Batch& batch) = 0;
+    // Named RNG streams the model owns (saved in checkpoints for exact resumption).
+    virtual std::vector<std::pair<std::string, Rng*>> rngs() { return {}; }
+};
+
+// MODEL.NAME: SECONDNet or SECONDNetIoU. Weights are initialised from rng.
+std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng);
+
+// A trained detector from a checkpoint written by train_model: the config it carries, the weights,
+// eval mode.
+struct LoadedDetector {
+    DetectorConfig cfg;
+    std::unique_ptr<Detector3D> det;
+};
+LoadedDetector load_detector(const std::string& ckpt_path);
+
+}  // namespace lsf::det

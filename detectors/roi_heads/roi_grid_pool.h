@@ -1,0 +1,25 @@
+// BEV ROI grid pooling of SECOND-IoU (ST3D second_head.py roi_grid_pool; DETECTORS.md §6.3): for
+// each ROI a GRID_SIZE x GRID_SIZE grid, sampled bilinearly (zeros outside) from the BEV map with
+// affine_grid + grid_sample (align_corners True): x_pix = (x1 + x2)/2 + (x2 - x1)/2 (u cos a -
+// v sin a), y_pix = (y1 + y2)/2 + (y2 - y1)/2 (u sin a + v cos a), u, v in linspace(-1, 1, G),
+// x1/x2 = box x extent in BEV pixels (ST3D's quirk for rotated boxes kept). Forward only: SECONDHead
+// pools from the detached map. Output layout (R, C, G, G), flattened c * G * G + row * G + col.
+#pragma once
+#include "detectors/roi_heads/roi_head_template.h"
+#include "lib/core/tensor.h"
+
+namespace lsf::det {
+
+struct BevGrid {  // how BEV pixels map to metres
+    double min_x = 0, min_y = 0;       // POINT_CLOUD_RANGE[0], [1]
+    double voxel_x = 0.05, voxel_y = 0.05;
+    int downsample = 8;                // BEV stride in voxels (DOWNSAMPLE_RATIO)
+};
+
+// features (B, C, H, W) f32 (detached); returns (B * R, C, G, G) f32, frame-major.
+Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const BevGrid& grid, int grid_size);
+
+// One sample point (pixel coordinates) of ROI box (x, y, z, dx, dy, dz, heading) at grid cell (i, j).
+void roi_grid_point(const float* box, const BevGrid& grid, int grid_size, int i, int j, double* px, double* py);
+
+}  // namespace lsf::det

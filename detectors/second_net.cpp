@@ -1,0 +1,58 @@
+// SECONDNet: see second_net.h.
+#include "detectors/second_net.h"
+
+#include "detectors/config/config.h"
+#include "detectors/datasets/processor/data_processor.h"
+
+namespace lsf::det {
+
+SECONDNet::SECONDNet(const DetectorConfig& cfg, Rng& rng) : SECONDNet(cfg, rng, "SECONDNet") {}
+
+SECONDNet::SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name) : nn::Module(type_name), cfg_(cfg) {
+    validate_config(cfg);
+    const ModelConfig& m = cfg.model;
+    const int num_point_features = int(cfg.data_config.point_feature_encoding.used_feature_list.size());
+    const sparse::VoxelConfig vc = voxel_config(cfg);
+    vfe_ = register_module("vfe", std::make_shared<MeanVFE>(num_point_features));
+    backbone_3d_ = register_module(
+        "backbone_3d", std::make_shared<VoxelBackBone8x>(m.backbone_3d, num_point_features, vc.grid_size(), rng));
+    map_to_bev_ = register_module("map_to_bev_module", std::make_shared<HeightCompression>(m.map_to_bev));
+    backbone_2d_ = register_module("backbone_2d",
+                                   std::make_shared<BaseBEVBackbone>(m.backbone_2d, m.map_to_bev.num_bev_features, rng));
+    dense_head_ = register_module(
+        "dense_head", std::make_shared<AnchorHeadSingle>(m.dense_head, cfg.class_names, backbone_2d_->num_bev_features(),
+                                                         cfg.data_config.point_cloud_range,
+                                                         voxel_processor(cfg).voxel_size, rng));
+}
+
+SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames) {
+    SecondNetOutput o;
+    o.voxels = vfe_->forward(frames);
+    o.backbone_3d = backbone_3d_->forward(o.voxels);
+    o.spatial_features = map_to_bev_->forward(o.backbone_3d.out);
+    o.backbone_2d = backbone_2d_->forward(o.spatial_features);
+    o.rpn = dense_head_->forward(o.backbone_2d.spatial_features_2d);
+    return o;
+}
+
+SecondNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames) { return forward_rpn(frames); }
+
+RpnLoss SECONDNet::loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const {
+    return dense_head_->loss(out.rpn, dense_head_->assign_targets(gt));
+}
+
+std::vector<Detections> SECONDNet::post_processing(const SecondNetOutput& out) const {
+    const PredictedBoxes p = dense_head_->predict_boxes(out.rpn);
+    std::vector<Detections> d;
+    for (int64_t b = 0; b < p.batch; ++b) {
+        FramePredictions f;
+        f.cls = p.cls_logits.data() + b * p.num_anchors * p.num_class;
+        f.boxes = p.boxes.data() + b * p.num_anchors * 7;
+        f.num_boxes = p.num_anchors;
+        f.num_class = int(p.num_class);
+        d.push_back(post_process(f, cfg_.model.post_processing));
+    }
+    return d;
+}
+
+}  // namespace lsf::det

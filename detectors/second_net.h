@@ -1,0 +1,51 @@
+// SECONDNet (pcdet/models/detectors/second_net.py; DETECTORS.md §1): MeanVFE -> VoxelBackBone8x ->
+// HeightCompression -> BaseBEVBackbone -> AnchorHeadSingle, training loss = the RPN loss, inference
+// = decoded anchors + post-processing. Children carry OpenPCDet's names (vfe, backbone_3d,
+// map_to_bev_module, backbone_2d, dense_head), so state_dict keys match pcdet checkpoints.
+#pragma once
+#include <memory>
+#include <vector>
+
+#include "detectors/backbones_2d/base_bev_backbone.h"
+#include "detectors/backbones_2d/map_to_bev/height_compression.h"
+#include "detectors/backbones_3d/spconv_backbone.h"
+#include "detectors/backbones_3d/vfe/mean_vfe.h"
+#include "detectors/config/schema.h"
+#include "detectors/dense_heads/anchor_head_single.h"
+#include "detectors/model_utils/post_processing.h"
+
+namespace lsf::det {
+
+struct SecondNetOutput {  // everything the loss and post-processing need, plus the trace
+    VoxelFeatures voxels;
+    Backbone3dOutput backbone_3d;
+    Tensor spatial_features;  // (B, NUM_BEV_FEATURES, H, W) HeightCompression output
+    Backbone2dOutput backbone_2d;
+    DenseHeadOutput rpn;
+};
+
+class SECONDNet : public nn::Module {
+public:
+    SECONDNet(const DetectorConfig& cfg, Rng& rng);
+    // frames: voxelised with voxel_config(cfg) (datasets/processor/data_processor.h).
+    SecondNetOutput forward(const std::vector<const sparse::Voxels*>& frames);
+    RpnLoss loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const;  // get_training_loss
+    std::vector<Detections> post_processing(const SecondNetOutput& out) const;
+
+    const DetectorConfig& config() const { return cfg_; }
+    AnchorHeadSingle& dense_head() { return *dense_head_; }
+    BaseBEVBackbone& backbone_2d() { return *backbone_2d_; }
+
+protected:
+    SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name);  // for SECONDNetIoU
+    SecondNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames);  // shared with SECONDNetIoU
+
+    DetectorConfig cfg_;
+    std::shared_ptr<MeanVFE> vfe_;
+    std::shared_ptr<VoxelBackBone8x> backbone_3d_;
+    std::shared_ptr<HeightCompression> map_to_bev_;
+    std::shared_ptr<BaseBEVBackbone> backbone_2d_;
+    std::shared_ptr<AnchorHeadSingle> dense_head_;
+};
+
+}  // namespace lsf::det

@@ -1,0 +1,53 @@
+// The training loop (OpenPCDet tools/train.py + tools/train_utils/train_utils.py): epochs over a
+// seeded shuffle, batches of DetectionDataset items, the configured optimizer and LR schedule
+// (nn/optim/build.h: adam_onecycle = Adam + true weight decay + OneCycle), gradient-norm clipping,
+// one checkpoint per epoch (atomic, the newest `keep_last` kept) that carries the weights, the
+// optimizer, epoch, iteration, every RNG stream and the resolved config, so `resume` continues
+// exactly; a NaN or Inf loss stops with an error before the step (the last checkpoint stays good).
+// A metrics CSV gets one row per iteration. Progress is reported through a callback.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "detectors/config/schema.h"
+
+namespace lsf::det {
+
+struct TrainOptions {
+    std::string data_root;       // a KITTI-format root
+    std::string out_dir;         // <out>/ckpt/checkpoint_epoch_N.lsf, <out>/metrics.csv, <out>/<tag>.yaml
+    int epochs = -1;             // -1: OPTIMIZATION.NUM_EPOCHS
+    int batch_size = -1;         // -1: OPTIMIZATION.BATCH_SIZE_PER_GPU
+    uint64_t seed = 666;         // weights, data order, augmentation, ROI sampling
+    bool resume = false;         // continue from the newest checkpoint in out_dir/ckpt
+    int keep_last = 5;           // max_ckpt_save_num
+    int64_t max_iters = -1;      // stop after this many iterations in total (smoke runs); -1 = all
+};
+
+struct IterReport {  // one optimisation step
+    int epoch = 0, num_epochs = 0;
+    int64_t iter_in_epoch = 0, iters_per_epoch = 0, total_iter = 0;
+    double lr = 0, grad_norm = 0, seconds = 0;  // seconds: data + forward + backward + step
+    std::vector<std::pair<std::string, double>> terms;
+};
+
+struct TrainResult {
+    int epochs_done = 0;
+    int64_t iterations = 0;
+    std::string last_checkpoint;
+    double last_loss = 0;
+};
+
+// Trains cfg on opts.data_root. on_iter (optional) is called after every step; on_epoch after each
+// saved checkpoint with its path.
+TrainResult train_model(const DetectorConfig& cfg, const TrainOptions& opts,
+                        const std::function<void(const IterReport&)>& on_iter = {},
+                        const std::function<void(int epoch, const std::string& ckpt)>& on_epoch = {});
+
+// The newest checkpoint_epoch_N file in dir ("" if none).
+std::string latest_checkpoint(const std::string& ckpt_dir);
+
+}  // namespace lsf::det

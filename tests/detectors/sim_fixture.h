@@ -1,0 +1,48 @@
+// Shared fixtures of the detector tests: a tiny simulated KITTI-format root written by lib/sim into
+// a temp folder, and the tiny SECOND config (sim/second.yaml shrunk with --set overrides).
+#pragma once
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "detectors/config/config.h"
+#include "lib/sim/simulator.h"
+
+namespace lsf::det::test {
+
+inline std::string cfg_path(const std::string& rel) { return std::string(LSF_SOURCE_DIR) + "/data/cfgs/" + rel; }
+
+// n frames (seed 17) of a 32-beam sensor, 3-4 cars and 1-2 pedestrians within 22 m in front.
+inline std::string make_sim_root(const std::string& tag, int n = 2) {
+    namespace fs = std::filesystem;
+    const fs::path root = fs::temp_directory_path() / ("lsf_det_" + tag + "_" + std::to_string(::getpid()));
+    fs::remove_all(root);
+    for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
+    sim::SimProfile p;
+    p.sensor.beams = 32;
+    p.sensor.points_per_beam = 1024;
+    p.scene.label_max_range = 22;
+    p.scene.label_fov_deg = {-60, 60};
+    p.scene.classes = {sim::default_class("Car"), sim::default_class("Pedestrian")};
+    p.scene.classes[0].count = {3, 4};
+    p.scene.classes[1].count = {1, 2};
+    for (int i = 0; i < n; ++i) {
+        char id[8];
+        std::snprintf(id, sizeof id, "%06d", i);
+        sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 17, i));
+    }
+    return root.string();
+}
+
+inline DetectorConfig tiny_sim_second() {
+    DetectorConfig c = load_config(cfg_path("sim/second.yaml"));
+    apply_overrides(c, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1",
+                        "MODEL.BACKBONE_3D.NUM_FILTERS=4,8,16,16,32", "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES=64",
+                        "MODEL.BACKBONE_2D.LAYER_NUMS=1,1", "MODEL.BACKBONE_2D.NUM_FILTERS=16,32",
+                        "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=32,32"});
+    return c;
+}
+
+}  // namespace lsf::det::test

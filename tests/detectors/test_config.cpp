@@ -1,0 +1,255 @@
+// Tests of the config system (detectors/config): every shipped file under data/cfgs loads and
+// validates; the schema defaults equal OpenPCDet's second.yaml; `_BASE_CONFIG_` merge semantics;
+// unknown keys / type mismatches name the file, line and key; --set overrides; YAML round trip.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "detectors/config/config.h"
+#include "lib/core/check.h"
+
+using namespace lsf;
+using namespace lsf::det;
+
+namespace {
+
+const std::string kData = std::string(LSF_SOURCE_DIR) + "/data";
+std::string cfg_path(const std::string& rel) { return kData + "/cfgs/" + rel; }
+
+// The error message of f(), "" if it does not throw lsf::Error.
+template <class F> std::string error_of(F f) {
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+DetectorConfig from_text(const std::string& text) {
+    ConfigLoadOptions o;
+    o.data_dir = kData;
+    return load_config_string(text, "test.yaml", o);
+}
+
+}  // namespace
+
+TEST(Config, EveryShippedModelConfigLoadsAndValidates) {
+    int n = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(kData + "/cfgs")) {
+        const std::string p = e.path().string();
+        if (e.path().extension() != ".yaml" || p.find("/dataset_") != std::string::npos) continue;
+        SCOPED_TRACE(p);
+        DetectorConfig c = load_config(p);
+        EXPECT_NO_THROW(validate_config(c));
+        EXPECT_EQ(config_to_yaml(load_config_string(config_to_yaml(c), p)), config_to_yaml(c));  // round trip
+        ++n;
+    }
+    EXPECT_GE(n, 8);  // kitti_models x2, kitti x2, waymo, sim x3
+}
+
+TEST(Config, SchemaDefaultsAreOpenPCDetSecond) {
+    DetectorConfig file = load_config(cfg_path("kitti_models/second.yaml"));
+    EXPECT_EQ(config_to_yaml(file), config_to_yaml(DetectorConfig{}));
+    EXPECT_EQ(file.tag, "second");
+    EXPECT_EQ(file.exp_group_path, "kitti_models");
+}
+
+TEST(Config, IssuePathsAreThePublishedFiles) {
+    for (const char* name : {"second", "second_iou"}) {
+        DetectorConfig a = load_config(cfg_path(std::string("kitti/") + name + ".yaml"));
+        DetectorConfig b = load_config(cfg_path(std::string("kitti_models/") + name + ".yaml"));
+        EXPECT_EQ(config_to_yaml(a), config_to_yaml(b));
+        EXPECT_EQ(a.tag, name);
+        EXPECT_EQ(a.exp_group_path, "kitti");
+        EXPECT_EQ(config_output_dir(a, "output", "run1"), std::string("output/kitti/") + name + "/run1");
+    }
+}
+
+TEST(Config, SecondIouValues) {
+    DetectorConfig c = load_config(cfg_path("kitti_models/second_iou.yaml"));
+    EXPECT_EQ(c.model.name, "SECONDNetIoU");
+    ASSERT_TRUE(c.model.roi_head.has_value());
+    const SecondHeadConfig& r = *c.model.roi_head;
+    EXPECT_EQ(r.target_config.roi_per_image, 128);
+    EXPECT_EQ(r.target_config.cls_score_type, "roi_iou");
+    EXPECT_DOUBLE_EQ(r.nms_config.train.nms_thresh, 0.8);
+    EXPECT_EQ(r.nms_config.train.nms_pre_maxsize, 9000);
+    EXPECT_EQ(r.nms_config.test.nms_post_maxsize, 100);
+    EXPECT_EQ(r.roi_grid_pool.grid_size, 7);
+    EXPECT_EQ(r.roi_grid_pool.in_channel, 512);
+    EXPECT_DOUBLE_EQ(r.dp_ratio, 0.3);
+    EXPECT_DOUBLE_EQ(c.optimization.lr_clip, 1e-7);
+    // DATA_CONFIG came from the base file
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list.size(), 4u);
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list[0].name, "gt_sampling");
+    EXPECT_TRUE(c.data_config.data_augmentor.aug_config_list[0].use_road_plane);
+    EXPECT_EQ(voxel_processor(c).max_number_of_voxels.test, 40000);
+}
+
+TEST(Config, WaymoSecondIou) {
+    DetectorConfig c = load_config(cfg_path("waymo/second_iou.yaml"));
+    EXPECT_EQ(c.class_names, std::vector<std::string>{"Vehicle"});
+    EXPECT_EQ(c.data_config.point_cloud_range, (std::vector<double>{-75.2, -75.2, -2, 75.2, 75.2, 4}));
+    EXPECT_EQ(voxel_processor(c).voxel_size, (std::vector<double>{0.1, 0.1, 0.15}));
+    EXPECT_EQ(voxel_processor(c).max_number_of_voxels.train, 80000);
+    ASSERT_EQ(c.data_config.data_processor.size(), 4u);
+    EXPECT_EQ(c.data_config.data_processor[0].name, "mask_boxes_outside_length");
+    EXPECT_TRUE(c.data_config.data_processor[2].shuffle_enabled.test);
+    EXPECT_EQ(c.data_config.processed_data_tag, "waymo_processed_data");  // file overrides the base
+    EXPECT_FALSE(c.data_config.info_with_fakelidar);
+    EXPECT_EQ(c.data_config.min_points_of_gt, 1);                         // from the base
+    EXPECT_EQ(c.data_config.point_feature_encoding.used_feature_list.size(), 3u);
+    const auto& a = c.model.dense_head.anchor_generator_config.at(0);
+    EXPECT_EQ(a.anchor_sizes, (std::vector<std::vector<double>>{{4.7, 2.1, 1.7}}));
+    EXPECT_DOUBLE_EQ(a.matched_threshold, 0.55);
+    EXPECT_EQ(c.model.roi_head->target_config.cls_score_type, "raw_roi_iou");
+    EXPECT_DOUBLE_EQ(c.optimization.lr, 0.0015);
+    EXPECT_EQ(c.optimization.num_epochs, 30);
+}
+
+TEST(Config, SimConfigsAreSmall) {
+    DetectorConfig c = load_config(cfg_path("sim/second_iou.yaml"));
+    EXPECT_EQ(c.model.backbone_3d.num_filters, (std::vector<int>{8, 16, 32, 32, 64}));
+    EXPECT_EQ(c.model.backbone_2d.layer_nums, (std::vector<int>{3, 3}));
+    EXPECT_FALSE(c.data_config.fov_points_only);
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list.size(), 3u);  // list replaced: no gt_sampling
+    EXPECT_EQ(c.model.roi_head->nms_config.train.nms_post_maxsize, 256);
+    EXPECT_DOUBLE_EQ(c.model.roi_head->nms_config.train.nms_thresh, 0.8);  // merged, not replaced
+    DetectorConfig s = load_config(cfg_path("sim/second.yaml"));
+    EXPECT_EQ(s.model.name, "SECONDNet");
+    EXPECT_FALSE(s.model.roi_head.has_value());
+    EXPECT_EQ(config_to_yaml(s).find("ROI_HEAD"), std::string::npos);
+}
+
+TEST(Config, BaseMergesMappingsAndReplacesLists) {
+    DetectorConfig c = from_text(
+        "DATA_CONFIG:\n"
+        "    _BASE_CONFIG_: cfgs/dataset_configs/kitti_dataset.yaml\n"
+        "    POINT_CLOUD_RANGE: [0, -20, -3, 40, 20, 1]\n"
+        "    DATA_AUGMENTOR:\n"
+        "        DISABLE_AUG_LIST: ['gt_sampling']\n"
+        "    DATA_SPLIT: {'train': trainval}\n");
+    EXPECT_EQ(c.data_config.point_cloud_range, (std::vector<double>{0, -20, -3, 40, 20, 1}));
+    EXPECT_EQ(c.data_config.data_augmentor.disable_aug_list, std::vector<std::string>{"gt_sampling"});
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list.size(), 4u);  // sibling key kept (merge)
+    EXPECT_EQ(c.data_config.data_split.train, "trainval");
+    EXPECT_EQ(c.data_config.data_split.test, "val");  // from the base
+}
+
+TEST(Config, UnknownKeysNameFileLineAndPath) {
+    std::string e = error_of([] { from_text("MODEL:\n    NAME: SECONDNet\n    BOGUS_KEY: 1\n"); });
+    EXPECT_NE(e.find("test.yaml:3"), std::string::npos) << e;
+    EXPECT_NE(e.find("MODEL.BOGUS_KEY"), std::string::npos) << e;
+    EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+    e = error_of([] { from_text("TOP_LEVEL_TYPO: 1\n"); });
+    EXPECT_NE(e.find("TOP_LEVEL_TYPO"), std::string::npos) << e;
+    // inside a list of flow maps
+    e = error_of([] { from_text("MODEL:\n  DENSE_HEAD:\n    ANCHOR_GENERATOR_CONFIG: [{'class_name': 'Car', 'anchr': 1}]\n"); });
+    EXPECT_NE(e.find("MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchr"), std::string::npos) << e;
+    // augmentor keys depend on NAME: WORLD_ROT_ANGLE is not a random_world_flip key
+    e = error_of([] { from_text("DATA_CONFIG:\n  DATA_AUGMENTOR:\n    AUG_CONFIG_LIST:\n"
+                                "      - NAME: random_world_flip\n        WORLD_ROT_ANGLE: [0, 1]\n"); });
+    EXPECT_NE(e.find("AUG_CONFIG_LIST.0.WORLD_ROT_ANGLE"), std::string::npos) << e;
+    e = error_of([] { from_text("DATA_CONFIG:\n  DATA_PROCESSOR:\n    - NAME: voxelize_it\n"); });
+    EXPECT_NE(e.find("unknown data processor NAME 'voxelize_it'"), std::string::npos) << e;
+    e = error_of([] { from_text("DATA_CONFIG:\n  DATA_PROCESSOR:\n    - VOXEL_SIZE: [1, 1, 1]\n"); });
+    EXPECT_NE(e.find("NAME missing"), std::string::npos) << e;
+}
+
+TEST(Config, TypeMismatchesAreErrors) {
+    struct Case { const char* yaml; const char* key; };
+    const Case cases[] = {
+        {"OPTIMIZATION:\n  LR: fast\n", "OPTIMIZATION.LR"},
+        {"OPTIMIZATION:\n  NUM_EPOCHS: 2.5\n", "OPTIMIZATION.NUM_EPOCHS"},
+        {"OPTIMIZATION:\n  NUM_EPOCHS: '80'\n", "OPTIMIZATION.NUM_EPOCHS"},   // quoted = string
+        {"OPTIMIZATION:\n  LR_WARMUP: 1\n", "OPTIMIZATION.LR_WARMUP"},
+        {"OPTIMIZATION:\n  MOMS: 0.9\n", "OPTIMIZATION.MOMS"},
+        {"OPTIMIZATION:\n  MOMS: [0.9, [1]]\n", "OPTIMIZATION.MOMS.1"},
+        {"OPTIMIZATION: 3\n", "OPTIMIZATION"},
+        {"CLASS_NAMES: [{a: 1}]\n", "CLASS_NAMES.0"},
+    };
+    for (const Case& c : cases) {
+        const std::string e = error_of([&] { from_text(c.yaml); });
+        EXPECT_NE(e.find(std::string(c.key) + ":"), std::string::npos) << c.yaml << " -> " << e;
+    }
+    // an int is a valid double; True/False and lower case are booleans
+    DetectorConfig c = from_text("OPTIMIZATION:\n  LR: 1\n  LR_WARMUP: true\n");
+    EXPECT_DOUBLE_EQ(c.optimization.lr, 1.0);
+    EXPECT_TRUE(c.optimization.lr_warmup);
+}
+
+TEST(Config, MissingFilesAndBadYaml) {
+    EXPECT_NE(error_of([] { load_config(cfg_path("nope/none.yaml")); }).find("cannot open"), std::string::npos);
+    const std::string e = error_of([] { from_text("DATA_CONFIG:\n  _BASE_CONFIG_: cfgs/missing.yaml\n"); });
+    EXPECT_NE(e.find("cfgs/missing.yaml"), std::string::npos) << e;
+    EXPECT_NE(error_of([] { from_text("MODEL: [unclosed\n"); }).find("YAML syntax error"), std::string::npos);
+}
+
+TEST(Config, SetOverrides) {
+    DetectorConfig c = load_config(cfg_path("kitti_models/second.yaml"));
+    apply_overrides(c, {"OPTIMIZATION.LR", "0.01", "OPTIMIZATION.NUM_EPOCHS=2",
+                        "DATA_CONFIG.POINT_CLOUD_RANGE", "0,-20,-3,40,20,1",
+                        "MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.1.matched_threshold=0.55",
+                        "MODEL.DENSE_HEAD.LOSS_CONFIG.LOSS_WEIGHTS", "cls_weight:3,code_weights:[2,1,1,1,1,1,1]",
+                        "DATA_CONFIG.FOV_POINTS_ONLY", "False", "CLASS_NAMES", "Car,Van",
+                        "DATA_CONFIG.DATA_PATH=/data/a=b", "DATA_CONFIG.POINT_CLOUD_RANGE.3", "50"});
+    EXPECT_DOUBLE_EQ(c.optimization.lr, 0.01);
+    EXPECT_EQ(c.optimization.num_epochs, 2);
+    EXPECT_EQ(c.data_config.point_cloud_range, (std::vector<double>{0, -20, -3, 50, 20, 1}));
+    EXPECT_DOUBLE_EQ(c.model.dense_head.anchor_generator_config[1].matched_threshold, 0.55);
+    EXPECT_DOUBLE_EQ(c.model.dense_head.loss_config.loss_weights.cls_weight, 3.0);
+    EXPECT_DOUBLE_EQ(c.model.dense_head.loss_config.loss_weights.loc_weight, 2.0);  // merged
+    EXPECT_DOUBLE_EQ(c.model.dense_head.loss_config.loss_weights.code_weights[0], 2.0);
+    EXPECT_FALSE(c.data_config.fov_points_only);
+    EXPECT_EQ(c.class_names, (std::vector<std::string>{"Car", "Van"}));
+    EXPECT_EQ(c.data_config.data_path, "/data/a=b");
+
+    struct Bad { const char* key; const char* value; const char* msg; };
+    const Bad bad[] = {
+        {"OPTIMIZATION.NUM_EPOCHS", "2.5", "expected an integer"},
+        {"OPTIMIZATION.LR", "abc", "expected a number"},
+        {"OPTIMIZATION.NO_SUCH", "1", "no key 'NO_SUCH'"},
+        {"NO_SUCH", "1", "no top-level key"},
+        {"OPTIMIZATION.LR.X", "1", "is a value"},
+        {"MODEL.ROI_HEAD.DP_RATIO", "0.1", "not present"},
+        {"MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.7.matched_threshold", "0.5", "not an index"},
+        {"DATA_CONFIG.FOV_POINTS_ONLY", "yes", "True or False"},
+        {"OPTIMIZATION..LR", "1", "empty key"},
+    };
+    for (const Bad& b : bad) {
+        const std::string e = error_of([&] { apply_override(c, b.key, b.value); });
+        EXPECT_NE(e.find(b.msg), std::string::npos) << b.key << " " << b.value << " -> " << e;
+        EXPECT_NE(e.find(b.key), std::string::npos) << e;
+    }
+    EXPECT_NE(error_of([&] { apply_overrides(c, {"OPTIMIZATION.LR"}); }).find("missing value"), std::string::npos);
+}
+
+TEST(Config, ValidateCatchesInconsistencies) {
+    DetectorConfig c = load_config(cfg_path("kitti_models/second_iou.yaml"));
+    DetectorConfig a = c;
+    a.class_names = {"Car", "Cyclist", "Pedestrian"};
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("ANCHOR_GENERATOR_CONFIG"), std::string::npos);
+    a = c;
+    a.model.map_to_bev.num_bev_features = 128;
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("128 x 2"), std::string::npos);
+    a = c;
+    a.model.backbone_2d.num_upsample_filters = {128, 128};
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("IN_CHANNEL"), std::string::npos);
+    a = c;
+    a.model.roi_head.reset();
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("needs a ROI_HEAD"), std::string::npos);
+    a = c;
+    a.model.backbone_2d.upsample_strides = {1, 1};
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("same resolution"), std::string::npos);
+}
+
+TEST(Config, TagAndGroupPath) {
+    EXPECT_EQ(config_tag("data/cfgs/kitti_models/pv_rcnn.yaml"), "pv_rcnn");
+    EXPECT_EQ(config_exp_group_path("data/cfgs/kitti_models/pv_rcnn.yaml"), "kitti_models");
+    EXPECT_EQ(config_exp_group_path("/x/cfgs/waymo_general/secondiou/secondiou.yaml"), "waymo_general/secondiou");
+    EXPECT_EQ(config_exp_group_path("cfgs/top.yaml"), "");
+    EXPECT_EQ(config_exp_group_path("/tmp/my.yaml"), "");
+    EXPECT_EQ(config_exp_group_path("/tmp/mycfgs/a/my.yaml"), "");
+}

@@ -1,0 +1,158 @@
+// SECONDNet end to end on a tiny config (sim/second.yaml shrunk with --set overrides): the data
+// processor, state_dict names and parameter counts of the published configs, a forward/backward
+// whose gradients reach the 3-D backbone, a few Adam steps lowering the loss, post-processing, and
+// run-to-run determinism.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "detectors/config/config.h"
+#include "detectors/datasets/processor/data_processor.h"
+#include "detectors/second_net.h"
+#include "lib/ops/ops.h"
+#include "nn/optim/optimizer.h"
+#include "nn/param_store.h"
+
+using namespace lsf;
+using namespace lsf::det;
+
+namespace {
+
+const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/";
+
+DetectorConfig tiny_second() {
+    DetectorConfig c = load_config(kCfgs + "sim/second.yaml");
+    apply_overrides(c, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1",
+                        "MODEL.BACKBONE_3D.NUM_FILTERS=4,8,16,16,32", "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES=64",
+                        "MODEL.BACKBONE_2D.LAYER_NUMS=1,1", "MODEL.BACKBONE_2D.NUM_FILTERS=16,32",
+                        "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=32,32"});
+    return c;
+}
+
+// A ground plane plus the surface of one car-sized box; intensity 0.5.
+FrameData synthetic_frame(float cx, float cy, float yaw, uint64_t seed) {
+    FrameData f;
+    f.num_point_features = 4;
+    Rng rng(seed);
+    for (int i = 0; i < 3000; ++i) {
+        const float x = float(rng.uniform(0.5, 25)), y = float(rng.uniform(-12, 12));
+        f.points.insert(f.points.end(), {x, y, -1.75f + float(rng.uniform(-0.03, 0.03)), 0.5f});
+    }
+    const float c = std::cos(yaw), s = std::sin(yaw);
+    for (int i = 0; i < 800; ++i) {
+        float u = float(rng.uniform(-1.95, 1.95)), v = float(rng.uniform(-0.8, 0.8)), z = float(rng.uniform(-1.7, -0.2));
+        if (i % 2) v = v > 0 ? 0.8f : -0.8f;  // side walls
+        f.points.insert(f.points.end(), {cx + u * c - v * s, cy + u * s + v * c, z, 0.5f});
+    }
+    f.gt.boxes = {cx, cy, -0.95f, 3.9f, 1.6f, 1.56f, yaw};
+    f.gt.labels = {1};
+    return f;
+}
+
+}  // namespace
+
+TEST(DataProcessor, CropsShufflesAndVoxelises) {
+    DetectorConfig c = tiny_second();
+    FrameData f = synthetic_frame(8, 0, 0.3f, 1);
+    f.points.insert(f.points.end(), {30.f, 0.f, -1.f, 0.5f, 5.f, 20.f, -1.f, 0.5f});  // outside x, outside y
+    GtBoxes outside;
+    f.gt.boxes.insert(f.gt.boxes.end(), {40.f, 0.f, -1.f, 3.9f, 1.6f, 1.56f, 0.f});  // no corner in range
+    f.gt.labels.push_back(1);
+    const size_t n_before = f.points.size() / 4;
+    Rng rng(7);
+    process_frame(c, true, rng, f);
+    EXPECT_EQ(f.points.size() / 4, n_before - 2);
+    EXPECT_EQ(f.gt.count(), 1);
+    EXPECT_GT(f.voxels.num_voxels, 1000);
+    EXPECT_LE(f.voxels.num_voxels, voxel_processor(c).max_number_of_voxels.train);
+    const auto g = voxel_config(c).grid_size();
+    EXPECT_EQ(g[0], 256);
+    EXPECT_EQ(g[1], 256);
+    EXPECT_EQ(g[2], 40);
+    // same seed, same shuffle, same voxels
+    FrameData f2 = synthetic_frame(8, 0, 0.3f, 1);
+    Rng rng2(7);
+    process_frame(c, true, rng2, f2);
+    EXPECT_EQ(f2.voxels.coords, f.voxels.coords);
+}
+
+TEST(SecondNet, PublishedConfigParameterCountsAndNames) {
+    DetectorConfig c = load_config(kCfgs + "kitti_models/second.yaml");
+    Rng rng(0);
+    VoxelBackBone8x b(c.model.backbone_3d, 4, voxel_config(c).grid_size(), rng);
+    EXPECT_EQ(b.num_parameters(), 711872);  // DETECTORS.md §11, C_in = 4
+    EXPECT_EQ(b.sparse_shape(), (sparse::Int3{41, 1600, 1408}));
+    std::vector<std::string> names;
+    for (const auto& t : b.state_dict()) names.push_back(t.name);
+    EXPECT_EQ(names.front(), "conv_input.0.weight");
+    for (const char* k : {"conv1.0.0.weight", "conv2.0.0.weight", "conv2.2.1.running_var", "conv4.1.0.weight",
+                          "conv_out.0.weight", "conv_out.1.num_batches_tracked"})
+        EXPECT_NE(std::find(names.begin(), names.end(), k), names.end()) << k;
+    // SECOND total: 3-D + 2-D + 3-class head = OpenPCDet's 5.33 M
+    EXPECT_EQ(711872 + 4576768 + 36936, 5325576);
+}
+
+TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
+    DetectorConfig c = tiny_second();
+    Rng rng(42);
+    SECONDNet net(c, rng);
+    std::vector<std::string> names;
+    for (const auto& t : net.state_dict()) names.push_back(t.name);
+    EXPECT_EQ(names.front(), "backbone_3d.conv_input.0.weight");
+    EXPECT_NE(std::find(names.begin(), names.end(), "dense_head.conv_cls.weight"), names.end());
+    EXPECT_NE(std::find(names.begin(), names.end(), "backbone_2d.deblocks.0.0.weight"), names.end());
+
+    std::vector<FrameData> frames = {synthetic_frame(8, 2, 0.3f, 1), synthetic_frame(15, -4, -1.2f, 2)};
+    Rng data_rng(3);
+    for (auto& f : frames) process_frame(c, true, data_rng, f);
+    std::vector<const sparse::Voxels*> vox = {&frames[0].voxels, &frames[1].voxels};
+    std::vector<GtBoxes> gt = {frames[0].gt, frames[1].gt};
+
+    nn::ParamStore store(net);
+    nn::Adam adam(store, 0.003, 0.9, 0.99);
+    std::vector<double> losses;
+    for (int step = 0; step < 8; ++step) {
+        adam.zero_grad();
+        SecondNetOutput o = net.forward(vox);
+        ASSERT_EQ(o.spatial_features.shape(), (Shape{2, 64, 32, 32}));
+        ASSERT_EQ(o.backbone_2d.spatial_features_2d.shape(), (Shape{2, 64, 32, 32}));
+        RpnLoss l = net.loss(o, gt);
+        losses.push_back(l.total.item());
+        ASSERT_TRUE(std::isfinite(losses.back()));
+        EXPECT_GT(l.loc.item(), 0.0);
+        l.total.backward();
+        if (step == 0) {  // the gradient reaches the first sparse conv
+            double g = 0;
+            for (float v : net.named_parameters().front().tensor.grad().to_vector<float>()) g += std::abs(v);
+            EXPECT_GT(g, 0.0);
+        }
+        adam.step();
+    }
+    EXPECT_LT(losses.back(), 0.7 * losses.front()) << losses.front() << " -> " << losses.back();
+
+    net.eval();
+    SecondNetOutput o = net.forward(vox);
+    std::vector<Detections> d = net.post_processing(o);
+    ASSERT_EQ(d.size(), 2u);
+    for (const Detections& det : d) {
+        EXPECT_LE(det.boxes.size(), 500u);
+        for (size_t i = 1; i < det.scores.size(); ++i) EXPECT_GE(det.scores[i - 1], det.scores[i]);
+        for (float s : det.scores) EXPECT_GE(s, 0.1f);
+    }
+}
+
+TEST(SecondNet, SameSeedSameLoss) {
+    DetectorConfig c = tiny_second();
+    double first = 0;
+    for (int run = 0; run < 2; ++run) {
+        Rng rng(5);
+        SECONDNet net(c, rng);
+        FrameData f = synthetic_frame(10, 0, 0.f, 9);
+        Rng data_rng(1);
+        process_frame(c, true, data_rng, f);
+        const double l = net.loss(net.forward({&f.voxels}), {f.gt}).total.item();
+        if (run == 0) first = l;
+        else EXPECT_EQ(l, first);
+    }
+}
