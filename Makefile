@@ -4,7 +4,7 @@
 #   make build     Release build into build/ (PORTABLE=1: generic x86-64; SANITIZE=1: ASan+UBSan)
 #   make test      build and run the GoogleTest suite (ctest)
 #   make demo      the main job on simulated data
-#   make bench     the benchmarks (lsf bench ...)
+#   make bench     the benchmarks (lsf bench ...; JSON in output/bench/); bench-deps adds the PyTorch peer
 #   make install   install lsf, headers and data under PREFIX (default /usr/local)
 #   make clean     remove build trees
 SHELL     := /bin/bash
@@ -26,7 +26,9 @@ DEB_PACKAGES := cmake g++ make pkg-config libeigen3-dev libdnnl-dev libgtest-dev
                 libyaml-cpp-dev libpng-dev
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: all deps build test demo bench install clean
+.PHONY: all deps bench-deps build test demo bench install clean
+# Optional: the PyTorch peers of the benchmarks (Debian's torch, tuned with OpenBLAS; PERF.md §5).
+BENCH_PACKAGES := python3-torch python3-numpy libopenblas0-pthread
 
 all: build
 
@@ -52,8 +54,20 @@ test: build
 demo: build
 	./tools/demo.sh $(BUILD_DIR)/bin/lsf
 
-bench: build
-	$(BUILD_DIR)/bin/lsf bench ops
+bench-deps:
+	@missing=""; for p in $(BENCH_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; fi
+
+bench: build bench-deps
+	mkdir -p output/bench
+	$(BUILD_DIR)/bin/lsf bench ops --json output/bench/ops.json
+	$(BUILD_DIR)/bin/lsf bench sparse --json output/bench/sparse.json
+	$(BUILD_DIR)/bin/lsf bench detector --cfg data/cfgs/kitti_models/second.yaml --json output/bench/detector.json
+	$(BUILD_DIR)/bin/lsf bench eval
+	$(BUILD_DIR)/bin/lsf bench beams
 
 install: build
 	cmake --install $(BUILD_DIR) --prefix $(PREFIX)
