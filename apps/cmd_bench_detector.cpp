@@ -1,0 +1,287 @@
+// apps/cmd_bench_detector.cpp — owned by the training/apps engineer (issue 7). `lsf bench
+// detector`: per-stage forward times (VFE, 3-D backbone, HeightCompression, BEV backbone, dense
+// head, post-processing / ROI head) and forward+backward times of a config on a real KITTI frame
+// (../shared/data/real/kitti_openpcdet_pr653 when present, else a simulated kitti-like frame),
+// peak memory (allocator peak + VmHWM), the same-run dense ceiling (the network's dense 2-D MACs at
+// the oneDNN 3x3-conv rate measured in this run) and the same BEV backbone + head in tuned PyTorch
+// (benchmarks/dense_bev_torch.py, PERF.md §5). Method: PERF.md §6 (min and median of --reps).
+#include <omp.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "apps/cli.h"
+#include "apps/sensor_profile_yaml.h"
+#include "apps/trainer.h"
+#include "detectors/config/config.h"
+#include "detectors/datasets/dataset.h"
+#include "detectors/detector.h"
+#include "lib/core/allocator.h"
+#include "lib/core/check.h"
+#include "lib/io/kitti.h"
+#include "lib/sim/simulator.h"
+#include "lib/sparse/sparse_bench.h"
+#include "nn/param_store.h"
+
+namespace fs = std::filesystem;
+using namespace lsf;
+using sparse::median_of;
+using sparse::min_of;
+using sparse::now_s;
+
+namespace {
+
+const char* kUsage =
+    "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
+    "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
+    "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n";
+
+struct Timer {  // min / median of a list of seconds
+    std::vector<double> s;
+    double min_ms() const { return 1e3 * min_of(s); }
+    double med_ms() const { return 1e3 * median_of(s); }
+};
+
+// The BEV backbone + dense head as dense MACs (DETECTORS.md §4-5, PERF.md §2): 3x3 convs per block,
+// transposed-conv (or strided-conv) up-sampling, 1x1 head convs. H, W = the BEV map.
+double dense_2d_macs(const det::DetectorConfig& cfg, int64_t H, int64_t W, int64_t num_anchor_outputs) {
+    const auto& b = cfg.model.backbone_2d;
+    double macs = 0;
+    int64_t cin = cfg.model.map_to_bev.num_bev_features, h = H, w = W, cup = 0;
+    for (size_t i = 0; i < b.layer_nums.size(); ++i) {
+        const int s = b.layer_strides[i], nf = b.num_filters[i];
+        h = (h + s - 1) / s, w = (w + s - 1) / s;
+        macs += double(h * w) * double(cin) * nf * 9 + double(b.layer_nums[i]) * double(h * w) * nf * nf * 9;
+        const int up = b.upsample_strides[i], nu = b.num_upsample_filters[i];
+        macs += double(h * w) * nf * nu * up * up;  // ConvTranspose2d k = s = up (up >= 1)
+        cin = nf;
+        cup += nu;
+    }
+    return macs + double(H * W) * double(cup) * double(num_anchor_outputs);
+}
+
+// The frame: a real KITTI root when present, else one simulated kitti-like frame in a temp root.
+std::string input_root(const app::Args& a, std::string* what) {
+    std::string root = a.str("--data", std::string(LSF_SOURCE_DIR) + "/../shared/data/real/kitti_openpcdet_pr653");
+    if (fs::is_directory(root + "/training/velodyne")) {
+        *what = "real KITTI frames in " + root;
+        return root;
+    }
+    LSF_CHECK(!a.has("--data"), "bench detector: %s has no training/velodyne", root.c_str());
+    root = "/tmp/lsf_bench_detector." + std::to_string(getpid());
+    sim::SimProfile p = app::load_sim_profile(std::string(LSF_SOURCE_DIR) + "/data/sensors/kitti-like.yaml");
+    for (const char* d : {"training/velodyne", "training/ring", "training/label_2", "training/calib",
+                          "training/image_2", "ImageSets"})
+        fs::create_directories(root + "/" + d);
+    sim::write_sim_frame(root, "000000", sim::simulate_frame(p, 1, 0));
+    *what = "a simulated kitti-like frame (real data absent)";
+    return root;
+}
+
+struct StageRow {
+    std::string name;
+    Timer t;
+};
+
+// Eval-mode forward stage by stage (apps/trainer.h predict_timed), one warm-up + reps runs.
+std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& batch, int reps, size_t* boxes) {
+    model.module().eval();
+    std::vector<StageRow> rows;
+    for (int r = 0; r < reps + 1; ++r) {
+        app::StageTimes t;
+        *boxes = app::predict_timed(model, batch, &t)[0].boxes.size();
+        if (r == 0) continue;  // warm-up
+        double total = 0;
+        for (size_t k = 0; k < t.stages.size(); ++k) {
+            if (rows.size() <= k) rows.push_back({t.stages[k].first, {}});
+            rows[k].t.s.push_back(t.stages[k].second);
+            total += t.stages[k].second;
+        }
+        if (rows.size() <= t.stages.size()) rows.push_back({"total", {}});
+        rows.back().t.s.push_back(total);
+    }
+    return rows;
+}
+
+// Training-mode forward + loss, and backward, per repetition (gradients land in the ParamStore).
+std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch, int reps) {
+    model.module().train();
+    std::array<Timer, 3> t;  // forward+loss, backward, total
+    for (int r = 0; r < reps + 1; ++r) {
+        model.module().zero_grad();
+        const double t0 = now_s();
+        det::LossTerms l = model.training_loss(batch);
+        const double t1 = now_s();
+        l.total.backward();
+        const double t2 = now_s();
+        if (r == 0) continue;
+        t[0].s.push_back(t1 - t0), t[1].s.push_back(t2 - t1), t[2].s.push_back(t2 - t0);
+    }
+    return t;
+}
+
+// The same-run dense ceiling: the BEV backbone + head MACs (map = grid / 8, anchors per location x
+// (classes + 7 + direction bins) head outputs) at the oneDNN 3x3-conv rate measured now.
+struct Ceiling {
+    int64_t H = 0, W = 0, head_out = 0;
+    double macs = 0, conv_gflops = 0, ms = 0;
+};
+Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps) {
+    Ceiling c;
+    const sparse::VoxelConfig vc = det::voxel_config(cfg);
+    c.H = vc.grid_size()[1] / 8, c.W = vc.grid_size()[0] / 8;
+    int64_t anchors = 0;
+    for (const auto& g : cfg.model.dense_head.anchor_generator_config)
+        anchors += int64_t(g.anchor_sizes.size() * g.anchor_rotations.size() * g.anchor_bottom_heights.size());
+    c.head_out = anchors * (int64_t(cfg.class_names.size()) + 7 + cfg.model.dense_head.num_dir_bins);
+    c.macs = dense_2d_macs(cfg, c.H, c.W, c.head_out);
+    c.conv_gflops = sparse::onednn_conv_gflops(std::max(3, reps));
+    c.ms = c.conv_gflops > 0 ? 1e3 * 2 * c.macs / (c.conv_gflops * 1e9) : 0;
+    return c;
+}
+
+// benchmarks/dense_bev_torch.py on the same BEV shapes, tuned (PERF.md §5); {fwd_ms, train_ms} or {}.
+std::vector<double> run_torch(const app::Args& a, const det::DetectorConfig& cfg, int64_t H, int64_t W,
+                              int64_t head_out, int reps) {
+    const auto& b = cfg.model.backbone_2d;
+    auto join = [](const std::vector<int>& v) {
+        std::string s;
+        for (int x : v) s += (s.empty() ? "" : ",") + std::to_string(x);
+        return s;
+    };
+    const std::string out = "/tmp/lsf_bench_detector_torch." + std::to_string(getpid()) + ".txt";
+    const std::string env = "OMP_NUM_THREADS=" + std::to_string(omp_get_max_threads()) +
+                            " OMP_PROC_BIND=close OMP_PLACES=cores OPENBLAS_NUM_THREADS=1 OPENBLAS_CORETYPE=SkylakeX"
+                            " GLIBC_TUNABLES=glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold="
+                            "4294967296";
+    const std::string cmd = env + " " + a.str("--python", "/usr/bin/python3") + " " + LSF_SOURCE_DIR +
+                            "/benchmarks/dense_bev_torch.py --in-channels " +
+                            std::to_string(cfg.model.map_to_bev.num_bev_features) + " --height " + std::to_string(H) +
+                            " --width " + std::to_string(W) + " --layer-nums " + join(b.layer_nums) +
+                            " --layer-strides " + join(b.layer_strides) + " --num-filters " + join(b.num_filters) +
+                            " --upsample-strides " + join(b.upsample_strides) + " --num-upsample-filters " +
+                            join(b.num_upsample_filters) + " --head-out " + std::to_string(head_out) + " --reps " +
+                            std::to_string(reps) + " --out " + out + " > " + out + ".log 2>&1";
+    std::printf("running the PyTorch peer (benchmarks/dense_bev_torch.py) ...\n");
+    std::fflush(stdout);
+    const int rc = std::system(cmd.c_str());
+    std::ifstream f(out);
+    double fwd = 0, train = 0;
+    if (rc != 0 || !(f >> fwd >> train)) {
+        std::printf("  PyTorch peer unavailable (exit %d; see %s.log)\n", rc, out.c_str());
+        return {};
+    }
+    fs::remove(out), fs::remove(out + ".log");
+    return {fwd, train};
+}
+
+int run_bench_detector(int argc, char** argv) {
+    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python"},
+                {"--no-backward", "--no-torch", "--help"});
+    if (a.has("--help")) return std::printf("%s", kUsage), 0;
+    app::set_threads(int(a.integer("--threads", 0)));
+    const int reps = int(a.integer("--reps", 3));
+    LSF_CHECK(reps >= 1, "bench detector: --reps must be >= 1");
+    det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
+    // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
+    cfg.data_config.data_augmentor.disable_aug_list.clear();
+    for (const auto& c : cfg.data_config.data_augmentor.aug_config_list)
+        cfg.data_config.data_augmentor.disable_aug_list.push_back(c.name);
+    std::string what;
+    const std::string root = input_root(a, &what);
+    const double fma0 = sparse::fma_peak_gflops(0.5);
+
+    Rng init(0);
+    std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
+    nn::ParamStore store(model->module());  // parameters in one arena, gradients in its mirror (as training)
+    det::DetectionDataset test_set(cfg, root, false, "none"), train_set(cfg, root, true, "none");
+    int64_t idx = 0;
+    if (a.has("--frame"))
+        for (idx = 0; idx < test_set.size() && test_set.frame_id(idx) != a.str("--frame"); ++idx) {
+        }
+    LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", a.str("--frame", "").c_str(), root.c_str());
+    det::Batch batch, train_batch;
+    double tv0 = now_s();
+    batch.frames.push_back(test_set.get_item(idx, 0, 0));
+    const double load_ms = 1e3 * (now_s() - tv0);
+    train_batch.frames.push_back(train_set.get_item(idx, 0, 0));
+    std::printf("lsf bench detector: %s (%s), %s, frame %s: %lld points, %lld voxels (test), %lld (train), "
+                "%d threads, %d reps\n", a.str("--cfg").c_str(), cfg.model.name.c_str(), what.c_str(),
+                test_set.frame_id(idx).c_str(), (long long)(batch.frames[0].points.size() / 4),
+                (long long)batch.frames[0].voxels.num_voxels, (long long)train_batch.frames[0].voxels.num_voxels,
+                omp_get_max_threads(), reps);
+
+    allocator_reset_peak();
+    size_t boxes = 0;
+    const std::vector<StageRow> fwd = time_forward(*model, batch, reps, &boxes);
+    const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = sparse::peak_rss_mb();
+    std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes)   min ms   median ms\n", load_ms, boxes);
+    for (const StageRow& r : fwd) std::printf("  %-34s %8.1f %10.1f\n", r.name.c_str(), r.t.min_ms(), r.t.med_ms());
+    std::printf("peak memory of inference: tensors %.0f MB (allocator peak), process RSS %.0f MB (VmHWM)\n",
+                infer_peak_mb, infer_rss);
+
+    std::array<Timer, 3> tr{};
+    if (!a.has("--no-backward")) {
+        allocator_reset_peak();
+        tr = time_train(*model, train_batch, reps);
+        std::printf("\ntraining step (batch 1)            min ms   median ms\n");
+        const char* names[3] = {"forward + loss", "backward", "forward + backward"};
+        for (int k = 0; k < 3; ++k) std::printf("  %-32s %8.1f %10.1f\n", names[k], tr[size_t(k)].min_ms(),
+                                                tr[size_t(k)].med_ms());
+        std::printf("peak memory of training: tensors %.0f MB, process RSS %.0f MB\n",
+                    double(allocator_stats().peak_in_use) / 1048576.0, sparse::peak_rss_mb());
+    }
+
+    Ceiling c = dense_ceiling(cfg, reps);
+    const double fwd_ms = fwd.back().t.min_ms(), fb_ms = tr[2].s.empty() ? 0 : tr[2].min_ms();
+    double bev_head_ms = 0;
+    for (const StageRow& r : fwd)
+        if (r.name == "backbone_2d" || r.name == "dense_head") bev_head_ms += r.t.min_ms();
+    std::printf("\ndense ceiling: %.2f GMAC (BEV backbone + head on %lld x %lld) at the same-run oneDNN 3x3 conv "
+                "rate %.0f GFLOP/s = %.0f ms\n", c.macs / 1e9, (long long)c.H, (long long)c.W, c.conv_gflops, c.ms);
+    std::printf("  forward / ceiling = %.2f (target <= 1.3)", c.ms > 0 ? fwd_ms / c.ms : 0.0);
+    if (fb_ms > 0) std::printf(", forward+backward / (3 x ceiling) = %.2f (target <= 1.5)", fb_ms / (3 * c.ms));
+    std::printf("\n");
+    std::vector<double> torch;
+    if (!a.has("--no-torch")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
+    if (!torch.empty())
+        std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (PyTorch / ours = %.2f), "
+                    "forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
+    const double fma1 = sparse::fma_peak_gflops(0.5);
+    std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
+                std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
+
+    if (a.has("--json")) {
+        sparse::Report rep;
+        rep.begin();
+        rep.kv("config", a.str("--cfg"));
+        rep.kv("input", what);
+        rep.kv("voxels", double(batch.frames[0].voxels.num_voxels));
+        rep.kv("threads", double(omp_get_max_threads()));
+        for (const StageRow& r : fwd) rep.kv("forward_min_ms/" + r.name, r.t.min_ms());
+        rep.kv("forward_median_ms", fwd.back().t.med_ms());
+        if (fb_ms > 0) rep.kv("train_forward_backward_min_ms", fb_ms), rep.kv("train_median_ms", tr[2].med_ms());
+        rep.kv("inference_peak_tensor_mb", infer_peak_mb);
+        rep.kv("inference_peak_rss_mb", infer_rss);
+        rep.kv("peak_rss_mb", sparse::peak_rss_mb());
+        rep.kv("dense_gmac", c.macs / 1e9);
+        rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
+        rep.kv("dense_ceiling_ms", c.ms);
+        if (!torch.empty()) rep.kv("torch_bev_head_forward_ms", torch[0]), rep.kv("torch_bev_head_train_ms", torch[1]);
+        rep.kv("bev_head_forward_ms", bev_head_ms);
+        rep.kv("fma_start_gflops", fma0);
+        rep.kv("fma_end_gflops", fma1);
+        rep.write(a.str("--json"));
+    }
+    if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);
+    return 0;
+}
+
+}  // namespace
+
+LSF_COMMAND("bench detector", "per-stage forward / training-step times, peak memory, dense ceiling, PyTorch peer",
+            run_bench_detector);

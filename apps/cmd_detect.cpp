@@ -1,0 +1,100 @@
+// `lsf detect`: one point cloud through a trained detector, no dataset (issue 7, OpenPCDet
+// tools/demo.py; docs/training.md). The config comes from the checkpoint (apps/trainer.h
+// load_model). The cloud goes through the test-time pipeline (frame_from_cloud; the camera-FOV crop
+// first when the config has FOV_POINTS_ONLY), one line per detection is printed (LiDAR frame),
+// --out writes a KITTI result file (with --calib, else the nominal KITTI calibration) and --render
+// a BEV picture.
+#include <algorithm>
+#include <cstdio>
+
+#include "apps/cli.h"
+#include "apps/trainer.h"
+#include "detectors/datasets/dataset.h"
+#include "detectors/datasets/kitti/kitti_results.h"
+#include "lib/core/check.h"
+#include "lib/geometry/transforms.h"
+#include "lib/io/io_util.h"
+#include "lib/io/kitti.h"
+#include "lib/io/point_cloud.h"
+
+using namespace lsf;
+
+namespace {
+
+const char* kDetectUsage =
+    "usage: lsf detect --ckpt CKPT --points FILE [--format auto|kitti|nuscenes|pcd|ply]\n"
+    "                  [--calib CALIB.txt] [--image-size 1242,375] [--out RESULT.txt] [--render OUT.png]\n"
+    "                  [--render-score 0.3] [--cfg CFG] [--set K=V ...] [--threads N]\n"
+    "  Prints: class x y z dx dy dz heading score (LiDAR frame, metres / radians). --out: a KITTI\n"
+    "  result file (camera frame; --calib, else a nominal KITTI calibration; 2-D boxes clipped to\n"
+    "  --image-size, default KITTI's 1242,375). The config comes from the checkpoint unless --cfg.\n";
+
+std::array<int, 2> parse_image_size(const std::string& s) {
+    int w = 0, h = 0;
+    char end = 0;
+    LSF_CHECK(std::sscanf(s.c_str(), "%d,%d%c", &w, &h, &end) == 2 && w > 0 && h > 0,
+              "detect: --image-size wants W,H in pixels (got '%s')", s.c_str());
+    return {w, h};
+}
+
+// Points projecting into the image (KittiDataset's FOV_POINTS_ONLY crop on a bare cloud).
+PointCloud fov_crop(const PointCloud& pc, const Calib& calib, std::array<int, 2> wh) {
+    PointCloud out;
+    out.dim = pc.dim;
+    for (int64_t k = 0; k < pc.size(); ++k) {
+        const float* p = pc.point(k);
+        const Vec3 uvd = rect_to_image(lidar_to_rect({p[0], p[1], p[2]}, calib), calib);
+        if (!(uvd[0] >= 0 && uvd[0] < wh[0] && uvd[1] >= 0 && uvd[1] < wh[1] && uvd[2] >= 0)) continue;
+        out.data.insert(out.data.end(), p, p + pc.dim);
+        if (pc.has_ring()) out.ring.push_back(pc.ring[size_t(k)]);
+    }
+    return out;
+}
+
+int run_detect(int argc, char** argv) {
+    app::Args a(argc, argv,
+                {"--ckpt", "--points", "--format", "--calib", "--image-size", "--out", "--render", "--render-score",
+                 "--cfg", "--cfg_file", "--set", "--threads"},
+                {"--help"});
+    if (a.has("--help")) {
+        std::fputs(kDetectUsage, stdout);
+        return 0;
+    }
+    LSF_CHECK(a.positional().empty(), "detect: unexpected argument '%s'", a.positional()[0].c_str());
+    app::set_threads(int(a.integer("--threads", 0)));
+    const std::string cfg_path = a.has("--cfg") ? a.str("--cfg") : a.str("--cfg_file", "");
+    app::LoadedModel m = app::load_model(a.str("--ckpt"), cfg_path, a.all("--set"));
+    const std::string points = a.str("--points");
+    PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
+    const Calib calib = a.has("--calib") ? read_kitti_calib(a.str("--calib")) : app::nominal_calib();
+    const std::array<int, 2> wh = parse_image_size(a.str("--image-size", "1242,375"));
+    if (m.cfg.data_config.fov_points_only) {
+        const int64_t before = pc.size();
+        pc = fov_crop(pc, calib, wh);
+        std::fprintf(stderr, "lsf detect: FOV_POINTS_ONLY: %lld of %lld points project into the %dx%d image%s\n",
+                     (long long)pc.size(), (long long)before, wh[0], wh[1],
+                     a.has("--calib") ? "" : " (nominal KITTI calibration)");
+    }
+    det::Batch b;
+    b.frames.push_back(det::frame_from_cloud(m.cfg, pc));
+    const det::Detections d = m.det->predict(b).at(0);
+
+    for (size_t i = 0; i < d.boxes.size(); ++i) {
+        const Box3D& x = d.boxes[i];
+        LSF_CHECK(d.labels[i] >= 1 && d.labels[i] <= int(m.cfg.class_names.size()), "detection label %d outside "
+                  "CLASS_NAMES", d.labels[i]);
+        std::printf("%s %.3f %.3f %.3f %.3f %.3f %.3f %.4f %.4f\n", m.cfg.class_names[size_t(d.labels[i] - 1)].c_str(),
+                    x.x, x.y, x.z, x.l, x.w, x.h, x.yaw, d.scores[i]);
+    }
+    if (a.has("--out"))
+        write_kitti_result(a.str("--out"), det::to_kitti_objects(d, m.cfg.class_names, calib, wh[0], wh[1]));
+    if (a.has("--render"))
+        app::render_frame_png(a.str("--render"), m.cfg, b.frames[0], d, a.number("--render-score", 0.3));
+    std::fprintf(stderr, "lsf detect: %s: %zu detections (%lld points)%s%s\n", points.c_str(), d.boxes.size(),
+                 (long long)pc.size(), a.has("--out") ? ", result file " : "", a.str("--out", "").c_str());
+    return 0;
+}
+
+}  // namespace
+
+LSF_COMMAND("detect", "detect objects in one point cloud with a trained detector (tools/demo.py)", run_detect);

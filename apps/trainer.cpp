@@ -1,0 +1,313 @@
+// apps/trainer.cpp — owned by the training/apps engineer (issue 7). See trainer.h: checkpoint ->
+// model, detections -> KITTI result files, inference over a split with stage timings, evaluation,
+// and the user-facing training run (progress, log, per-epoch validation) around det::train_model.
+#include "apps/trainer.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "apps/cli.h"
+#include "apps/render_bev.h"
+#include "detectors/config/config.h"
+#include "detectors/datasets/kitti/kitti_results.h"
+#include "detectors/datasets/dataset.h"
+#include "detectors/second_net_iou.h"
+#include "lib/autograd/autograd.h"
+#include "lib/core/check.h"
+#include "lib/eval/eval_report.h"
+#include "lib/geometry/transforms.h"
+#include "lib/io/io_util.h"
+#include "lib/io/kitti.h"
+#include "lib/io/kitti_dataset.h"
+#include "nn/checkpoint.h"
+
+namespace lsf::app {
+namespace fs = std::filesystem;
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+// ---------------- RunLog ----------------
+RunLog::RunLog(const std::string& path, bool echo) : echo_(echo) {
+    f_ = std::fopen(path.c_str(), "a");
+    LSF_CHECK(f_ != nullptr, "cannot open log file %s", path.c_str());
+}
+RunLog::~RunLog() {
+    if (f_) std::fclose(f_);
+}
+void RunLog::quiet_line(const std::string& s) {
+    std::fprintf(f_, "%s\n", s.c_str());
+    std::fflush(f_);
+}
+void RunLog::line(const std::string& s) {
+    quiet_line(s);
+    if (echo_) {
+        if (isatty(fileno(stderr))) std::fprintf(stderr, "\r\033[K");  // clear a progress bar being drawn
+        std::printf("%s\n", s.c_str());
+        std::fflush(stdout);
+    }
+}
+
+// ---------------- checkpoints ----------------
+std::string checkpoint_config_text(const std::string& ckpt) {
+    const nn::CheckpointData d = nn::checkpoint_read(ckpt);
+    const std::string* t = d.find_text("config");
+    return t ? *t : std::string();
+}
+
+LoadedModel load_model(const std::string& ckpt, const std::string& cfg_path,
+                       const std::vector<std::string>& overrides) {
+    LoadedModel m;
+    if (!cfg_path.empty()) {
+        m.cfg = det::load_config(cfg_path);
+    } else {
+        const std::string text = checkpoint_config_text(ckpt);
+        LSF_CHECK(!text.empty(), "%s: the checkpoint carries no config; pass --cfg", ckpt.c_str());
+        m.cfg = det::load_config_string(text, ckpt + " (config)");
+    }
+    det::apply_overrides(m.cfg, overrides);
+    det::validate_config(m.cfg);
+    Rng init(0);
+    m.det = det::build_detector(m.cfg, init);
+    nn::load_model_state(ckpt, m.det->module(), true);
+    m.det->module().eval();
+    return m;
+}
+
+// ---------------- result files ----------------
+Calib nominal_calib() {
+    Calib c;
+    c.P2 = {721.5377, 0, 609.5593, 0, 0, 721.5377, 172.854, 0, 0, 0, 1, 0};
+    c.R0_rect = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    c.Tr_velo_to_cam = {0, -1, 0, 0, 0, 0, -1, 0, 1, 0, 0, 0};
+    return c;
+}
+
+// ---------------- inference + evaluation ----------------
+void StageTimes::add(const std::string& stage, double seconds) {
+    for (auto& [name, v] : stages)
+        if (name == stage) {
+            v += seconds;
+            return;
+        }
+    stages.push_back({stage, seconds});
+}
+
+std::vector<det::Detections> predict_timed(det::Detector3D& model, const det::Batch& batch, StageTimes* t) {
+    auto* net = dynamic_cast<det::SECONDNet*>(&model.module());
+    if (net == nullptr || model.module().is_training()) {
+        const auto t0 = std::chrono::steady_clock::now();
+        std::vector<det::Detections> d = model.predict(batch);
+        t->add("predict", seconds_since(t0));
+        return d;
+    }
+    NoGradGuard ng;
+    auto clock = std::chrono::steady_clock::now();
+    auto lap = [&](const char* stage) {
+        t->add(stage, seconds_since(clock));
+        clock = std::chrono::steady_clock::now();
+    };
+    det::SecondNetOutput o;
+    o.voxels = dynamic_cast<det::MeanVFE&>(net->child("vfe")).forward(batch.voxels());
+    lap("vfe");
+    o.backbone_3d = dynamic_cast<det::VoxelBackBone8x&>(net->child("backbone_3d")).forward(o.voxels);
+    lap("backbone_3d");
+    o.spatial_features = dynamic_cast<det::HeightCompression&>(net->child("map_to_bev_module")).forward(o.backbone_3d.out);
+    lap("map_to_bev");
+    o.backbone_2d = net->backbone_2d().forward(o.spatial_features);
+    lap("backbone_2d");
+    o.rpn = net->dense_head().forward(o.backbone_2d.spatial_features_2d);
+    lap("dense_head");
+    auto* iou = dynamic_cast<det::SECONDNetIoU*>(net);
+    if (iou == nullptr) {
+        std::vector<det::Detections> d = net->post_processing(o);
+        lap("post_processing");
+        return d;
+    }
+    det::SecondNetIouOutput io;
+    const det::PredictedBoxes boxes = net->dense_head().predict_boxes(o.rpn);
+    io.proposals = det::proposal_layer(boxes, iou->roi_head().config().nms_config.test);
+    lap("proposal_layer");
+    io.roi = iou->roi_head().forward(o.backbone_2d.spatial_features_2d, io.proposals);
+    io.rpn = std::move(o);
+    lap("roi_head");
+    std::vector<det::Detections> d = iou->post_processing(io);
+    lap("post_processing");
+    return d;
+}
+
+InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
+                              const std::string& split, const std::string& result_dir, bool progress,
+                              const FrameCallback& on_frame) {
+    det::DetectionDataset data(cfg, root, false, split);
+    const KittiDataset& kitti = data.kitti();
+    if (!result_dir.empty()) fs::create_directories(result_dir);
+    model.module().eval();
+    InferenceOutput out;
+    Progress bar("test", data.size());
+    for (int64_t i = 0; i < data.size(); ++i) {
+        const std::string& id = data.frame_id(i);
+        auto t0 = std::chrono::steady_clock::now();
+        det::Batch batch;
+        batch.frames.push_back(data.get_item(i, 0, 0));
+        out.times.load += seconds_since(t0);
+        t0 = std::chrono::steady_clock::now();
+        std::vector<det::Detections> d = predict_timed(model, batch, &out.times);
+        out.times.forward += seconds_since(t0);
+        LSF_CHECK(d.size() == 1, "predict returned %zu frames for 1", d.size());
+        t0 = std::chrono::steady_clock::now();
+        const std::string calib_path = kitti.calib_path(id), image_path = kitti.image_path(id);
+        const Calib calib = read_kitti_calib(calib_path);  // a KITTI root has one per frame
+        std::array<int, 2> wh{0, 0};
+        if (file_exists(image_path)) wh = read_png_size(image_path);
+        std::vector<KittiObject> objs = det::to_kitti_objects(d[0], cfg.class_names, calib, wh[0], wh[1]);
+        if (!result_dir.empty()) write_kitti_result(result_dir + "/" + id + ".txt", objs);
+        out.times.write += seconds_since(t0);
+        out.times.frames++;
+        if (on_frame) on_frame(i, id, batch.frames[0], d[0]);
+        out.ids.push_back(id);
+        out.detections.push_back(std::move(d[0]));
+        out.objects.push_back(std::move(objs));
+        if (progress) bar.update(i + 1, strprintf("%zu boxes", out.detections.back().boxes.size()));
+    }
+    if (progress) bar.finish();
+    return out;
+}
+
+eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
+                                 const std::vector<std::string>& classes) {
+    std::vector<std::vector<KittiObject>> gt;
+    for (const std::string& id : inf.ids) {
+        const std::string p = root + "/training/label_2/" + id + ".txt";
+        LSF_CHECK(file_exists(p), "evaluation: label file %s missing", p.c_str());
+        gt.push_back(eval::parse_eval_objects(read_file_text(p), false, p));
+    }
+    eval::EvalOptions opt;
+    opt.classes = classes;
+    return eval::evaluate_kitti(gt, inf.objects, opt);
+}
+
+double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40) {
+    for (const eval::ClassResult& c : r.classes)
+        if (c.name == cls && c.evaluated) {
+            const eval::Curve& curve = c.precision[0][size_t(metric)][size_t(difficulty)];
+            return r40 ? eval::ap_r40(curve) : eval::ap_r11(curve);
+        }
+    return 0;
+}
+
+void render_frame_png(const std::string& path, const det::DetectorConfig& cfg, const det::FrameData& frame,
+                      const det::Detections& d, double min_score) {
+    const std::vector<double>& r = cfg.data_config.point_cloud_range;
+    BevOptions o;
+    o.x_min = r.at(0), o.y_min = r.at(1), o.z_min = r.at(2), o.x_max = r.at(3), o.y_max = r.at(4), o.z_max = r.at(5);
+    o.min_score = min_score;
+    PointCloud pc;
+    pc.dim = frame.num_point_features;
+    pc.data = frame.points;
+    std::vector<Box3D> gt;
+    for (int64_t g = 0; g < frame.gt.count(); ++g) {
+        const float* b = frame.gt.boxes.data() + g * 7;
+        gt.push_back(Box3D{b[0], b[1], b[2], b[3], b[4], b[5], b[6]});
+    }
+    const std::vector<double> scores(d.scores.begin(), d.scores.end());
+    write_image_atomic(path, render_bev(pc, gt, d.boxes, scores, o));
+}
+
+// ---------------- training run ----------------
+namespace {
+
+std::string terms_text(const det::IterReport& r) {
+    std::string s;
+    for (const auto& [name, v] : r.terms) {
+        std::string n = name;
+        if (n.rfind("rpn_loss_", 0) == 0) n = n.substr(9);
+        else if (n.rfind("rcnn_loss_", 0) == 0) n = "rcnn_" + n.substr(10);
+        s += strprintf(" %s %.3f", n.c_str(), v);
+    }
+    return s;
+}
+
+// Validation after an epoch: the checkpoint just written, reloaded, on the test split.
+void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, int epoch, const std::string& ckpt,
+                    RunLog& log) {
+    LoadedModel m = load_model(ckpt);
+    const std::string split = o.eval_split.empty() ? cfg.data_config.data_split.test : o.eval_split;
+    const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
+    const auto t0 = std::chrono::steady_clock::now();
+    InferenceOutput inf = run_inference(*m.det, m.cfg, o.train.data_root, split, dir + "/final_result/data", false);
+    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names);
+    write_file_atomic(dir + "/result.txt", eval::format_openpcdet_table(r));
+    const std::string csv_path = o.train.out_dir + "/eval_metrics.csv";
+    const bool fresh = !file_exists(csv_path);
+    std::ofstream csv(csv_path, std::ios::app);
+    if (fresh) {
+        csv << "epoch,split,frames,class";
+        for (const char* m3 : {"3d", "bev", "bbox"})
+            for (const char* d : {"easy", "moderate", "hard"}) csv << "," << m3 << "_r40_" << d;
+        csv << "\n";
+    }
+    for (const std::string& cls : m.cfg.class_names) {
+        csv << epoch << "," << split << "," << inf.ids.size() << "," << cls;
+        for (int metric : {eval::k3d, eval::kBev, eval::kBbox})
+            for (int d = 0; d < 3; ++d) csv << "," << ap_of(r, cls, metric, d);
+        csv << "\n";
+        log.line(strprintf("epoch %d validation (%s, %zu frames, %.1f s): %s 3D AP_R40 %.2f / %.2f / %.2f  "
+                           "BEV %.2f / %.2f / %.2f (easy / moderate / hard)",
+                           epoch, split.c_str(), inf.ids.size(), seconds_since(t0), cls.c_str(),
+                           ap_of(r, cls, eval::k3d, 0), ap_of(r, cls, eval::k3d, 1), ap_of(r, cls, eval::k3d, 2),
+                           ap_of(r, cls, eval::kBev, 0), ap_of(r, cls, eval::kBev, 1), ap_of(r, cls, eval::kBev, 2)));
+    }
+}
+
+}  // namespace
+
+det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOptions& o, RunLog& log) {
+    log.quiet_line("---- resolved config ----\n" + det::config_to_yaml(cfg) + "---- end of config ----");
+    std::unique_ptr<Progress> bar;
+    int64_t first_iter = -1;
+    auto t_start = std::chrono::steady_clock::now();
+    auto on_iter = [&](const det::IterReport& r) {
+        if (!bar) {
+            first_iter = r.total_iter;
+            bar = std::make_unique<Progress>("train", int64_t(r.num_epochs) * r.iters_per_epoch - r.total_iter);
+            log.line(strprintf("training: %d epochs x %lld iterations, starting at epoch %d iteration %lld",
+                               r.num_epochs, (long long)r.iters_per_epoch, r.epoch + 1, (long long)r.total_iter));
+        }
+        const std::string extra = strprintf("ep %d/%d lr %.2e%s", r.epoch + 1, r.num_epochs, r.lr,
+                                            terms_text(r).c_str());
+        if (o.progress) bar->update(r.total_iter + 1 - first_iter, extra);
+        if (r.total_iter % 50 == 0 || r.iter_in_epoch + 1 == r.iters_per_epoch)
+            log.quiet_line(strprintf("epoch %d iter %lld/%lld (total %lld) %.3f s/it grad_norm %.3f %s", r.epoch + 1,
+                                     (long long)(r.iter_in_epoch + 1), (long long)r.iters_per_epoch,
+                                     (long long)r.total_iter, r.seconds, r.grad_norm, extra.c_str()));
+    };
+    auto on_epoch = [&](int epoch, const std::string& ckpt) {
+        log.quiet_line(strprintf("epoch %d done after %.1f s: checkpoint %s", epoch, seconds_since(t_start),
+                                 ckpt.c_str()));
+        const int E = o.train.epochs > 0 ? o.train.epochs : cfg.optimization.num_epochs;
+        if (o.eval_every > 0 && (epoch % o.eval_every == 0 || epoch == E)) validate_epoch(cfg, o, epoch, ckpt, log);
+    };
+    det::TrainResult res;
+    try {
+        res = det::train_model(cfg, o.train, on_iter, on_epoch);
+    } catch (const std::exception& e) {
+        if (bar) std::fprintf(stderr, "\n");
+        log.quiet_line(std::string("error: ") + e.what());
+        throw;
+    }
+    if (bar && o.progress) bar->finish(strprintf("last loss %.4f", res.last_loss));
+    log.line(strprintf("training finished: %d epochs, %lld iterations, %.1f s, last checkpoint %s", res.epochs_done,
+                       (long long)res.iterations, seconds_since(t_start), res.last_checkpoint.c_str()));
+    return res;
+}
+
+}  // namespace lsf::app

@@ -1,0 +1,105 @@
+// apps/trainer.h — owned by the training/apps engineer (issue 7). The application side of
+// training and testing, shared by `lsf train`, `lsf test`, `lsf detect`, `lsf bench detector` and
+// the later LSF teacher-student command (OpenPCDet tools/train.py, tools/test.py,
+// tools/eval_utils/eval_utils.py). The optimisation loop itself (epochs, adam_onecycle, clipping,
+// checkpoints, exact resume, NaN stop) is detectors/train_utils/train_utils.h (train_model); this
+// file adds what a user sees around it: progress bar, log file, per-epoch validation AP, result
+// files, evaluation, timings, and loading a model back from a checkpoint with its own config.
+#pragma once
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "detectors/detector.h"
+#include "detectors/train_utils/train_utils.h"
+#include "lib/eval/kitti_eval.h"
+#include "lib/io/kitti_label.h"
+
+namespace lsf::app {
+
+// A log file that also echoes to stdout (OpenPCDet's train_<date>.log).
+class RunLog {
+public:
+    explicit RunLog(const std::string& path, bool echo = true);  // appends
+    ~RunLog();
+    void line(const std::string& s);  // one line, flushed
+    void quiet_line(const std::string& s);  // to the file only
+
+private:
+    FILE* f_ = nullptr;
+    bool echo_;
+};
+
+// A model rebuilt from a checkpoint: the config text it carries (or cfg_path when given, with
+// overrides) and its weights. Throws naming the file when the config or the weights do not fit.
+struct LoadedModel {
+    det::DetectorConfig cfg;
+    std::unique_ptr<det::Detector3D> det;
+};
+LoadedModel load_model(const std::string& ckpt, const std::string& cfg_path = "",
+                       const std::vector<std::string>& overrides = {});
+// The resolved config text of a checkpoint ("" when it has none).
+std::string checkpoint_config_text(const std::string& ckpt);
+// A nominal calibration for frames without one (`lsf detect` on a bare point file): KITTI's axis
+// change (x_cam = -y, y_cam = -z, z_cam = x), R0 = I and a 721.5 px KITTI P2 at (609.6, 172.9).
+Calib nominal_calib();
+
+// Wall time per stage of inference, summed over frames (seconds).
+struct StageTimes {
+    double load = 0;      // read + crop + voxelise (DetectionDataset::get_item)
+    double forward = 0;   // network forward + post-processing (all of `stages`)
+    double write = 0;     // result files
+    int64_t frames = 0;
+    std::vector<std::pair<std::string, double>> stages;  // per network stage, in order
+    void add(const std::string& stage, double seconds);
+};
+
+// Eval-mode Detector3D::predict of SECONDNet / SECONDNetIoU run stage by stage through their
+// public modules (the composition of second_net*.cpp: vfe, backbone_3d, map_to_bev, backbone_2d,
+// dense_head, [proposal layer, roi_head], post-processing), adding each stage's wall time to t.
+// Same detections as predict (checked by the tests: `lsf detect` uses predict). Other detectors:
+// predict as one stage.
+std::vector<det::Detections> predict_timed(det::Detector3D& model, const det::Batch& batch, StageTimes* t);
+
+// Inference over a split, one frame at a time: one KITTI result file per frame in result_dir
+// (atomic; "" = none); detections and result objects per frame in split order. on_frame (optional)
+// sees each processed frame and its detections (pictures).
+struct InferenceOutput {
+    std::vector<std::string> ids;
+    std::vector<det::Detections> detections;      // LiDAR frame
+    std::vector<std::vector<KittiObject>> objects;  // the result-file lines
+    StageTimes times;
+};
+using FrameCallback = std::function<void(int64_t index, const std::string& id, const det::FrameData& frame,
+                                         const det::Detections& d)>;
+InferenceOutput run_inference(det::Detector3D& det, const det::DetectorConfig& cfg, const std::string& root,
+                              const std::string& split, const std::string& result_dir, bool progress,
+                              const FrameCallback& on_frame = {});
+
+// KITTI evaluation of inference output against root/training/label_2 (all label objects, as the
+// devkit reads them) for the classes given.
+eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
+                                 const std::vector<std::string>& classes);
+// AP (percent) of class `cls`, metric (eval::k3d, kBev, kBbox), difficulty 0..2, first overlap set.
+double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40 = true);
+
+// A BEV picture of a processed frame (points as fed to the network, its ground truth in green)
+// and detections with score >= min_score (red), over the config's POINT_CLOUD_RANGE.
+void render_frame_png(const std::string& path, const det::DetectorConfig& cfg, const det::FrameData& frame,
+                      const det::Detections& d, double min_score);
+
+// `lsf train` without the argument parsing: train_model with a progress bar, a log file
+// (RUN_DIR/train.log), the per-iteration metrics CSV (RUN_DIR/metrics.csv, by train_model) and,
+// every eval_every epochs, validation AP in RUN_DIR/eval_metrics.csv (+ results under
+// RUN_DIR/eval/epoch_N/).
+struct TrainAppOptions {
+    det::TrainOptions train;
+    int eval_every = 0;          // 0 = no validation during training
+    std::string eval_split;      // "" = DATA_SPLIT.test
+    bool progress = true;
+};
+det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOptions& o, RunLog& log);
+
+}  // namespace lsf::app

@@ -1,0 +1,253 @@
+// End-to-end tests of `lsf train`, `lsf test` and `lsf detect` (apps/cmd_{train,test,detect}.cpp,
+// apps/trainer.*), run through the built binary (LSF_BIN) on 4 simulated frames (a small
+// kitti-like profile written by `lsf simulate`) with data/cfgs/sim/second_iou_tiny.yaml:
+// overfitting them (loss and AP measured by the built-in KITTI evaluation), exact resumption
+// (2 epochs straight == 1 + resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the
+// last good checkpoint, and `lsf detect` agreeing with `lsf test` and writing valid result files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CmdResult {
+    int code = -1;
+    std::string out;  // stdout + stderr
+};
+
+CmdResult run_lsf(const std::string& args) {
+    CmdResult r;
+    // Passive OpenMP waiting: on a machine shared with other jobs, spinning worker threads make
+    // each small parallel region wait for descheduled spinners (30x slower measured under load).
+    const char* wp = std::getenv("OMP_WAIT_POLICY");
+    const std::string cmd = std::string(wp ? "" : "OMP_WAIT_POLICY=passive ") + LSF_BIN + " " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return r;
+    char buf[4096];
+    size_t n;
+    while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
+    const int st = pclose(p);
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return r;
+}
+
+std::string read_all(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+// 32 beams in front of the car, 4..7 cars inside the tiny config's 25.6 x 25.6 m window.
+const char* kProfile = R"(sensor:
+  name: kitti-small
+  beams: 32
+  elevation_deg: {min: -23.6, max: 3.2}
+  points_per_beam: 700
+  azimuth_fov_deg: [-50, 50]
+  mount_height: 1.73
+  min_range: 2.5
+  max_range: 60.0
+  range_noise_std: 0.02
+  dropout: 0.03
+  intensity_noise_std: 0.03
+scene:
+  label_fov_deg: [-45, 45]
+  label_max_range: 24.0
+  classes:
+    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
+    Pedestrian: {count: [0, 0]}
+    Cyclist: {count: [0, 0]}
+  clutter: {buildings: [1, 3], walls: [0, 1], poles: [2, 6], trees: [2, 6]}
+  parked_fraction: 0.5
+  ground: {slope_deg_max: 1.0, roughness: 0.02}
+)";
+
+const std::string kCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
+// No augmentation (memorise the frames as they are), constant schedule length.
+const std::string kNoAug =
+    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=random_world_flip,random_world_rotation,random_world_scaling";
+
+class TrainCli : public ::testing::Test {
+protected:
+    static std::string tmp_, data_;
+    static void SetUpTestSuite() {
+        tmp_ = (fs::temp_directory_path() / ("lsf_test_train_" + std::to_string(getpid()))).string();
+        fs::create_directories(tmp_);
+        data_ = tmp_ + "/sim";
+        std::ofstream(tmp_ + "/profile.yaml") << kProfile;
+        const CmdResult r = run_lsf("simulate --profile " + tmp_ + "/profile.yaml --frames 4 --val-frames 0 --seed 7 "
+                                    "--out " + data_);
+        ASSERT_EQ(r.code, 0) << r.out;
+    }
+    static void TearDownTestSuite() { fs::remove_all(tmp_); }
+    static std::string train_args(const std::string& run) {
+        return "train --cfg " + kCfg + " --data " + data_ + " --out " + tmp_ + "/" + run + kNoAug + " --no-progress";
+    }
+};
+std::string TrainCli::tmp_, TrainCli::data_;
+
+// metrics.csv: the column `name` of every row.
+std::vector<double> csv_column(const std::string& path, const std::string& name) {
+    std::ifstream f(path);
+    std::string line, cell;
+    std::getline(f, line);
+    std::stringstream hs(line);
+    int col = -1, k = 0;
+    while (std::getline(hs, cell, ',')) {
+        if (cell == name) col = k;
+        ++k;
+    }
+    std::vector<double> v;
+    if (col < 0) return v;
+    while (std::getline(f, line)) {
+        std::stringstream ls(line);
+        for (int i = 0; std::getline(ls, cell, ','); ++i)
+            if (i == col) v.push_back(std::stod(cell));
+    }
+    return v;
+}
+
+// "Car AP_R40@0.70, 0.70, 0.70:" block, the "3d   AP:e, m, h" line -> moderate.
+double car_3d_r40_moderate(const std::string& table) {
+    const size_t blk = table.find("Car AP_R40@0.70, 0.70, 0.70:");
+    if (blk == std::string::npos) return -1;
+    const size_t l = table.find("3d   AP:", blk);
+    if (l == std::string::npos) return -1;
+    double e, m, h;
+    if (std::sscanf(table.c_str() + l, "3d   AP:%lf, %lf, %lf", &e, &m, &h) != 3) return -1;
+    return m;
+}
+
+// The devkit's AP_R40 samples at most one threshold per true positive (getThresholds), so with
+// fewer than 41 moderate cars even perfect detections score below 100: on these 4 frames (16
+// moderate cars) the ground truth itself, ranked, scores 37.5. The target is relative to that.
+double oracle_ap(const std::string& data, const std::string& dir) {
+    fs::create_directories(dir);
+    int k = 0;
+    for (int i = 0; i < 4; ++i) {
+        const std::string id = "00000" + std::to_string(i);
+        std::ifstream in(data + "/training/label_2/" + id + ".txt");
+        std::ofstream out(dir + "/" + id + ".txt");
+        std::string line;
+        char score[32];
+        while (std::getline(in, line)) std::snprintf(score, sizeof score, " %.4f", 0.99 - 0.001 * ++k), out << line << score << "\n";
+    }
+    const CmdResult r = run_lsf("eval --labels " + data + "/training/label_2 --results " + dir);
+    return r.code == 0 ? car_3d_r40_moderate(r.out) : -1;
+}
+
+TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
+    const CmdResult tr = run_lsf(train_args("overfit") + " --epochs 80 --set OPTIMIZATION.LR=0.01");
+    ASSERT_EQ(tr.code, 0) << tr.out;
+    const std::string run = tmp_ + "/overfit";
+    const std::vector<double> loss = csv_column(run + "/metrics.csv", "loss");
+    ASSERT_EQ(loss.size(), 320u);  // 80 epochs x 4 frames at batch 1
+    double first = 0, last = 0;
+    for (int i = 0; i < 8; ++i) first += loss[size_t(i)] / 8, last += loss[loss.size() - 1 - size_t(i)] / 8;
+    EXPECT_LT(last, first / 8) << "loss " << first << " -> " << last;
+    ASSERT_TRUE(fs::exists(run + "/ckpt/checkpoint_epoch_80.lsf"));
+    EXPECT_FALSE(fs::exists(run + "/ckpt/checkpoint_epoch_75.lsf"));  // keeps the newest 5
+    EXPECT_TRUE(fs::exists(run + "/ckpt/checkpoint_epoch_76.lsf"));
+    EXPECT_TRUE(fs::exists(run + "/train.log"));
+
+    const CmdResult te = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + data_ +
+                                 " --split train --out " + tmp_ + "/test --render 1");
+    ASSERT_EQ(te.code, 0) << te.out;
+    const double ap = car_3d_r40_moderate(te.out), oracle = oracle_ap(data_, tmp_ + "/oracle");
+    std::printf("overfit on 4 frames: loss %.3f -> %.3f, Car 3D AP_R40 moderate %.2f (ranked ground truth %.2f)\n",
+                first, last, ap, oracle);
+    ASSERT_GT(oracle, 30.0);
+    EXPECT_GE(ap, 0.9 * oracle) << te.out;
+    EXPECT_TRUE(fs::exists(tmp_ + "/test/bev/000000.png"));
+    for (int i = 0; i < 4; ++i)
+        EXPECT_TRUE(fs::exists(tmp_ + "/test/final_result/data/00000" + std::to_string(i) + ".txt"));
+
+    // detect on frame 000001 (config from the checkpoint) == test's result file for that frame.
+    const std::string f = data_ + "/training";
+    const CmdResult de = run_lsf("detect --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --points " + f +
+                                 "/velodyne/000001.bin --calib " + f + "/calib/000001.txt --image-size 1242,375"
+                                 " --out " + tmp_ + "/det1.txt --render " + tmp_ + "/det1.png");
+    ASSERT_EQ(de.code, 0) << de.out;
+    EXPECT_EQ(read_all(tmp_ + "/det1.txt"), read_all(tmp_ + "/test/final_result/data/000001.txt"));
+    EXPECT_TRUE(fs::exists(tmp_ + "/det1.png"));
+}
+
+TEST_F(TrainCli, ResumeIsExact) {
+    ASSERT_EQ(run_lsf(train_args("straight") + " --epochs 2").code, 0);
+    const CmdResult a = run_lsf(train_args("resumed") + " --epochs 2 --max-iters 4");  // stops after epoch 1
+    ASSERT_EQ(a.code, 0) << a.out;
+    ASSERT_TRUE(fs::exists(tmp_ + "/resumed/ckpt/checkpoint_epoch_1.lsf"));
+    ASSERT_FALSE(fs::exists(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
+    const CmdResult b = run_lsf(train_args("resumed") + " --epochs 2 --resume");
+    ASSERT_EQ(b.code, 0) << b.out;
+    const std::string s = read_all(tmp_ + "/straight/ckpt/checkpoint_epoch_2.lsf");
+    ASSERT_GT(s.size(), 1000u);
+    // Weights, optimizer moments, schedule step, RNG streams, epoch and config: every byte.
+    EXPECT_TRUE(s == read_all(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
+    EXPECT_EQ(csv_column(tmp_ + "/straight/metrics.csv", "loss"), csv_column(tmp_ + "/resumed/metrics.csv", "loss"));
+}
+
+TEST_F(TrainCli, NanLossStopsAndKeepsLastGoodCheckpoint) {
+    ASSERT_EQ(run_lsf(train_args("nan") + " --epochs 3 --max-iters 4").code, 0);
+    const std::string good = tmp_ + "/nan/ckpt/checkpoint_epoch_1.lsf", bytes = read_all(good);
+    // An absurd learning rate makes the weights overflow within the next epoch.
+    const CmdResult r = run_lsf(train_args("nan") + " --epochs 3 --resume --set OPTIMIZATION.LR=1e38");
+    EXPECT_EQ(r.code, 3) << r.out;
+    EXPECT_NE(r.out.find("training stopped: the loss is"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("checkpoint_epoch_1.lsf"), std::string::npos) << r.out;
+    EXPECT_EQ(read_all(good), bytes);
+    EXPECT_FALSE(fs::exists(tmp_ + "/nan/ckpt/checkpoint_epoch_3.lsf"));
+}
+
+TEST(DetectCli, RealKittiFrameWritesValidResultFile) {
+    const std::string real = std::string(LSF_REAL_DATA_DIR) + "/kitti_openpcdet_pr653/training";
+    if (!fs::exists(real + "/velodyne/000000.bin")) GTEST_SKIP() << "real data not found at " << real;
+    // A checkpoint of the tiny config after 3 steps on one simulated frame, with score threshold 0
+    // so that boxes come out: the file format and the camera-frame conversion are under test here,
+    // not the accuracy of a simulation-trained model on a real frame.
+    const std::string tmp = (fs::temp_directory_path() / ("lsf_test_detect_" + std::to_string(getpid()))).string();
+    fs::create_directories(tmp);
+    std::ofstream(tmp + "/profile.yaml") << kProfile;
+    ASSERT_EQ(run_lsf("simulate --profile " + tmp + "/profile.yaml --frames 1 --seed 3 --out " + tmp + "/sim").code, 0);
+    const CmdResult tr = run_lsf("train --cfg " + kCfg + " --data " + tmp + "/sim --out " + tmp + "/run --epochs 3 "
+                                 "--no-progress --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0");
+    ASSERT_EQ(tr.code, 0) << tr.out;
+    const CmdResult de = run_lsf("detect --ckpt " + tmp + "/run/ckpt/checkpoint_epoch_3.lsf --points " + real +
+                                 "/velodyne/000000.bin --format kitti --calib " + real + "/calib/000000.txt --out " +
+                                 tmp + "/r.txt --render " + tmp + "/r.png");
+    ASSERT_EQ(de.code, 0) << de.out;
+    std::ifstream f(tmp + "/r.txt");
+    std::string line;
+    int lines = 0;
+    while (std::getline(f, line)) {
+        std::stringstream ss(line);
+        std::string type, tok;
+        ss >> type;
+        EXPECT_EQ(type, "Car");
+        int fields = 1;
+        while (ss >> tok) {
+            EXPECT_TRUE(std::isfinite(std::stod(tok))) << line;
+            ++fields;
+        }
+        EXPECT_EQ(fields, 16) << line;
+        ++lines;
+    }
+    EXPECT_GT(lines, 0);  // score threshold 0: the post-processing keeps the NMS survivors
+    EXPECT_NE(de.out.find("detections"), std::string::npos);
+    EXPECT_GT(fs::file_size(tmp + "/r.png"), 100u);
+    fs::remove_all(tmp);
+}
+
+}  // namespace
