@@ -12,7 +12,7 @@ HERE=$(cd "$(dirname "$0")/.." && pwd)
 CFG=${DEMO_CFG:-$HERE/data/cfgs/sim/second_iou.yaml}
 TRAIN_FRAMES=${DEMO_TRAIN_FRAMES:-96}
 VAL_FRAMES=${DEMO_VAL_FRAMES:-16}
-EPOCHS=${DEMO_EPOCHS:-24}
+EPOCHS=${DEMO_EPOCHS:-40}
 # Worker threads sleep instead of spinning while they wait: on a shared or busy machine spinning
 # threads make every small parallel region wait for descheduled spinners (docs/training.md).
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}

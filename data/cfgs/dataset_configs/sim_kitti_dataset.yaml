@@ -1,7 +1,10 @@
-# Simulated kitti-like data written by `lsf simulate` (KITTI layout, Car labels all around the
-# sensor, no camera images), cropped for 2-core training. Differences from kitti_dataset.yaml:
-# 51.2 x 51.2 m in front (KITTI 70.4 x 80 m), 0.1 m voxels in x/y (KITTI 0.05 m: 4x fewer BEV
-# pixels, coarser localisation), no gt_sampling (no object database), no FOV crop (no images).
+# Simulated kitti-like data written by `lsf simulate` (KITTI layout; Car/Pedestrian/Cyclist labels
+# only inside the camera's field of view, about +-45 deg, as in KITTI; blank camera images so the
+# FOV crop works), cropped for 2-core training. Differences from kitti_dataset.yaml: 51.2 x 51.2 m in
+# front (KITTI 70.4 x 80 m), 0.1 m voxels in x/y (KITTI 0.05 m: 4x fewer BEV pixels, coarser
+# localisation), no gt_sampling (`lsf gt-database` can build a database; not used here).
+# FOV_POINTS_ONLY True matters: without it the unlabelled cars beside the car (outside +-45 deg but
+# inside the range) are trained as background (measured on the demo: 3D AP_R40 moderate 1.6 -> 28).
 DATASET: 'KittiDataset'
 DATA_PATH: '../data/sim_kitti'
 
@@ -18,7 +21,7 @@ INFO_PATH: {
 }
 
 GET_ITEM_LIST: ["points"]
-FOV_POINTS_ONLY: False
+FOV_POINTS_ONLY: True
 
 DATA_AUGMENTOR:
     DISABLE_AUG_LIST: ['placeholder']

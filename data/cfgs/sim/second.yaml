@@ -1,6 +1,6 @@
 # SECOND (one stage) sized for 2 CPU cores on simulated kitti-like data: the trade-offs of
 # sim/second_iou.yaml (51.2 m range, 0.1 m voxels, 8-16-32-32-64 / 64-128 channels, Car only,
-# no gt_sampling, no FOV crop, 20 epochs at batch 2), without the IoU head: boxes are scored by
+# no gt_sampling, camera-FOV crop, 20 epochs at batch 2), without the IoU head: boxes are scored by
 # the classification branch, which ranks localisation quality worse than a predicted IoU.
 _BASE_CONFIG_: cfgs/kitti_models/second.yaml
 

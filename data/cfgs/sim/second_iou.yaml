@@ -4,9 +4,9 @@
 #  - voxels 0.1 m in x/y (KITTI 0.05 m): 4x fewer BEV pixels, coarser localisation (hurts IoU 0.7);
 #  - channels: 3-D backbone 8-16-32-32-64 (KITTI 16-32-64-64-128), 2-D backbone 3+3 layers of
 #    64/128 (KITTI 5+5 of 128/256), IoU head FC 128 (KITTI 256): less capacity for hard cases;
-#  - Car only; no gt_sampling (there is no object database for simulated data);
-#  - FOV_POINTS_ONLY False: simulated frames have no camera image and are labelled all around;
-#  - 20 epochs at batch 2, fewer proposals (train NMS 2048 -> 256).
+#  - Car only; no gt_sampling;
+#  - camera-FOV crop as KITTI (FOV_POINTS_ONLY True): labels exist only in front of the car;
+#  - 20 epochs at batch 2 (the demo trains 40), fewer proposals (train NMS 2048 -> 256).
 _BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml
 
 CLASS_NAMES: ['Car']
