@@ -16,12 +16,10 @@ namespace lsf::eval {
 std::vector<KittiObject> parse_eval_objects(const std::string& text, bool result,
                                             const std::string& name) {
     std::vector<KittiObject> out;
-    size_t pos = 0;
-    for (int line_no = 1; pos < text.size(); ++line_no) {
-        size_t e = text.find('\n', pos);
-        if (e == std::string::npos) e = text.size();
-        const std::vector<std::string> t = split_blanks(text.substr(pos, e - pos));
-        pos = e + 1;
+    const std::vector<std::string> lines = split_lines(text);
+    for (size_t li = 0; li < lines.size(); ++li) {
+        const int line_no = int(li) + 1;
+        const std::vector<std::string> t = split_blanks(lines[li]);
         if (t.empty()) continue;
         LSF_CHECK(t.size() == 16 || (!result && t.size() == 15), "%s:%d: %zu fields, expected %s",
                   name.c_str(), line_no, t.size(), result ? "16 (type, 14 numbers, score)" : "15 or 16");

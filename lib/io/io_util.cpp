@@ -34,6 +34,18 @@ std::string read_file_text(const std::string& path) {
     return std::string(b.begin(), b.end());
 }
 
+std::vector<std::string> split_lines(const std::string& text) {
+    std::vector<std::string> lines;
+    size_t pos = 0;
+    while (pos < text.size()) {
+        size_t e = text.find('\n', pos);
+        if (e == std::string::npos) e = text.size();
+        lines.push_back(text.substr(pos, e - pos));
+        pos = e + 1;
+    }
+    return lines;
+}
+
 bool file_exists(const std::string& path) {
     struct stat st {};
     return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);

@@ -23,5 +23,7 @@ bool parse_double(const std::string& tok, double* out);
 bool parse_int(const std::string& tok, long long* out);
 // Split on blanks (space, tab, \r).
 std::vector<std::string> split_blanks(const std::string& line);
+// Split text on '\n': element i is line i + 1 (a final '\n' adds no empty line).
+std::vector<std::string> split_lines(const std::string& text);
 
 }  // namespace lsf

@@ -72,16 +72,10 @@ KittiObject parse_kitti_object(const std::string& line, bool with_score, const s
 
 std::vector<KittiObject> parse_kitti_objects(const std::string& text, bool result, const std::string& name) {
     std::vector<KittiObject> out;
-    size_t pos = 0;
-    int line_no = 0;
-    while (pos < text.size()) {
-        size_t e = text.find('\n', pos);
-        if (e == std::string::npos) e = text.size();
-        std::string line = text.substr(pos, e - pos);
-        pos = e + 1;
-        ++line_no;
-        if (split_blanks(line).empty()) continue;
-        out.push_back(parse_kitti_object(line, result, name + ":" + std::to_string(line_no)));
+    const std::vector<std::string> lines = split_lines(text);
+    for (size_t i = 0; i < lines.size(); ++i) {
+        if (split_blanks(lines[i]).empty()) continue;
+        out.push_back(parse_kitti_object(lines[i], result, name + ":" + std::to_string(i + 1)));
     }
     return out;
 }

@@ -106,14 +106,10 @@ struct Checker {
             add_exception(path, e.what());
             return boxes;
         }
-        size_t pos = 0;
-        int line_no = 0;
-        while (pos < text.size()) {
-            size_t e = text.find('\n', pos);
-            if (e == std::string::npos) e = text.size();
-            std::string line = text.substr(pos, e - pos);
-            pos = e + 1;
-            ++line_no;
+        const std::vector<std::string> lines = split_lines(text);
+        for (size_t i = 0; i < lines.size(); ++i) {
+            const std::string& line = lines[i];
+            const int line_no = int(i) + 1;
             if (split_blanks(line).empty()) continue;
             std::string loc = "line " + std::to_string(line_no);
             try {
