@@ -134,14 +134,10 @@ Calib KittiCalibFile::calib() const {
 KittiCalibFile parse_kitti_calib(const std::string& text, const std::string& name) {
     KittiCalibFile c;
     std::set<std::string> seen;
-    size_t pos = 0;
-    int line_no = 0;
-    while (pos < text.size()) {
-        size_t e = text.find('\n', pos);
-        if (e == std::string::npos) e = text.size();
-        std::vector<std::string> t = split_blanks(text.substr(pos, e - pos));
-        pos = e + 1;
-        ++line_no;
+    const std::vector<std::string> lines = split_lines(text);
+    for (size_t li = 0; li < lines.size(); ++li) {
+        const int line_no = int(li) + 1;
+        std::vector<std::string> t = split_blanks(lines[li]);
         if (t.empty()) continue;
         std::string key = t[0];
         LSF_CHECK(key.size() > 1 && key.back() == ':', "%s:%d: expected 'KEY: values', got '%s'", name.c_str(),
@@ -206,14 +202,10 @@ void write_kitti_calib(const std::string& path, const Calib& c) {
 std::vector<std::string> parse_image_set(const std::string& text, const std::string& name) {
     std::vector<std::string> ids;
     std::set<std::string> seen;
-    size_t pos = 0;
-    int line_no = 0;
-    while (pos < text.size()) {
-        size_t e = text.find('\n', pos);
-        if (e == std::string::npos) e = text.size();
-        std::vector<std::string> t = split_blanks(text.substr(pos, e - pos));
-        pos = e + 1;
-        ++line_no;
+    const std::vector<std::string> lines = split_lines(text);
+    for (size_t li = 0; li < lines.size(); ++li) {
+        const int line_no = int(li) + 1;
+        std::vector<std::string> t = split_blanks(lines[li]);
         if (t.empty()) continue;
         LSF_CHECK(t.size() == 1, "%s:%d: expected one frame id per line", name.c_str(), line_no);
         for (char ch : t[0])
