@@ -304,6 +304,12 @@ det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOpti
         log.quiet_line(std::string("error: ") + e.what());
         throw;
     }
+    if (res.start_epoch >= res.num_epochs) {
+        log.line(strprintf("nothing to train: %s already holds all %d epochs (%s); pass --epochs N > %d to train "
+                           "longer", o.train.out_dir.c_str(), res.num_epochs, res.last_checkpoint.c_str(),
+                           res.num_epochs));
+        return res;
+    }
     if (bar && o.progress) bar->finish(strprintf("last loss %.4f", res.last_loss));
     log.line(strprintf("training finished: %d epochs, %lld iterations, %.1f s, last checkpoint %s", res.epochs_done,
                        (long long)res.iterations, seconds_since(t_start), res.last_checkpoint.c_str()));

@@ -27,6 +27,9 @@ if [ ! -f "$DATA/ImageSets/val.txt" ]; then
 else
     echo "   (already there)"
 fi
+if [ ! -f "$DATA/lsf_gt_database_train.bin" ]; then  # the gt_sampling database of the training split
+    "$LSF" gt-database "$DATA"
+fi
 
 echo "== 2/3 train: $(basename "$CFG"), $EPOCHS epochs -> $RUN (log: $RUN/train.log)"
 "$LSF" train --cfg "$CFG" --data "$DATA" --out "$RUN" --epochs "$EPOCHS" --resume --ckpt-keep 2

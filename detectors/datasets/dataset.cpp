@@ -3,9 +3,14 @@
 
 #include <algorithm>
 
+#include <cstdlib>
+#include <map>
+#include <sys/stat.h>
+
 #include "lib/augment/aug_frame.h"
-#include "lib/core/check.h"
 #include "lib/augment/global.h"
+#include "lib/augment/gt_sampling.h"
+#include "lib/core/check.h"
 
 namespace lsf::det {
 namespace {
@@ -30,6 +35,8 @@ augment::GlobalAugConfig global_aug(const DataAugmentorConfig& a, const std::str
             g.rotation = {c.world_rot_angle.at(0), c.world_rot_angle.at(1)};
         } else if (c.name == "random_world_scaling") {
             g.scaling = {c.world_scale_range.at(0), c.world_scale_range.at(1)};
+        } else if (c.name == "gt_sampling") {
+            continue;  // applied before the world augmentations (DetectionDataset::get_item)
         } else {
             LSF_FAIL("%s: augmentation '%s' is not wired into the training data pipeline yet; disable it with "
                      "--set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST %s",
@@ -37,6 +44,48 @@ augment::GlobalAugConfig global_aug(const DataAugmentorConfig& a, const std::str
         }
     }
     return g;
+}
+
+// "Car:15" -> {"Car", 15}; `what` names the key in errors.
+std::map<std::string, int> class_counts(const std::vector<std::string>& v, const char* what, const std::string& where) {
+    std::map<std::string, int> m;
+    for (const std::string& s : v) {
+        const size_t colon = s.find(':');
+        char* end = nullptr;
+        const long n = colon == std::string::npos ? -1 : std::strtol(s.c_str() + colon + 1, &end, 10);
+        LSF_CHECK(colon != std::string::npos && colon > 0 && end && *end == '\0' && n >= 0,
+                  "%s: %s entry '%s' must be CLASS:COUNT, e.g. Car:15", where.c_str(), what, s.c_str());
+        m[s.substr(0, colon)] = int(n);
+    }
+    return m;
+}
+
+// The gt_sampling entry of DATA_AUGMENTOR (OpenPCDet database_sampler.py) as lib/augment's config.
+augment::GtSamplingConfig gt_sampling_config(const AugmentorConfig& c, const std::vector<std::string>& classes,
+                                             const std::string& where) {
+    augment::GtSamplingConfig g;
+    g.sample_groups.clear();
+    for (const auto& [name, n] : class_counts(c.sample_groups, "SAMPLE_GROUPS", where))
+        if (std::find(classes.begin(), classes.end(), name) != classes.end()) g.sample_groups[name] = n;
+    g.min_points = class_counts(c.prepare.filter_by_min_points, "PREPARE.filter_by_min_points", where);
+    const auto& d = c.prepare.filter_by_difficulty;
+    g.skip_no_difficulty = std::find(d.begin(), d.end(), -1) != d.end();
+    for (int v : d)
+        LSF_CHECK(v == -1, "%s: PREPARE.filter_by_difficulty supports [-1] (drop objects without a KITTI "
+                  "difficulty) or [], got %d", where.c_str(), v);
+    g.limit_whole_scene = c.limit_whole_scene;
+    g.place_on_ground = c.use_road_plane;
+    return g;
+}
+
+// DB_INFO_PATH relative to the data root; OpenPCDet's pickle name stands for lsf's database of
+// the training split (`lsf gt-database ROOT` writes ROOT/lsf_gt_database_<split>.bin).
+std::string gt_database_path(const AugmentorConfig& c, const std::string& root, const std::string& split) {
+    LSF_CHECK(c.db_info_path.size() == 1, "gt_sampling: DB_INFO_PATH must name one database, got %zu",
+              c.db_info_path.size());
+    const std::string& p = c.db_info_path[0];
+    if (p.size() > 4 && p.compare(p.size() - 4, 4, ".pkl") == 0) return root + "/lsf_gt_database_" + split + ".bin";
+    return p.front() == '/' ? p : root + "/" + p;
 }
 
 }  // namespace
@@ -48,7 +97,7 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     KittiDatasetOptions o;
     o.split = !split.empty() ? split : training ? d.data_split.train : d.data_split.test;
     o.num_point_features = int(d.point_feature_encoding.src_feature_list.size());
-    o.classes = cfg.class_names;
+    o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
     kitti_ = std::make_unique<KittiDataset>(root, o);
@@ -58,19 +107,36 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
         LSF_CHECK(it != src.end(), "used feature '%s' is not in src_feature_list", f.c_str());
         used_columns_.push_back(int(it - src.begin()));
     }
-    if (training) (void)global_aug(d.data_augmentor, cfg.source_file);  // fail early on unsupported augmentations
+    if (!training) return;
+    (void)global_aug(d.data_augmentor, cfg.source_file);  // fail early on unsupported augmentations
+    for (const AugmentorConfig& c : d.data_augmentor.aug_config_list) {
+        if (c.name != "gt_sampling" || in(d.data_augmentor.disable_aug_list, c.name)) continue;
+        gt_cfg_ = gt_sampling_config(c, cfg.class_names, cfg.source_file);
+        const std::string path = gt_database_path(c, root, o.split);
+        struct stat st;
+        LSF_CHECK(::stat(path.c_str(), &st) == 0,
+                  "%s: gt_sampling needs the database %s; build it with `lsf gt-database %s --split %s` "
+                  "(or disable it: --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST gt_sampling)",
+                  cfg.source_file.c_str(), path.c_str(), root.c_str(), o.split.c_str());
+        gt_db_ = std::make_shared<augment::GtDatabase>(augment::load_gt_database(path));
+        LSF_CHECK(gt_db_->dim == o.num_point_features, "%s: %d floats per point, the dataset has %d (src_feature_list)",
+                  path.c_str(), gt_db_->dim, o.num_point_features);
+    }
 }
 
 FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
     KittiFrame k = kitti_->load(i);
     augment::AugFrame a;
     a.points = std::move(k.points);
-    for (size_t j = 0; j < k.boxes.size(); ++j)
-        if (in(cfg_.class_names, k.objects[j].type)) {
-            a.boxes.push_back(k.boxes[j]);
-            a.names.push_back(k.objects[j].type);
-        }
-    if (training_) augment::apply_global(augment::draw_global(global_aug(cfg_.data_config.data_augmentor, cfg_.source_file), rng), &a);
+    a.boxes = std::move(k.boxes);
+    for (const KittiObject& o : k.objects) a.names.push_back(o.type);
+    if (training_) {
+        if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
+        augment::apply_global(augment::draw_global(global_aug(cfg_.data_config.data_augmentor, cfg_.source_file), rng), &a);
+        std::vector<uint8_t> keep(a.boxes.size());
+        for (size_t j = 0; j < a.boxes.size(); ++j) keep[j] = in(cfg_.class_names, a.names[j]);
+        augment::filter_boxes(&a, keep);
+    }
     FrameData f;
     f.num_point_features = int(used_columns_.size());
     const int dim = a.points.dim;

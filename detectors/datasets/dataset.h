@@ -1,8 +1,9 @@
 // A detection dataset as OpenPCDet's DatasetTemplate + KittiDataset see it (pcdet/datasets/
 // dataset.py prepare_data, kitti/kitti_dataset.py __getitem__): frames of a KITTI-format root
 // (real KITTI, converted Waymo or `lsf simulate` output; lib/io/kitti_dataset.h) filtered to
-// CLASS_NAMES, augmented in training (DATA_AUGMENTOR: world flip / rotation / scaling, replayed
-// by lib/augment), reduced to used_feature_list, then DATA_PROCESSOR (data_processor.h).
+// CLASS_NAMES, augmented in training (DATA_AUGMENTOR: gt_sampling from the database of
+// `lsf gt-database`, then world flip / rotation / scaling, replayed by lib/augment), reduced to
+// used_feature_list, then DATA_PROCESSOR (data_processor.h).
 // Each item draws from its own RNG stream (seed, epoch, index): results do not depend on order.
 #pragma once
 #include <memory>
@@ -11,6 +12,7 @@
 
 #include "detectors/config/schema.h"
 #include "detectors/datasets/processor/data_processor.h"
+#include "lib/augment/gt_sampling.h"
 #include "lib/io/kitti_dataset.h"
 
 namespace lsf::det {
@@ -34,6 +36,8 @@ private:
     bool training_;
     std::unique_ptr<KittiDataset> kitti_;
     std::vector<int> used_columns_;  // columns of the stored points that used_feature_list keeps
+    std::shared_ptr<const augment::GtDatabase> gt_db_;  // training with gt_sampling enabled, else null
+    augment::GtSamplingConfig gt_cfg_;
 };
 
 // One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time

@@ -116,6 +116,8 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             res.last_checkpoint = last;
         }
     }
+    res.start_epoch = start_epoch;
+    res.num_epochs = E;
     const std::string csv_path = o.out_dir + "/metrics.csv";
     std::ofstream csv(csv_path, it > 0 ? std::ios::app : std::ios::trunc);
     bool header = it == 0;

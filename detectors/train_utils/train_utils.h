@@ -35,6 +35,8 @@ struct IterReport {  // one optimisation step
 };
 
 struct TrainResult {
+    int start_epoch = 0;  // epochs already done when the run started (--resume), 0 otherwise
+    int num_epochs = 0;   // the schedule's NUM_EPOCHS
     int epochs_done = 0;
     int64_t iterations = 0;
     std::string last_checkpoint;

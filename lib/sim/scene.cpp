@@ -293,8 +293,10 @@ void SceneBuilder::build_shape(int obj) {
     if (o.type == "Car") {
         float paint = float(rng_.uniform(0.15, 0.9));
         add_box(obj, paint, b.x, b.y, yaw, -l / 2, l / 2, -w / 2, w / 2, zb + 0.15 * h, zb + 0.6 * h);
-        double c0 = -l / 2 + rng_.uniform(0.12, 0.25) * l, c1 = c0 + rng_.uniform(0.45, 0.6) * l;
-        add_box(obj, 0.1f, b.x, b.y, yaw, c0, std::min(c1, l / 2), -0.44 * w, 0.44 * w, zb + 0.6 * h, zb + h);
+        // The cabin sits toward the rear as on real cars (trunk 0-22 % of the length, hood 25-38 %):
+        // front and back differ, which is what a direction classifier learns from.
+        double c0 = -l / 2 + rng_.uniform(0.0, 0.22) * l, c1 = l / 2 - rng_.uniform(0.25, 0.38) * l;
+        add_box(obj, 0.1f, b.x, b.y, yaw, c0, c1, -0.44 * w, 0.44 * w, zb + 0.6 * h, zb + h);
         double wl = std::min(0.7, 0.18 * l), ww = 0.2 * w;
         for (double sx : {-1.0, 1.0})
             for (double sy : {-1.0, 1.0}) {

@@ -18,8 +18,10 @@ OneCycle::OneCycle(int64_t total, double lr_max, double mom_start, double mom_en
       mom_end_(mom_end),
       div_factor_(div_factor) {
     LSF_CHECK(pct_start > 0 && pct_start < 1, "OneCycle: PCT_START must be in (0, 1), got %g", pct_start);
-    LSF_CHECK(s1_ > 0 && s1_ < total, "OneCycle: %lld total steps leave an empty phase (int(%g * %lld) = %lld)",
-              (long long)total, pct_start, (long long)total, (long long)s1_);
+    LSF_CHECK(s1_ > 0 && s1_ < total,
+              "OneCycle: %lld iterations in total (epochs x iterations per epoch) are too few for PCT_START %g: "
+              "its warm-up (int(%g * %lld) = %lld steps) or its decay would be empty; train more iterations",
+              (long long)total, pct_start, pct_start, (long long)total, (long long)s1_);
     LSF_CHECK(lr_max > 0 && div_factor > 0, "OneCycle: invalid LR %g / DIV_FACTOR %g", lr_max, div_factor);
 }
 

@@ -1,13 +1,16 @@
 // End-to-end tests of `lsf train`, `lsf test` and `lsf detect` (apps/cmd_{train,test,detect}.cpp,
-// apps/trainer.*), run through the built binary (LSF_BIN) on 4 simulated frames (a small
-// kitti-like profile written by `lsf simulate`) with data/cfgs/sim/second_iou_tiny.yaml:
-// overfitting them (loss and AP measured by the built-in KITTI evaluation), exact resumption
-// (2 epochs straight == 1 + resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the
-// last good checkpoint, and `lsf detect` agreeing with `lsf test` and writing valid result files.
+// apps/trainer.*), run through the built binary (LSF_BIN) on simulated frames written by
+// `lsf simulate`: the overfit check (4 dense frames of data/sim_profiles/overfit-dense.yaml,
+// data/cfgs/sim/second_iou_overfit.yaml, Car 3D AP_R40 moderate >= 90 by the built-in KITTI
+// evaluation, `lsf detect` agreeing with `lsf test` line for line), and on 4 small kitti-like
+// frames with data/cfgs/sim/second_iou_tiny.yaml: exact resumption (2 epochs straight == 1 +
+// resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the last good checkpoint, and
+// valid result files on a real KITTI frame.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -75,15 +79,24 @@ scene:
 )";
 
 const std::string kCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
-// No augmentation (memorise the frames as they are), constant schedule length.
+// No augmentation (memorise the frames as they are), whatever the config's list holds.
 const std::string kNoAug =
-    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=random_world_flip,random_world_rotation,random_world_scaling";
+    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,random_world_rotation,"
+    "random_world_scaling";
+// The overfit check: a dense-traffic profile (2.5 m mount, 16-20 cars within 36 m) whose 4 frames
+// of seed 45 hold 50 KITTI-moderate cars, and a config sized to it (80 epochs at LR 0.01).
+const std::string kDenseProfile = std::string(LSF_SOURCE_DIR) + "/data/sim_profiles/overfit-dense.yaml";
+const std::string kOverfitCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_overfit.yaml";
 
 class TrainCli : public ::testing::Test {
 protected:
     static std::string tmp_, data_;
     static void SetUpTestSuite() {
-        tmp_ = (fs::temp_directory_path() / ("lsf_test_train_" + std::to_string(getpid()))).string();
+        // A fixed-length name: training numerics were measured to change in the 6th digit with the
+        // length of the output path (heap layout), which would make the trained AP vary with the PID.
+        char name[40];
+        std::snprintf(name, sizeof name, "lsf_test_train_%010d", int(getpid()));
+        tmp_ = (fs::temp_directory_path() / name).string();
         fs::create_directories(tmp_);
         data_ = tmp_ + "/sim";
         std::ofstream(tmp_ + "/profile.yaml") << kProfile;
@@ -130,16 +143,40 @@ double car_3d_r40_moderate(const std::string& table) {
     return m;
 }
 
-// The devkit's AP_R40 samples at most one threshold per true positive (getThresholds), so with
-// fewer than 41 moderate cars even perfect detections score below 100: on these 4 frames (16
-// moderate cars) the ground truth itself, ranked, scores 37.5. The target is relative to that.
-double oracle_ap(const std::string& data, const std::string& dir) {
+std::string frame_id(int i) {
+    char id[16];
+    std::snprintf(id, sizeof id, "%06d", i);
+    return id;
+}
+
+// Moderate Car ground truth of frames 0..n-1 as lib/eval/kitti_eval.cpp counts it (clean_frame):
+// 2-D box height > 25 px, occlusion <= 1, truncation <= 0.3.
+int moderate_cars(const std::string& label_dir, int n) {
+    int g = 0;
+    for (int i = 0; i < n; ++i) {
+        std::ifstream in(label_dir + "/" + frame_id(i) + ".txt");
+        std::string type;
+        double trunc, alpha, x0, y0, x1, y1;
+        int occ;
+        std::string line;
+        while (std::getline(in, line)) {
+            std::stringstream ss(line);
+            if (!(ss >> type >> trunc >> occ >> alpha >> x0 >> y0 >> x1 >> y1)) continue;
+            g += type == "Car" && occ <= 1 && trunc <= 0.3 && y1 - y0 > 25.0;
+        }
+    }
+    return g;
+}
+
+// The ground truth of frames 0..n-1 submitted as ranked detections, through `lsf eval`. The devkit's
+// AP_R40 samples at most one threshold per true positive (getThresholds), so with G < 41 moderate
+// cars even perfect detections score (G - 1) / 40 (37.5 on 16); with G >= 41 they score 100.
+double oracle_ap(const std::string& data, int n, const std::string& dir) {
     fs::create_directories(dir);
     int k = 0;
-    for (int i = 0; i < 4; ++i) {
-        const std::string id = "00000" + std::to_string(i);
-        std::ifstream in(data + "/training/label_2/" + id + ".txt");
-        std::ofstream out(dir + "/" + id + ".txt");
+    for (int i = 0; i < n; ++i) {
+        std::ifstream in(data + "/training/label_2/" + frame_id(i) + ".txt");
+        std::ofstream out(dir + "/" + frame_id(i) + ".txt");
         std::string line;
         char score[32];
         while (std::getline(in, line)) std::snprintf(score, sizeof score, " %.4f", 0.99 - 0.001 * ++k), out << line << score << "\n";
@@ -148,39 +185,60 @@ double oracle_ap(const std::string& data, const std::string& dir) {
     return r.code == 0 ? car_3d_r40_moderate(r.out) : -1;
 }
 
-TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
-    const CmdResult tr = run_lsf(train_args("overfit") + " --epochs 80 --set OPTIMIZATION.LR=0.01");
-    ASSERT_EQ(tr.code, 0) << tr.out;
-    const std::string run = tmp_ + "/overfit";
-    const std::vector<double> loss = csv_column(run + "/metrics.csv", "loss");
-    ASSERT_EQ(loss.size(), 320u);  // 80 epochs x 4 frames at batch 1
+// Mean of the first and of the last k values.
+std::pair<double, double> head_tail_mean(const std::vector<double>& v, size_t k) {
     double first = 0, last = 0;
-    for (int i = 0; i < 8; ++i) first += loss[size_t(i)] / 8, last += loss[loss.size() - 1 - size_t(i)] / 8;
-    EXPECT_LT(last, first / 8) << "loss " << first << " -> " << last;
+    for (size_t i = 0; i < k; ++i) first += v[i] / double(k), last += v[v.size() - 1 - i] / double(k);
+    return {first, last};
+}
+
+TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
+    const std::string dense = tmp_ + "/dense", run = tmp_ + "/overfit";
+    const CmdResult si = run_lsf("simulate --profile " + kDenseProfile + " --frames 4 --val-frames 0 --seed 45 --out " + dense);
+    ASSERT_EQ(si.code, 0) << si.out;
+    // The premise: enough moderate cars for AP_R40 to reach 100 (50 measured on these frames).
+    const int g = moderate_cars(dense + "/training/label_2", 4);
+    ASSERT_GE(g, 41) << "moderate Car ground truth on the 4 frames";
+
+    const CmdResult tr = run_lsf("train --cfg " + kOverfitCfg + " --data " + dense + " --out " + run + kNoAug +
+                                 " --no-progress");
+    ASSERT_EQ(tr.code, 0) << tr.out;
+    const std::vector<double> loss = csv_column(run + "/metrics.csv", "loss"),
+                              rpn = csv_column(run + "/metrics.csv", "rpn_loss");
+    ASSERT_EQ(loss.size(), 320u);  // the config's 80 epochs x 4 frames at batch 1
+    ASSERT_EQ(rpn.size(), 320u);
+    const auto [first, last] = head_tail_mean(loss, 8);
+    const auto [rpn_first, rpn_last] = head_tail_mean(rpn, 8);
+    // Measured: loss 2.37 -> 0.25 (the IoU head's cross-entropy against soft targets has a floor),
+    // anchor-head loss 1.64 -> 0.0009.
+    EXPECT_LT(last, first / 5) << "loss " << first << " -> " << last;
+    EXPECT_LT(rpn_last, rpn_first / 100) << "rpn loss " << rpn_first << " -> " << rpn_last;
     ASSERT_TRUE(fs::exists(run + "/ckpt/checkpoint_epoch_80.lsf"));
     EXPECT_FALSE(fs::exists(run + "/ckpt/checkpoint_epoch_75.lsf"));  // keeps the newest 5
     EXPECT_TRUE(fs::exists(run + "/ckpt/checkpoint_epoch_76.lsf"));
     EXPECT_TRUE(fs::exists(run + "/train.log"));
 
-    const CmdResult te = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + data_ +
+    const CmdResult te = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + dense +
                                  " --split train --out " + tmp_ + "/test --render 1");
     ASSERT_EQ(te.code, 0) << te.out;
-    const double ap = car_3d_r40_moderate(te.out), oracle = oracle_ap(data_, tmp_ + "/oracle");
-    std::printf("overfit on 4 frames: loss %.3f -> %.3f, Car 3D AP_R40 moderate %.2f (ranked ground truth %.2f)\n",
-                first, last, ap, oracle);
-    ASSERT_GT(oracle, 30.0);
-    EXPECT_GE(ap, 0.9 * oracle) << te.out;
+    const double ap = car_3d_r40_moderate(te.out), oracle = oracle_ap(dense, 4, tmp_ + "/oracle");
+    std::printf("overfit on 4 dense frames (%d moderate cars): loss %.3f -> %.3f, rpn loss %.4f -> %.4f, "
+                "Car 3D AP_R40 moderate %.2f (ranked ground truth %.2f)\n",
+                g, first, last, rpn_first, rpn_last, ap, oracle);
+    EXPECT_NEAR(oracle, 100.0, 1e-3);  // G >= 41: the metric can reach 100
+    EXPECT_GE(ap, 90.0) << te.out;     // the issue-7 target (measured 100.00; 97.2-100 over seeds)
     EXPECT_TRUE(fs::exists(tmp_ + "/test/bev/000000.png"));
-    for (int i = 0; i < 4; ++i)
-        EXPECT_TRUE(fs::exists(tmp_ + "/test/final_result/data/00000" + std::to_string(i) + ".txt"));
+    for (int i = 0; i < 4; ++i) EXPECT_TRUE(fs::exists(tmp_ + "/test/final_result/data/" + frame_id(i) + ".txt"));
 
     // detect on frame 000001 (config from the checkpoint) == test's result file for that frame.
-    const std::string f = data_ + "/training";
+    const std::string f = dense + "/training";
     const CmdResult de = run_lsf("detect --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --points " + f +
                                  "/velodyne/000001.bin --calib " + f + "/calib/000001.txt --image-size 1242,375"
                                  " --out " + tmp_ + "/det1.txt --render " + tmp_ + "/det1.png");
     ASSERT_EQ(de.code, 0) << de.out;
-    EXPECT_EQ(read_all(tmp_ + "/det1.txt"), read_all(tmp_ + "/test/final_result/data/000001.txt"));
+    const std::string det1 = read_all(tmp_ + "/det1.txt");
+    EXPECT_GT(std::count(det1.begin(), det1.end(), '\n'), 8);  // frame 1 holds 15 moderate cars
+    EXPECT_EQ(det1, read_all(tmp_ + "/test/final_result/data/000001.txt"));
     EXPECT_TRUE(fs::exists(tmp_ + "/det1.png"));
 }
 
@@ -197,6 +255,12 @@ TEST_F(TrainCli, ResumeIsExact) {
     // Weights, optimizer moments, schedule step, RNG streams, epoch and config: every byte.
     EXPECT_TRUE(s == read_all(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
     EXPECT_EQ(csv_column(tmp_ + "/straight/metrics.csv", "loss"), csv_column(tmp_ + "/resumed/metrics.csv", "loss"));
+    // Resuming a finished run trains nothing and says so (the checkpoint stays as it was).
+    const CmdResult c = run_lsf(train_args("resumed") + " --epochs 2 --resume");
+    ASSERT_EQ(c.code, 0) << c.out;
+    EXPECT_NE(c.out.find("nothing to train"), std::string::npos) << c.out;
+    EXPECT_NE(c.out.find("--epochs N > 2"), std::string::npos) << c.out;
+    EXPECT_TRUE(s == read_all(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
 }
 
 TEST_F(TrainCli, NanLossStopsAndKeepsLastGoodCheckpoint) {

@@ -1,5 +1,6 @@
 // Shared fixtures of the detector tests: a tiny simulated KITTI-format root written by lib/sim into
-// a temp folder, and the tiny SECOND config (sim/second.yaml shrunk with --set overrides).
+// a temp folder (with its gt_sampling database), and the tiny SECOND config (sim/second.yaml
+// shrunk with --set overrides).
 #pragma once
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <string>
 
 #include "detectors/config/config.h"
+#include "lib/augment/gt_sampling.h"
 #include "lib/sim/simulator.h"
 
 namespace lsf::det::test {
@@ -33,6 +35,9 @@ inline std::string make_sim_root(const std::string& tag, int n = 2) {
         std::snprintf(id, sizeof id, "%06d", i);
         sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 17, i));
     }
+    // the gt_sampling database the sim/ configs train with (what `lsf gt-database ROOT` writes)
+    augment::save_gt_database((root / "lsf_gt_database_train.bin").string(),
+                              augment::build_gt_database(KittiDataset(root.string())));
     return root.string();
 }
 

@@ -114,7 +114,9 @@ TEST(Config, SimConfigsAreSmall) {
     EXPECT_EQ(c.model.backbone_3d.num_filters, (std::vector<int>{8, 16, 32, 32, 64}));
     EXPECT_EQ(c.model.backbone_2d.layer_nums, (std::vector<int>{3, 3}));
     EXPECT_TRUE(c.data_config.fov_points_only);  // simulated kitti-like labels exist only in the camera FOV
-    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list.size(), 3u);  // list replaced: no gt_sampling
+    ASSERT_EQ(c.data_config.data_augmentor.aug_config_list.size(), 4u);  // list replaced (KITTI's has 4 too)
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list[0].name, "gt_sampling");
+    EXPECT_EQ(c.data_config.data_augmentor.aug_config_list[0].sample_groups[0], "Car:15");  // KITTI: Car:20
     EXPECT_EQ(c.model.roi_head->nms_config.train.nms_post_maxsize, 256);
     EXPECT_DOUBLE_EQ(c.model.roi_head->nms_config.train.nms_thresh, 0.8);  // merged, not replaced
     DetectorConfig s = load_config(cfg_path("sim/second.yaml"));

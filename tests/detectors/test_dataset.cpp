@@ -1,7 +1,7 @@
 // DetectionDataset on a tiny simulated KITTI-format root (lib/sim writes it into a temp folder):
 // class filtering, used features, training augmentation that keeps boxes consistent with their
-// points, per-item seeding, voxelisation, an unsupported augmentation reported with a fix, and one
-// SECONDNet step on a batch built from it.
+// points, per-item seeding, voxelisation, gt_sampling from a database (a missing database reported with the
+// command that builds it), and one SECONDNet step on a batch built from it.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -12,6 +12,8 @@
 #include "detectors/config/config.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/second_net.h"
+#include "lib/augment/gt_sampling.h"
+#include "lib/geometry/iou.h"
 #include "lib/geometry/transforms.h"
 #include "tests/detectors/sim_fixture.h"
 
@@ -51,14 +53,61 @@ TEST(Dataset, SimulatedRootToBatch) {
     EXPECT_TRUE(std::isfinite(l.total.item()));
     EXPECT_GT(l.total.item(), 0.0);
 
+    std::filesystem::remove_all(root);
+}
+
+// Counts the points (x y z + features, dim floats each) inside box q (7 floats).
+static int points_inside(const std::vector<float>& pts, int dim, const float* q) {
+    const Box3D box{q[0], q[1], q[2], q[3], q[4], q[5], q[6]};
+    int n = 0;
+    for (size_t p = 0; p < pts.size(); p += size_t(dim)) n += point_in_box(box, pts[p], pts[p + 1], pts[p + 2]);
+    return n;
+}
+
+TEST(Dataset, GtSamplingPastesDatabaseObjects) {
+    const std::string root = make_sim_root("gtsample", 3);
     DetectorConfig kitti = load_config(cfg_path("kitti_models/second.yaml"));  // gt_sampling is enabled there
     kitti.data_config.fov_points_only = false;
-    try {
+    std::filesystem::remove(root + "/lsf_gt_database_train.bin");  // written by make_sim_root
+    try {  // no database: the error names the file and the command that builds it
         DetectionDataset bad(kitti, root, true);
-        FAIL() << "expected an error for gt_sampling";
+        FAIL() << "expected an error for the missing gt database";
     } catch (const Error& err) {
-        EXPECT_NE(std::string(err.what()).find("DISABLE_AUG_LIST gt_sampling"), std::string::npos) << err.what();
+        const std::string w = err.what();
+        EXPECT_NE(w.find(root + "/lsf_gt_database_train.bin"), std::string::npos) << w;
+        EXPECT_NE(w.find("lsf gt-database " + root), std::string::npos) << w;
     }
+    KittiDatasetOptions o;
+    o.fov_points_only = false;
+    augment::save_gt_database(root + "/lsf_gt_database_train.bin", augment::build_gt_database(KittiDataset(root, o)));
+
+    for (const char* a : {"random_world_flip", "random_world_rotation", "random_world_scaling"})
+        kitti.data_config.data_augmentor.disable_aug_list.push_back(a);  // frames differ by the pasted objects only
+    DetectionDataset with(kitti, root, true);
+    DetectorConfig plain = kitti;
+    plain.data_config.data_augmentor.disable_aug_list.push_back("gt_sampling");
+    DetectionDataset without(plain, root, true);
+    int added = 0;
+    for (int64_t i = 0; i < with.size(); ++i) {
+        const FrameData a = with.get_item(i, 5, 1), b = without.get_item(i, 5, 1);
+        EXPECT_EQ(a.points, with.get_item(i, 5, 1).points);  // seeded: the same paste again
+        added += int(a.gt.count() - b.gt.count());
+        EXPECT_GE(a.gt.count(), b.gt.count());
+        for (int64_t g = 0; g < b.gt.count(); ++g) EXPECT_EQ(a.gt.labels[size_t(g)], b.gt.labels[size_t(g)]);
+        for (int64_t g = b.gt.count(); g < a.gt.count(); ++g) {  // pasted after the frame's own boxes
+            EXPECT_GE(a.gt.labels[size_t(g)], 1);
+            EXPECT_LE(a.gt.labels[size_t(g)], 3);
+            // with their points (filter_by_min_points: 5), which lie inside no other box
+            EXPECT_GE(points_inside(a.points, a.num_point_features, &a.gt.boxes[size_t(g * 7)]), 5) << "box " << g;
+        }
+        for (int64_t g = 0; g < a.gt.count(); ++g)  // pasted boxes never overlap another box
+            for (int64_t h = g + 1; h < a.gt.count(); ++h) {
+                const float *p = &a.gt.boxes[size_t(g * 7)], *q = &a.gt.boxes[size_t(h * 7)];
+                EXPECT_EQ(iou_bev(Box3D{p[0], p[1], p[2], p[3], p[4], p[5], p[6]},
+                                  Box3D{q[0], q[1], q[2], q[3], q[4], q[5], q[6]}), 0.0);
+            }
+    }
+    EXPECT_GE(added, 2);  // the other frames' objects fit beside each frame's own
     std::filesystem::remove_all(root);
 }
 

@@ -106,7 +106,13 @@ TEST(Optim, OneCycleAtChosenSteps) {
     EXPECT_NEAR(oc.lr(9), 1e-7 + (0.01 - 1e-7) / 2 * (1 - r3), 1e-15);  // pct 5/6
     EXPECT_NEAR(oc.momentum(9), 0.95 + (0.85 - 0.95) / 2 * (1 - r3), 1e-15);
     EXPECT_EQ(OneCycle(7, 0.01).phase_boundary(), 2);  // int(2.8)
-    EXPECT_THROW(OneCycle(2, 0.01), Error);            // int(0.8) = 0: empty first phase
+    try {  // int(0.8) = 0: empty first phase; the message says what to change
+        OneCycle(2, 0.01);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("2 iterations in total"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("train more iterations"), std::string::npos) << e.what();
+    }
 }
 
 TEST(Optim, AdamOneCycleMatchesOpenPCDet) {

@@ -2,7 +2,8 @@
 # only inside the camera's field of view, about +-45 deg, as in KITTI; blank camera images so the
 # FOV crop works), cropped for 2-core training. Differences from kitti_dataset.yaml: 51.2 x 51.2 m in
 # front (KITTI 70.4 x 80 m), 0.1 m voxels in x/y (KITTI 0.05 m: 4x fewer BEV pixels, coarser
-# localisation), no gt_sampling (`lsf gt-database` can build a database; not used here).
+# localisation). gt_sampling as KITTI, from ROOT/lsf_gt_database_train.bin: build it once with
+# `lsf gt-database ROOT` (tools/demo.sh does).
 # FOV_POINTS_ONLY True matters: without it the unlabelled cars beside the car (outside +-45 deg but
 # inside the range) are trained as background (measured on the demo: 3D AP_R40 moderate 1.6 -> 28).
 DATASET: 'KittiDataset'
@@ -26,6 +27,21 @@ FOV_POINTS_ONLY: True
 DATA_AUGMENTOR:
     DISABLE_AUG_LIST: ['placeholder']
     AUG_CONFIG_LIST:
+        - NAME: gt_sampling
+          USE_ROAD_PLANE: True
+          DB_INFO_PATH:
+              - lsf_gt_database_train.bin
+          PREPARE: {
+             filter_by_min_points: ['Car:5', 'Pedestrian:5', 'Cyclist:5'],
+             filter_by_difficulty: [-1],
+          }
+
+          SAMPLE_GROUPS: ['Car:15','Pedestrian:15', 'Cyclist:15']
+          NUM_POINT_FEATURES: 4
+          DATABASE_WITH_FAKELIDAR: False
+          REMOVE_EXTRA_WIDTH: [0.0, 0.0, 0.0]
+          LIMIT_WHOLE_SCENE: True
+
         - NAME: random_world_flip
           ALONG_AXIS_LIST: ['x']
 
