@@ -1,6 +1,6 @@
 # SECOND (one stage) sized for 2 CPU cores on simulated kitti-like data: the trade-offs of
 # sim/second_iou.yaml (51.2 m range, 0.1 m voxels, 8-16-32-32-64 / 64-128 channels, Car only,
-# no gt_sampling, camera-FOV crop, 20 epochs at batch 2), without the IoU head: boxes are scored by
+# gt_sampling Car:15, camera-FOV crop, 5 epochs at batch 2 on 1,600 frames), without the IoU head: boxes are scored by
 # the classification branch, which ranks localisation quality worse than a predicted IoU.
 _BASE_CONFIG_: cfgs/kitti_models/second.yaml
 
@@ -37,4 +37,4 @@ MODEL:
 
 OPTIMIZATION:
     BATCH_SIZE_PER_GPU: 2
-    NUM_EPOCHS: 20
+    NUM_EPOCHS: 5

@@ -4,9 +4,12 @@
 #  - voxels 0.1 m in x/y (KITTI 0.05 m): 4x fewer BEV pixels, coarser localisation (hurts IoU 0.7);
 #  - channels: 3-D backbone 8-16-32-32-64 (KITTI 16-32-64-64-128), 2-D backbone 3+3 layers of
 #    64/128 (KITTI 5+5 of 128/256), IoU head FC 128 (KITTI 256): less capacity for hard cases;
-#  - Car only; no gt_sampling;
+#  - Car only; gt_sampling Car:15 (KITTI 20) from `lsf gt-database`;
 #  - camera-FOV crop as KITTI (FOV_POINTS_ONLY True): labels exist only in front of the car;
-#  - 20 epochs at batch 2 (the demo trains 40), fewer proposals (train NMS 2048 -> 256).
+#  - 5 epochs at batch 2 on 1,600 simulated frames (4,000 steps; KITTI: 80 epochs of 3,712 frames
+#    at batch 4 x 8 GPUs), fewer proposals (train NMS 2048 -> 256).
+# `make demo` trains it (tools/demo.sh): Car 3D AP_R40 moderate ~80 at IoU 0.7 on the simulated
+# validation frames; README has the measured table.
 _BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml
 
 CLASS_NAMES: ['Car']
@@ -55,4 +58,4 @@ MODEL:
 
 OPTIMIZATION:
     BATCH_SIZE_PER_GPU: 2
-    NUM_EPOCHS: 20
+    NUM_EPOCHS: 5
