@@ -46,6 +46,15 @@ std::vector<std::string> split_lines(const std::string& text) {
     return lines;
 }
 
+std::string ByteLines::next() {
+    size_t e = pos;
+    while (e < n && b[e] != '\n') ++e;
+    std::string line(reinterpret_cast<const char*>(b + pos), e - pos);
+    pos = e < n ? e + 1 : n;
+    ++line_no;
+    return line;
+}
+
 bool file_exists(const std::string& path) {
     struct stat st {};
     return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);

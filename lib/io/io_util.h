@@ -26,4 +26,15 @@ std::vector<std::string> split_blanks(const std::string& line);
 // Split text on '\n': element i is line i + 1 (a final '\n' adds no empty line).
 std::vector<std::string> split_lines(const std::string& text);
 
+// Line cursor over bytes b[pos, n) that may continue with binary data (PCD / PLY headers and
+// ascii bodies): next() returns the line without its '\n', counts it in line_no and leaves pos
+// on the first byte after it.
+struct ByteLines {
+    const uint8_t* b = nullptr;
+    size_t n = 0, pos = 0;
+    int line_no = 0;  // lines read so far (1-based number of the last one)
+    bool at_end() const { return pos >= n; }
+    std::string next();
+};
+
 }  // namespace lsf

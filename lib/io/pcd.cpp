@@ -31,17 +31,12 @@ struct PcdHeader {
 // Reads header lines until DATA; every error names the file and line.
 PcdHeader parse_pcd_header(const uint8_t* b, size_t n, const std::string& name) {
     PcdHeader h;
-    size_t pos = 0;
-    int line_no = 0;
+    ByteLines in{b, n};
+    int& line_no = in.line_no;
     while (h.data.empty()) {
-        LSF_CHECK(pos < n, "%s: header ends at line %d without a DATA line", name.c_str(), line_no);
-        size_t e = pos;
-        while (e < n && b[e] != '\n') ++e;
-        std::string line(reinterpret_cast<const char*>(b + pos), e - pos);
-        pos = e < n ? e + 1 : n;
-        ++line_no;
+        LSF_CHECK(!in.at_end(), "%s: header ends at line %d without a DATA line", name.c_str(), line_no);
+        std::vector<std::string> t = split_blanks(in.next());
         LSF_CHECK(line_no <= 1000, "%s: no DATA line in the first 1000 lines", name.c_str());
-        std::vector<std::string> t = split_blanks(line);
         if (t.empty() || t[0][0] == '#') continue;
         const std::string& k = t[0];
         auto num = [&](size_t i) {
@@ -72,7 +67,7 @@ PcdHeader parse_pcd_header(const uint8_t* b, size_t n, const std::string& name) 
             LSF_FAIL("%s:%d: unknown PCD header keyword '%s'", name.c_str(), line_no, k.c_str());
         }
     }
-    h.data_offset = pos;
+    h.data_offset = in.pos;
     h.data_line = line_no;
     size_t nf = h.fields.size();
     LSF_CHECK(nf > 0, "%s: header has no FIELDS", name.c_str());
@@ -135,16 +130,13 @@ PointCloud parse_pcd(const uint8_t* b, size_t n, const std::string& name) {
             LSF_CHECK(!err, "%s: point %lld at byte offset %zu: %s", name.c_str(), p, size_t(r - b), err);
         }
     } else if (h.data == "ascii") {
-        size_t pos = h.data_offset;
-        int line_no = h.data_line;
+        ByteLines in{b, n, h.data_offset, h.data_line};
+        const int& line_no = in.line_no;
         long long p = 0;
         while (p < h.points) {
-            LSF_CHECK(pos < n, "%s: truncated: %lld of %lld points after line %d", name.c_str(), p, h.points, line_no);
-            size_t e = pos;
-            while (e < n && b[e] != '\n') ++e;
-            std::vector<std::string> t = split_blanks(std::string(reinterpret_cast<const char*>(b + pos), e - pos));
-            pos = e < n ? e + 1 : n;
-            ++line_no;
+            LSF_CHECK(!in.at_end(), "%s: truncated: %lld of %lld points after line %d", name.c_str(), p, h.points,
+                      line_no);
+            std::vector<std::string> t = split_blanks(in.next());
             if (t.empty()) continue;
             LSF_CHECK(int(t.size()) == tokens, "%s:%d: %zu values, expected %d", name.c_str(), line_no, t.size(),
                       tokens);
@@ -160,7 +152,7 @@ PointCloud parse_pcd(const uint8_t* b, size_t n, const std::string& name) {
             LSF_CHECK(!err, "%s:%d: %s", name.c_str(), line_no, err);
             ++p;
         }
-        for (; pos < n; ++pos)
+        for (size_t pos = in.pos; pos < n; ++pos)
             LSF_CHECK(b[pos] == ' ' || b[pos] == '\n' || b[pos] == '\r' || b[pos] == '\t',
                       "%s: unexpected data after the last of %lld points (byte offset %zu)", name.c_str(), h.points, pos);
     } else if (h.data == "binary_compressed") {

@@ -42,20 +42,15 @@ struct PlyHeader {
 
 PlyHeader parse_ply_header(const uint8_t* b, size_t n, const std::string& name) {
     PlyHeader h;
-    size_t pos = 0;
-    int line_no = 0;
+    ByteLines in{b, n};
+    const int& line_no = in.line_no;
     std::string element;  // current element
     int n_elements = 0;
     bool done = false, have_format = false;
     while (!done) {
-        LSF_CHECK(pos < n, "%s: header ends at line %d without end_header", name.c_str(), line_no);
-        size_t e = pos;
-        while (e < n && b[e] != '\n') ++e;
-        std::string line(reinterpret_cast<const char*>(b + pos), e - pos);
-        pos = e < n ? e + 1 : n;
-        ++line_no;
+        LSF_CHECK(!in.at_end(), "%s: header ends at line %d without end_header", name.c_str(), line_no);
+        std::vector<std::string> t = split_blanks(in.next());
         LSF_CHECK(line_no <= 1000, "%s: no end_header in the first 1000 lines", name.c_str());
-        std::vector<std::string> t = split_blanks(line);
         if (line_no == 1) {
             LSF_CHECK(t.size() == 1 && t[0] == "ply", "%s:1: not a PLY file (first line must be 'ply')", name.c_str());
             continue;
@@ -102,7 +97,7 @@ PlyHeader parse_ply_header(const uint8_t* b, size_t n, const std::string& name) 
     LSF_CHECK(h.vertices > 0, "%s: empty point cloud (element vertex 0)", name.c_str());
     for (const char* req : {"x", "y", "z"})
         LSF_CHECK(h.bin.count(req), "%s: PLY vertex has no property '%s'", name.c_str(), req);
-    h.data_offset = pos;
+    h.data_offset = in.pos;
     h.data_line = line_no;
     return h;
 }
@@ -131,17 +126,13 @@ PointCloud parse_ply(const uint8_t* b, size_t n, const std::string& name) {
             LSF_CHECK(!err, "%s: vertex %lld at byte offset %zu: %s", name.c_str(), p, size_t(r - b), err);
         }
     } else {
-        size_t pos = h.data_offset;
-        int line_no = h.data_line;
+        ByteLines in{b, n, h.data_offset, h.data_line};
+        const int& line_no = in.line_no;
         long long p = 0;
         while (p < h.vertices) {
-            LSF_CHECK(pos < n, "%s: truncated: %lld of %lld vertices after line %d", name.c_str(), p, h.vertices,
-                      line_no);
-            size_t e = pos;
-            while (e < n && b[e] != '\n') ++e;
-            std::vector<std::string> t = split_blanks(std::string(reinterpret_cast<const char*>(b + pos), e - pos));
-            pos = e < n ? e + 1 : n;
-            ++line_no;
+            LSF_CHECK(!in.at_end(), "%s: truncated: %lld of %lld vertices after line %d", name.c_str(), p,
+                      h.vertices, line_no);
+            std::vector<std::string> t = split_blanks(in.next());
             if (t.empty()) continue;
             LSF_CHECK(int(t.size()) == h.tokens, "%s:%d: %zu values, expected %d", name.c_str(), line_no, t.size(),
                       h.tokens);
