@@ -56,32 +56,6 @@ void RunLog::line(const std::string& s) {
     }
 }
 
-// ---------------- checkpoints ----------------
-std::string checkpoint_config_text(const std::string& ckpt) {
-    const nn::CheckpointData d = nn::checkpoint_read(ckpt);
-    const std::string* t = d.find_text("config");
-    return t ? *t : std::string();
-}
-
-LoadedModel load_model(const std::string& ckpt, const std::string& cfg_path,
-                       const std::vector<std::string>& overrides) {
-    LoadedModel m;
-    if (!cfg_path.empty()) {
-        m.cfg = det::load_config(cfg_path);
-    } else {
-        const std::string text = checkpoint_config_text(ckpt);
-        LSF_CHECK(!text.empty(), "%s: the checkpoint carries no config; pass --cfg", ckpt.c_str());
-        m.cfg = det::load_config_string(text, ckpt + " (config)");
-    }
-    det::apply_overrides(m.cfg, overrides);
-    det::validate_config(m.cfg);
-    Rng init(0);
-    m.det = det::build_detector(m.cfg, init);
-    nn::load_model_state(ckpt, m.det->module(), true);
-    m.det->module().eval();
-    return m;
-}
-
 // ---------------- result files ----------------
 Calib nominal_calib() {
     Calib c;

@@ -62,15 +62,27 @@ private:
 
 }  // namespace
 
-LoadedDetector load_detector(const std::string& ckpt_path) {
+std::string checkpoint_config_text(const std::string& ckpt_path) {
     const nn::CheckpointData data = nn::checkpoint_read(ckpt_path);
     const std::string* text = data.find_text("config");
-    LSF_CHECK(text != nullptr && !text->empty(), "%s: the checkpoint carries no config", ckpt_path.c_str());
+    return text ? *text : std::string();
+}
+
+LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cfg_path,
+                             const std::vector<std::string>& overrides) {
     LoadedDetector l;
-    l.cfg = load_config_string(*text, ckpt_path);
+    if (!cfg_path.empty()) {
+        l.cfg = load_config(cfg_path);
+    } else {
+        const std::string text = checkpoint_config_text(ckpt_path);
+        LSF_CHECK(!text.empty(), "%s: the checkpoint carries no config; pass --cfg", ckpt_path.c_str());
+        l.cfg = load_config_string(text, ckpt_path + " (config)");
+    }
+    apply_overrides(l.cfg, overrides);
+    validate_config(l.cfg);
     Rng rng(0);
     l.det = build_detector(l.cfg, rng);
-    nn::load_model_state(ckpt_path, l.det->module());
+    nn::load_model_state(ckpt_path, l.det->module(), true);
     l.det->module().eval();
     return l;
 }

@@ -36,12 +36,16 @@ public:
 // MODEL.NAME: SECONDNet or SECONDNetIoU. Weights are initialised from rng.
 std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng);
 
-// A trained detector from a checkpoint written by train_model: the config it carries, the weights,
-// eval mode.
+// A trained detector from a checkpoint written by train_model: the config it carries (or the one
+// at cfg_path when given), then overrides (`--set K=V`), validated; the weights (strict: every
+// parameter present with its shape); eval mode. Errors name the checkpoint.
 struct LoadedDetector {
     DetectorConfig cfg;
     std::unique_ptr<Detector3D> det;
 };
-LoadedDetector load_detector(const std::string& ckpt_path);
+LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cfg_path = "",
+                             const std::vector<std::string>& overrides = {});
+// The resolved config text a checkpoint carries ("" when it has none).
+std::string checkpoint_config_text(const std::string& ckpt_path);
 
 }  // namespace lsf::det
