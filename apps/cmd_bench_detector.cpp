@@ -1,16 +1,19 @@
-// apps/cmd_bench_detector.cpp — owned by the training/apps engineer (issue 7). `lsf bench
-// detector`: per-stage forward times (VFE, 3-D backbone, HeightCompression, BEV backbone, dense
-// head, post-processing / ROI head) and forward+backward times of a config on a real KITTI frame
-// (../shared/data/real/kitti_openpcdet_pr653 when present, else a simulated kitti-like frame),
-// peak memory (allocator peak + VmHWM), the same-run dense ceiling (the network's dense 2-D MACs at
-// the oneDNN 3x3-conv rate measured in this run) and the same BEV backbone + head in tuned PyTorch
+// apps/cmd_bench_detector.cpp (issue 7). `lsf bench detector`: per-stage forward times (VFE, 3-D
+// backbone, HeightCompression, BEV backbone, dense head, post-processing / ROI head) and forward +
+// backward times of a config on a real KITTI frame (../shared/data/real/kitti_openpcdet_pr653 when
+// present, else a simulated kitti-like frame); peak memory of inference measured in a child process
+// that only builds the model, reads the frame and runs the forwards (VmHWM + allocator peak); the
+// same-run dense ceiling (the network's dense 2-D MACs at the best oneDNN 3x3-conv rate of this run,
+// sampled after every timed repetition) and the same BEV backbone + head in tuned PyTorch
 // (benchmarks/dense_bev_torch.py, PERF.md §5). Method: PERF.md §6 (min and median of --reps).
 #include <omp.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -38,7 +41,9 @@ namespace {
 const char* kUsage =
     "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
-    "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n";
+    "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n"
+    "  peak memory of inference is measured in a child process (this program with --inference-child)\n"
+    "  that only builds the model, reads the frame and runs the forward passes\n";
 
 struct Timer {  // min / median of a list of seconds
     std::vector<double> s;
@@ -87,14 +92,30 @@ struct StageRow {
     Timer t;
 };
 
+// The ceiling's oneDNN 3x3-conv rate, sampled after every timed repetition (PERF.md §6.1: A B A B),
+// so that the ceiling sees the same machine load as the times it is compared with.
+struct RateSamples {
+    std::vector<double> gflops;
+    void sample() { gflops.push_back(sparse::onednn_conv_gflops(1)); }
+};
+
+long minor_faults() {  // of this process so far (fresh pages touched: the cost PERF.md §5 warns about)
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_minflt;
+}
+
 // Eval-mode forward stage by stage (apps/trainer.h predict_timed), one warm-up + reps runs.
-std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& batch, int reps, size_t* boxes) {
+std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& batch, int reps, size_t* boxes,
+                                   RateSamples* rates, std::vector<double>* faults) {
     model.module().eval();
     std::vector<StageRow> rows;
     for (int r = 0; r < reps + 1; ++r) {
         app::StageTimes t;
+        const long f0 = minor_faults();
         *boxes = app::predict_timed(model, batch, &t)[0].boxes.size();
         if (r == 0) continue;  // warm-up
+        faults->push_back(double(minor_faults() - f0));
         double total = 0;
         for (size_t k = 0; k < t.stages.size(); ++k) {
             if (rows.size() <= k) rows.push_back({t.stages[k].first, {}});
@@ -103,16 +124,19 @@ std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& bat
         }
         if (rows.size() <= t.stages.size()) rows.push_back({"total", {}});
         rows.back().t.s.push_back(total);
+        rates->sample();
     }
     return rows;
 }
 
 // Training-mode forward + loss, and backward, per repetition (gradients land in the ParamStore).
-std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch, int reps) {
+std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch, int reps, RateSamples* rates,
+                                std::vector<double>* faults) {
     model.module().train();
     std::array<Timer, 3> t;  // forward+loss, backward, total
     for (int r = 0; r < reps + 1; ++r) {
         model.module().zero_grad();
+        const long f0 = minor_faults();
         const double t0 = now_s();
         det::LossTerms l = model.training_loss(batch);
         const double t1 = now_s();
@@ -120,17 +144,21 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
         const double t2 = now_s();
         if (r == 0) continue;
         t[0].s.push_back(t1 - t0), t[1].s.push_back(t2 - t1), t[2].s.push_back(t2 - t0);
+        faults->push_back(double(minor_faults() - f0));
+        rates->sample();
     }
     return t;
 }
 
 // The same-run dense ceiling: the BEV backbone + head MACs (map = grid / 8, anchors per location x
-// (classes + 7 + direction bins) head outputs) at the oneDNN 3x3-conv rate measured now.
+// (classes + 7 + direction bins) head outputs) at the best oneDNN 3x3-conv rate of this run (the
+// samples interleaved with the timings and one more measurement now).
 struct Ceiling {
     int64_t H = 0, W = 0, head_out = 0;
     double macs = 0, conv_gflops = 0, ms = 0;
+    double end_gflops = 0, end_ms = 0;  // from the end-of-run measurement alone (the method before issue 7)
 };
-Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps) {
+Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSamples& rates) {
     Ceiling c;
     const sparse::VoxelConfig vc = det::voxel_config(cfg);
     c.H = vc.grid_size()[1] / 8, c.W = vc.grid_size()[0] / 8;
@@ -139,7 +167,9 @@ Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps) {
         anchors += int64_t(g.anchor_sizes.size() * g.anchor_rotations.size() * g.anchor_bottom_heights.size());
     c.head_out = anchors * (int64_t(cfg.class_names.size()) + 7 + cfg.model.dense_head.num_dir_bins);
     c.macs = dense_2d_macs(cfg, c.H, c.W, c.head_out);
-    c.conv_gflops = sparse::onednn_conv_gflops(std::max(3, reps));
+    c.end_gflops = c.conv_gflops = sparse::onednn_conv_gflops(std::max(3, reps));
+    for (double g : rates.gflops) c.conv_gflops = std::max(c.conv_gflops, g);
+    c.end_ms = c.end_gflops > 0 ? 1e3 * 2 * c.macs / (c.end_gflops * 1e9) : 0;
     c.ms = c.conv_gflops > 0 ? 1e3 * 2 * c.macs / (c.conv_gflops * 1e9) : 0;
     return c;
 }
@@ -179,9 +209,56 @@ std::vector<double> run_torch(const app::Args& a, const det::DetectorConfig& cfg
     return {fwd, train};
 }
 
+double rss_mb(const char* field) {  // VmRSS / VmHWM of this process
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+        if (line.rfind(field, 0) == 0) return std::atof(line.c_str() + std::strlen(field)) / 1024.0;
+    return 0;
+}
+
+// --inference-child: model + one test frame + reps + 1 eval forwards, nothing else in the process;
+// prints one line for the parent: VmHWM, allocator peak and VmRSS before the first forward, in MB.
+int run_inference_child(const det::DetectorConfig& cfg, const std::string& root, const std::string& frame, int reps) {
+    Rng init(0);
+    std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
+    model->module().eval();
+    det::DetectionDataset test_set(cfg, root, false, "none");
+    int64_t idx = 0;
+    while (!frame.empty() && idx < test_set.size() && test_set.frame_id(idx) != frame) ++idx;
+    LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", frame.c_str(), root.c_str());
+    det::Batch batch;
+    batch.frames.push_back(test_set.get_item(idx, 0, 0));
+    const double before = rss_mb("VmRSS:");
+    allocator_reset_peak();
+    for (int r = 0; r < reps + 1; ++r) model->predict(batch);
+    std::printf("LSF_INFERENCE_CHILD %.1f %.1f %.1f\n", rss_mb("VmHWM:"),
+                double(allocator_stats().peak_in_use) / 1048576.0, before);
+    return 0;
+}
+
+// Runs the child above on the same config, input and threads; {VmHWM, tensors, RSS before} or {}.
+std::vector<double> inference_memory_child(const app::Args& a, const std::string& root, int reps) {
+    auto q = [](const std::string& v) { return "'" + v + "'"; };
+    std::string cmd = q(fs::read_symlink("/proc/self/exe").string()) + " bench detector --inference-child --cfg " +
+                      q(a.str("--cfg")) + " --data " + q(root) + " --reps " + std::to_string(reps) + " --threads " +
+                      std::to_string(omp_get_max_threads());
+    if (a.has("--frame")) cmd += " --frame " + q(a.str("--frame"));
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return {};
+    char line[512];
+    std::vector<double> v;
+    while (std::fgets(line, sizeof line, p)) {
+        double hwm = 0, tensors = 0, before = 0;
+        if (std::sscanf(line, "LSF_INFERENCE_CHILD %lf %lf %lf", &hwm, &tensors, &before) == 3)
+            v = {hwm, tensors, before};
+    }
+    return pclose(p) == 0 ? v : std::vector<double>{};
+}
+
 int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python"},
-                {"--no-backward", "--no-torch", "--help"});
+                {"--no-backward", "--no-torch", "--inference-child", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(int(a.integer("--threads", 0)));
     const int reps = int(a.integer("--reps", 3));
@@ -193,6 +270,8 @@ int run_bench_detector(int argc, char** argv) {
         cfg.data_config.data_augmentor.disable_aug_list.push_back(c.name);
     std::string what;
     const std::string root = input_root(a, &what);
+    if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
+    const std::vector<double> child_mem = inference_memory_child(a, root, reps);
     const double fma0 = sparse::fma_peak_gflops(0.5);
 
     Rng init(0);
@@ -217,18 +296,31 @@ int run_bench_detector(int argc, char** argv) {
 
     allocator_reset_peak();
     size_t boxes = 0;
-    const std::vector<StageRow> fwd = time_forward(*model, batch, reps, &boxes);
+    RateSamples fwd_rates, train_rates;
+    std::vector<double> fwd_faults, train_faults;
+    const std::vector<StageRow> fwd = time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
     const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = sparse::peak_rss_mb();
-    std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes)   min ms   median ms\n", load_ms, boxes);
+    std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes; %.0f minor page faults per repetition, "
+                "median)   min ms   median ms\n", load_ms, boxes, median_of(fwd_faults));
     for (const StageRow& r : fwd) std::printf("  %-34s %8.1f %10.1f\n", r.name.c_str(), r.t.min_ms(), r.t.med_ms());
-    std::printf("peak memory of inference: tensors %.0f MB (allocator peak), process RSS %.0f MB (VmHWM)\n",
-                infer_peak_mb, infer_rss);
+    if (child_mem.size() == 3)
+        std::printf("peak memory of inference (a process with only the model, the frame and %d forwards): tensors "
+                    "%.0f MB (allocator peak), process RSS %.0f MB (VmHWM; %.0f MB before the first forward)\n",
+                    reps + 1, child_mem[1], child_mem[0], child_mem[2]);
+    else
+        std::printf("peak memory of inference: the child process failed\n");
+    const AllocatorStats as = allocator_stats();
+    std::printf("  in this process (+ training frame and gradient arena): tensors %.0f MB, VmHWM %.0f MB, allocator "
+                "holds %.0f MB (%.0f in use + %.0f cached)\n", infer_peak_mb, infer_rss,
+                double(as.bytes_in_use + as.bytes_cached) / 1048576.0, double(as.bytes_in_use) / 1048576.0,
+                double(as.bytes_cached) / 1048576.0);
 
     std::array<Timer, 3> tr{};
     if (!a.has("--no-backward")) {
         allocator_reset_peak();
-        tr = time_train(*model, train_batch, reps);
-        std::printf("\ntraining step (batch 1)            min ms   median ms\n");
+        tr = time_train(*model, train_batch, reps, &train_rates, &train_faults);
+        std::printf("\ntraining step (batch 1; %.0f minor page faults per repetition, median)   min ms   median ms\n",
+                    median_of(train_faults));
         const char* names[3] = {"forward + loss", "backward", "forward + backward"};
         for (int k = 0; k < 3; ++k) std::printf("  %-32s %8.1f %10.1f\n", names[k], tr[size_t(k)].min_ms(),
                                                 tr[size_t(k)].med_ms());
@@ -236,15 +328,31 @@ int run_bench_detector(int argc, char** argv) {
                     double(allocator_stats().peak_in_use) / 1048576.0, sparse::peak_rss_mb());
     }
 
-    Ceiling c = dense_ceiling(cfg, reps);
+    RateSamples all = fwd_rates;
+    all.gflops.insert(all.gflops.end(), train_rates.gflops.begin(), train_rates.gflops.end());
+    Ceiling c = dense_ceiling(cfg, reps, all);
+    // Each repetition against the rate sampled right after it: robust to load changing during the run.
+    auto paired = [&](const Timer& t, const RateSamples& r, double factor) {
+        std::vector<double> q;
+        for (size_t i = 0; i < t.s.size() && i < r.gflops.size(); ++i)
+            q.push_back(t.s[i] / (factor * 2 * c.macs / (r.gflops[i] * 1e9)));
+        return q.empty() ? 0.0 : median_of(q);
+    };
     const double fwd_ms = fwd.back().t.min_ms(), fb_ms = tr[2].s.empty() ? 0 : tr[2].min_ms();
     double bev_head_ms = 0;
     for (const StageRow& r : fwd)
         if (r.name == "backbone_2d" || r.name == "dense_head") bev_head_ms += r.t.min_ms();
     std::printf("\ndense ceiling: %.2f GMAC (BEV backbone + head on %lld x %lld) at the same-run oneDNN 3x3 conv "
-                "rate %.0f GFLOP/s = %.0f ms\n", c.macs / 1e9, (long long)c.H, (long long)c.W, c.conv_gflops, c.ms);
+                "rate %.0f GFLOP/s = %.0f ms (best of %zu samples interleaved with the timings + %d now)\n",
+                c.macs / 1e9, (long long)c.H, (long long)c.W, c.conv_gflops, c.ms, all.gflops.size(), std::max(3, reps));
     std::printf("  forward / ceiling = %.2f (target <= 1.3)", c.ms > 0 ? fwd_ms / c.ms : 0.0);
     if (fb_ms > 0) std::printf(", forward+backward / (3 x ceiling) = %.2f (target <= 1.5)", fb_ms / (3 * c.ms));
+    std::printf("\n  with the end-of-run rate alone (%.0f GFLOP/s, %.0f ms): forward %.2f", c.end_gflops, c.end_ms,
+                c.end_ms > 0 ? fwd_ms / c.end_ms : 0.0);
+    if (fb_ms > 0) std::printf(", forward+backward %.2f", fb_ms / (3 * c.end_ms));
+    std::printf("\n  paired with the rate sampled after each repetition (median): forward %.2f",
+                paired(fwd.back().t, fwd_rates, 1.0));
+    if (fb_ms > 0) std::printf(", forward+backward %.2f", paired(tr[2], train_rates, 3.0));
     std::printf("\n");
     std::vector<double> torch;
     if (!a.has("--no-torch")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
@@ -266,11 +374,15 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("forward_median_ms", fwd.back().t.med_ms());
         if (fb_ms > 0) rep.kv("train_forward_backward_min_ms", fb_ms), rep.kv("train_median_ms", tr[2].med_ms());
         rep.kv("inference_peak_tensor_mb", infer_peak_mb);
-        rep.kv("inference_peak_rss_mb", infer_rss);
+        rep.kv("inference_peak_rss_mb_in_process", infer_rss);
+        if (child_mem.size() == 3)
+            rep.kv("inference_peak_tensor_mb_child", child_mem[1]), rep.kv("inference_peak_rss_mb", child_mem[0]);
         rep.kv("peak_rss_mb", sparse::peak_rss_mb());
         rep.kv("dense_gmac", c.macs / 1e9);
         rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
         rep.kv("dense_ceiling_ms", c.ms);
+        rep.kv("forward_over_ceiling_paired_median", paired(fwd.back().t, fwd_rates, 1.0));
+        if (fb_ms > 0) rep.kv("train_over_3x_ceiling_paired_median", paired(tr[2], train_rates, 3.0));
         if (!torch.empty()) rep.kv("torch_bev_head_forward_ms", torch[0]), rep.kv("torch_bev_head_train_ms", torch[1]);
         rep.kv("bev_head_forward_ms", bev_head_ms);
         rep.kv("fma_start_gflops", fma0);

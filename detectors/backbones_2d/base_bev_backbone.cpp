@@ -1,6 +1,7 @@
 // BaseBEVBackbone: see base_bev_backbone.h (OpenPCDet base_bev_backbone.py, UPSAMPLE_STRIDES >= 1).
 #include "detectors/backbones_2d/base_bev_backbone.h"
 
+#include "detectors/backbones_2d/bev_fused_inference.h"
 #include "detectors/model_utils/fused_sequential.h"
 #include "lib/ops/ops.h"
 #include "nn/layers.h"
@@ -42,11 +43,22 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
     }
 }
 
+bool BaseBEVBackbone::records_grad(const Tensor& x) const {
+    if (!grad_enabled()) return false;
+    if (x.requires_grad()) return true;
+    for (const nn::NamedTensor& p : named_parameters())
+        if (p.tensor.requires_grad()) return true;
+    return false;
+}
+
 Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
     LSF_CHECK(spatial_features.dim() == 4 && spatial_features.size(1) == input_channels_,
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,
               spatial_features.str().c_str());
     Backbone2dOutput out;
+    if (fused_inference_ && !is_training() && !records_grad(spatial_features) &&
+        bev_forward_fused_inference(*blocks_, *deblocks_, spatial_features, &out))
+        return out;
     std::vector<Tensor> ups;
     Tensor x = spatial_features;
     for (size_t i = 0; i < blocks_->size(); ++i) {

@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "lib/geometry/anchors.h"
+#include "lib/kernels/conv2d_1x1_nhwc.h"
+#include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 #include "nn/init.h"
 
@@ -34,14 +36,37 @@ DenseHeadOutput AnchorHeadSingle::forward(const Tensor& x) {
     LSF_CHECK(x.dim() == 4 && x.size(1) == input_channels_ && x.size(2) == anchors_.ny && x.size(3) == anchors_.nx,
               "AnchorHeadSingle: expected spatial_features_2d (B, %lld, %d, %d), got %s", (long long)input_channels_,
               anchors_.ny, anchors_.nx, x.str().c_str());
-    const int64_t B = x.size(0), N = anchors_.count();
-    auto to_anchor_order = [&](const Tensor& y, int64_t per_anchor) {  // (B, A*C, H, W) -> (B, N, C)
-        return reshape(permute(y, {0, 2, 3, 1}), {B, N, per_anchor});
+    const int64_t B = x.size(0), N = anchors_.count(), C = input_channels_, HW = x.size(2) * x.size(3);
+    // The three 1x1 convs as one GEMM over their stacked weights, so the 512-channel map is read once
+    // (forward) and the backward is two GEMMs: y (B, O, HW) = W (O, C) x (B, C, HW) + b, O = A (classes
+    // + 7 + bins); then (B, HW, O) is anchor order and each head is a slice of it.
+    std::vector<Tensor> ws{reshape(conv_cls_->weight, {-1, C}), reshape(conv_box_->weight, {-1, C})};
+    std::vector<Tensor> bs{conv_cls_->bias, conv_box_->bias};
+    if (conv_dir_cls_) ws.push_back(reshape(conv_dir_cls_->weight, {-1, C})), bs.push_back(conv_dir_cls_->bias);
+    const Tensor w = concat(ws, 0), b = concat(bs, 0);  // (O, C), (O)
+    const int64_t O = w.size(0);
+    Tensor t;  // (B, HW, O)
+    if (needs_grad(x, w, b)) {
+        const Tensor w1 = reshape(w, {1, O, C});
+        const Tensor y = matmul(B == 1 ? w1 : concat(std::vector<Tensor>(size_t(B), w1), 0), reshape(x, {B, C, HW}));
+        t = permute(add(y, reshape(b, {O, 1})), {0, 2, 1});
+    } else {  // no history to record: straight into anchor order, t = x^T W^T + b
+        t = Tensor::empty({B, HW, O}, x.dtype());
+        LSF_DISPATCH_FLOAT(x.dtype(), T, {
+            kernels::conv2d_1x1_to_nhwc<T>(x.data<T>(), w.data<T>(), b.data<T>(), B, C, HW, O, t.data<T>());
+        });
+    }
+    int64_t c0 = 0;
+    auto take = [&](int64_t per_anchor) {  // the next A * per_anchor channels -> (B, N, per_anchor)
+        const int64_t n = anchors_.num_anchors_per_location * per_anchor;
+        Tensor part = reshape(slice(t, 2, c0, c0 + n), {B, N, per_anchor});
+        c0 += n;
+        return part;
     };
     DenseHeadOutput out;
-    out.cls_preds = to_anchor_order(conv_cls_->forward(x), num_class_);
-    out.box_preds = to_anchor_order(conv_box_->forward(x), 7);
-    if (conv_dir_cls_) out.dir_cls_preds = to_anchor_order(conv_dir_cls_->forward(x), cfg_.num_dir_bins);
+    out.cls_preds = take(num_class_);
+    out.box_preds = take(7);
+    if (conv_dir_cls_) out.dir_cls_preds = take(cfg_.num_dir_bins);
     return out;
 }
 

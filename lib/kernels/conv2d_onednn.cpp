@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "lib/core/allocator.h"
+#include "lib/kernels/onednn_engine.h"
 #include "lib/core/check.h"
 
 namespace lsf::kernels {
@@ -25,11 +26,6 @@ using dt = memory::data_type;
 using conv_fwd = dnnl::convolution_forward;
 using conv_bwd_d = dnnl::convolution_backward_data;
 using conv_bwd_w = dnnl::convolution_backward_weights;
-
-dnnl::engine& cpu_engine() {
-    static dnnl::engine e(dnnl::engine::kind::cpu, 0);
-    return e;
-}
 
 struct Prims {
     std::mutex mu;

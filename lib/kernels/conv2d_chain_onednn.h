@@ -1,0 +1,52 @@
+// Inference-only chains of 2-D convolutions through oneDNN with the activations kept in oneDNN's
+// blocked layout (nChw16c) from layer to layer: the NCHW input is reordered once, each level's block
+// output once, and its up-sampling (transposed conv, k = stride) once, into a channel slice of the
+// NCHW output. Every layer is conv + per-channel bias + optional ReLU with eval-mode
+// BatchNorm folded in: a per-output-channel weight scale, applied layer by layer as the weights are
+// reordered (no copy of all weights), and a bias.
+// This is OpenPCDet BaseBEVBackbone's blocks + deblocks in eval mode (detectors/backbones_2d/);
+// tested against the unfused autograd ops (tests/detectors/test_fused_bev.cpp).
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#ifdef LSF_WITH_ONEDNN
+namespace lsf::kernels {
+
+struct ChainConv {
+    bool transposed = false;  // ConvTranspose2d, weight (ci, co, k, k); else Conv2d, weight (co, ci, k, k)
+    int64_t ci = 0, co = 0;
+    int k = 1, stride = 1, pad = 0;
+    const float* w = nullptr;        // PyTorch layout (above)
+    const float* w_scale = nullptr;  // (co): the weights used are w * w_scale[output channel]; null = 1
+    const float* b = nullptr;        // (co)
+    bool relu = true;
+};
+
+struct ChainLevel {
+    std::vector<ChainConv> block;  // Conv2d layers, applied in order to the previous block output (level 0: x)
+    ChainConv deblock;             // transposed, k = stride, pad 0: block output -> out channels [out_c0, out_c0 + co)
+    int64_t out_c0 = 0;
+};
+
+struct ChainOutput {  // buffers from the caching allocator (lib/core/allocator.h), NCHW f32
+    std::shared_ptr<uint8_t> out;                     // (B, Ctot, Ho, Wo)
+    std::vector<std::shared_ptr<uint8_t>> block_out;  // per level, the block output (B, co, h, w)
+};
+
+// x (B, C, H, W) NCHW -> result->out (B, Ctot, Ho, Wo) NCHW, every level's deblock writing its
+// slice (they must tile [0, Ctot)). A deblock (a k = stride transposed conv: one k x k patch per
+// input pixel) runs as 1x1 convs with k k channels per output channel on the blocked block output,
+// in groups of <= 256 conv channels, each result copied into place in the NCHW output.
+// Intermediates and the scratchpad are released as soon as the next layer has consumed them, and
+// the output is allocated only when the first deblock needs it (lower peak memory). Returns false
+// when oneDNN has no primitive for a layer, a deblock is not of that form or not Ho x Wo.
+bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
+                               const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
+                               ChainOutput* result);
+// Number of chain plans created so far (tests check that the fused path ran and reuses its plan).
+int conv_chain_onednn_plan_count();
+
+}  // namespace lsf::kernels
+#endif

@@ -1,0 +1,175 @@
+// The fused inference paths of the dense BEV part against their layer-by-layer definitions:
+// BaseBEVBackbone's eval / no-grad path (BN folded, one oneDNN chain in the blocked layout,
+// detectors/backbones_2d/bev_fused_inference.h) vs the unfused modules, and AnchorHeadSingle's one
+// GEMM over the stacked weights vs the three separate 1x1 conv2d calls (values and gradients, and
+// the values of its no-autograd path).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "../test_util.h"
+#include "detectors/backbones_2d/base_bev_backbone.h"
+#include "detectors/dense_heads/anchor_head_single.h"
+#include "lib/kernels/conv2d_chain_onednn.h"
+#include "nn/layers.h"
+
+using namespace lsf;
+using namespace lsf::det;
+
+namespace {
+
+double max_abs(const Tensor& t) {
+    Tensor d = t.to(DType::f64);
+    double m = 0;
+    for (int64_t i = 0; i < d.numel(); ++i) m = std::max(m, std::abs(d.data<double>()[i]));
+    return m;
+}
+
+// Non-trivial BatchNorm state everywhere, so that folding it into the convs is exercised.
+void randomize_bn(nn::Module& m, uint64_t seed) {
+    for (const nn::NamedTensor& b : m.named_buffers()) {
+        Tensor t = b.tensor;
+        if (t.dtype() != DType::f32) continue;
+        const bool var = b.name.find("running_var") != std::string::npos;
+        Tensor r = test::randn(t.shape(), seed++, DType::f32, var ? 0.3 : 0.2);
+        for (int64_t i = 0; i < t.numel(); ++i)
+            t.data<float>()[i] = var ? 0.5f + std::abs(r.data<float>()[i]) : r.data<float>()[i];
+    }
+    for (const nn::NamedTensor& p : m.named_parameters())
+        if (p.tensor.dim() == 1) {  // BN gamma / beta
+            Tensor t = p.tensor;
+            Tensor r = test::randn(t.shape(), seed++, DType::f32, 0.3);
+            const bool gamma = p.name.find(".weight") != std::string::npos;
+            for (int64_t i = 0; i < t.numel(); ++i) t.data<float>()[i] = (gamma ? 1.f : 0.f) + r.data<float>()[i];
+        }
+}
+
+// SECOND's BaseBEVBackbone layout at reduced width: two levels (stride 1 and 2, ConvTranspose2d
+// k = 1 and k = 2), padding from ZeroPad2d, 2 and 3 inner convs.
+BaseBEVBackboneConfig small_bev() {
+    BaseBEVBackboneConfig c;
+    c.layer_nums = {2, 3};
+    c.layer_strides = {1, 2};
+    c.num_filters = {32, 64};
+    c.upsample_strides = {1, 2};
+    c.num_upsample_filters = {32, 32};
+    return c;
+}
+
+}  // namespace
+
+TEST(FusedBev, EvalNoGradPathEqualsUnfusedModules) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no fused path";
+#endif
+    Rng rng(7);
+    BaseBEVBackbone bev(small_bev(), 48, rng);
+    randomize_bn(bev, 100);
+    bev.eval();
+    const Tensor x = test::randn({2, 48, 20, 22}, 11, DType::f32);
+    NoGradGuard ng;
+    bev.set_fused_inference(false);
+    const int plans0 = kernels::conv_chain_onednn_plan_count();
+    const Backbone2dOutput ref = bev.forward(x);
+    EXPECT_EQ(kernels::conv_chain_onednn_plan_count(), plans0) << "set_fused_inference(false) must not fuse";
+    bev.set_fused_inference(true);
+    const Backbone2dOutput got = bev.forward(x);
+    EXPECT_EQ(kernels::conv_chain_onednn_plan_count(), plans0 + 1) << "the fused path did not run";
+    const Backbone2dOutput again = bev.forward(x);  // plan reused, same bits
+    EXPECT_EQ(kernels::conv_chain_onednn_plan_count(), plans0 + 1);
+    EXPECT_EQ(test::max_abs_diff(got.spatial_features_2d, again.spatial_features_2d), 0.0);
+    // Tolerance: folding moves the BN scale from after the f32 sum to the weights, and oneDNN may
+    // sum the up to 64 * 9 = 576 products per output in another order: relative f32 rounding of
+    // about sqrt(576) * 6e-8 per layer, compounded over 7 layers, stays well below 1e-5 of the
+    // largest activation (measured: 4e-7). An error in the folding (a missed BN term) would be O(0.1).
+    ASSERT_EQ(got.spatial_features_2d.shape(), (Shape{2, 64, 20, 22}));
+    ASSERT_EQ(got.block_outputs.size(), 2u);
+    const double scale = max_abs(ref.spatial_features_2d);
+    ASSERT_GT(scale, 0.1);
+    const double err = test::max_abs_diff(got.spatial_features_2d, ref.spatial_features_2d);
+    std::printf("[fused bev] max |fused - unfused| / max |unfused| = %.2e\n", err / scale);
+    EXPECT_LE(err, 1e-5 * scale);
+    for (size_t i = 0; i < 2; ++i)
+        EXPECT_LE(test::max_abs_diff(got.block_outputs[i], ref.block_outputs[i]), 1e-5 * max_abs(ref.block_outputs[i]))
+            << "block " << i;
+}
+
+TEST(FusedBev, TrainingOrRecordingUsesTheAutogradPath) {
+    Rng rng(8);
+    BaseBEVBackbone bev(small_bev(), 16, rng);
+    bev.eval();
+    Tensor x = test::randn({1, 16, 8, 8}, 12, DType::f32);
+    const int plans0 = kernels::conv_chain_onednn_plan_count();
+    // Grad mode on and parameters requiring grad: a backward must be recorded, so no fusion.
+    Backbone2dOutput o = bev.forward(x);
+    EXPECT_TRUE(o.spatial_features_2d.requires_grad());
+    sum(o.spatial_features_2d).backward();
+    EXPECT_TRUE(bev.named_parameters()[0].tensor.grad().defined());
+    bev.train();
+    NoGradGuard ng;
+    o = bev.forward(x);  // training BN (batch statistics) is never folded
+    EXPECT_EQ(kernels::conv_chain_onednn_plan_count(), plans0);
+}
+
+TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
+    AnchorHeadConfig hc;
+    hc.anchor_generator_config.clear();
+    for (const char* cls : {"Car", "Pedestrian"}) {
+        AnchorGeneratorConfig a;
+        a.class_name = cls;
+        a.anchor_sizes = {{3.9, 1.6, 1.56}};
+        a.anchor_rotations = {0, 1.57};
+        a.anchor_bottom_heights = {-1.78};
+        a.feature_map_stride = 8;
+        hc.anchor_generator_config.push_back(a);
+    }
+    // 192 x 192 voxels -> a 24 x 24 map: 576 pixels = one full 512-pixel tile of the no-grad kernel + a tail.
+    const std::vector<double> range{0, -9.6, -3, 19.2, 9.6, 1}, voxel{0.1, 0.1, 0.1};
+    Rng rng(9);
+    AnchorHeadSingle head(hc, {"Car", "Pedestrian"}, 40, range, voxel, rng);
+    for (const nn::NamedTensor& p : head.named_parameters()) {  // larger weights than the init
+        Tensor t = p.tensor, r = test::randn(t.shape(), 30 + uint64_t(t.numel()), DType::f32, 0.2);
+        std::copy(r.data<float>(), r.data<float>() + r.numel(), t.data<float>());
+    }
+    const int64_t B = 2, N = 24 * 24 * 4;
+    Tensor x = test::randn({B, 40, 24, 24}, 13, DType::f32);
+    x.set_requires_grad(true);
+    const DenseHeadOutput o = head.forward(x);
+    ASSERT_EQ(o.cls_preds.shape(), (Shape{B, N, 2}));
+    ASSERT_EQ(o.box_preds.shape(), (Shape{B, N, 7}));
+    ASSERT_EQ(o.dir_cls_preds.shape(), (Shape{B, N, 2}));
+    // The reference: OpenPCDet's three convs on leaf copies of the parameters.
+    std::map<std::string, Tensor> ref_p;
+    for (const nn::NamedTensor& p : head.named_parameters()) ref_p[p.name] = p.tensor.clone().set_requires_grad(true);
+    Tensor xr = x.detach().clone().set_requires_grad(true);
+    auto conv = [&](const std::string& n, int64_t per) {  // (B, A*per, H, W) -> (B, N, per)
+        Tensor y = conv2d(xr, ref_p.at(n + ".weight"), ref_p.at(n + ".bias"), 1, 0);
+        return reshape(permute(y, {0, 2, 3, 1}), {B, N, per});
+    };
+    const Tensor rc = conv("conv_cls", 2), rb = conv("conv_box", 7), rd = conv("conv_dir_cls", 2);
+    // Same products, summed over 40 channels by another f32 GEMM: 1e-5 relative is ~20 ulps of slack.
+    EXPECT_LE(test::max_abs_diff(o.cls_preds, rc), 1e-5 * max_abs(rc));
+    EXPECT_LE(test::max_abs_diff(o.box_preds, rb), 1e-5 * max_abs(rb));
+    EXPECT_LE(test::max_abs_diff(o.dir_cls_preds, rd), 1e-5 * max_abs(rd));
+    // The no-autograd path (one GEMM straight into anchor order) gives the same values.
+    {
+        NoGradGuard ng;
+        const DenseHeadOutput e = head.forward(x.detach());
+        EXPECT_LE(test::max_abs_diff(e.cls_preds, rc), 1e-5 * max_abs(rc));
+        EXPECT_LE(test::max_abs_diff(e.box_preds, rb), 1e-5 * max_abs(rb));
+        EXPECT_LE(test::max_abs_diff(e.dir_cls_preds, rd), 1e-5 * max_abs(rd));
+    }
+    // Gradients of one probe loss through both.
+    const Tensor pc = test::randn(rc.shape(), 14, DType::f32), pb = test::randn(rb.shape(), 15, DType::f32),
+                 pd = test::randn(rd.shape(), 16, DType::f32);
+    (sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd))).backward();
+    (sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd))).backward();
+    ASSERT_TRUE(x.grad().defined());
+    EXPECT_LE(test::max_abs_diff(x.grad(), xr.grad()), 1e-5 * max_abs(xr.grad()));
+    for (const nn::NamedTensor& p : head.named_parameters()) {
+        ASSERT_TRUE(p.tensor.grad().defined()) << p.name;
+        const Tensor& r = ref_p.at(p.name).grad();
+        EXPECT_LE(test::max_abs_diff(p.tensor.grad(), r), 1e-5 * max_abs(r)) << p.name;
+    }
+}
