@@ -1,7 +1,8 @@
 // Row-major GEMM: C = alpha * op(A) * op(B) + beta * C, op = transpose when ta/tb is set.
 // A is (M, K) after op, B is (K, N) after op; lda/ldb/ldc are row strides in elements.
 // gemm_ref is the plain triple loop kept as the oracle; gemm is the fast path (oneDNN sgemm for
-// float when built with oneDNN, else Eigen), tested against gemm_ref.
+// float when built with oneDNN, else Eigen), tested against gemm_ref. Its bits do not depend on
+// the thread count or on where the operands sit in memory (tests/core/test_determinism_gemm.cpp).
 #pragma once
 #include <cstdint>
 
