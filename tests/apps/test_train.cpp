@@ -92,8 +92,8 @@ class TrainCli : public ::testing::Test {
 protected:
     static std::string tmp_, data_;
     static void SetUpTestSuite() {
-        // A fixed-length name: training numerics were measured to change in the 6th digit with the
-        // length of the output path (heap layout), which would make the trained AP vary with the PID.
+        // A fixed-length name, so the runs' inputs do not vary with the PID's digits (a dependence of
+        // the numerics on the path length was suspected once and did not reproduce: docs/determinism.md).
         char name[40];
         std::snprintf(name, sizeof name, "lsf_test_train_%010d", int(getpid()));
         tmp_ = (fs::temp_directory_path() / name).string();
