@@ -102,7 +102,8 @@ void save_gt_database(const std::string& path, const GtDatabase& db) {
         put(&s, int32_t(e.difficulty));
         int64_t n = e.num_points(db.dim);
         put(&s, n);
-        s.append(reinterpret_cast<const char*>(e.points.data()), e.points.size() * sizeof(float));
+        if (!e.points.empty())  // objects may hold no point
+            s.append(reinterpret_cast<const char*>(e.points.data()), e.points.size() * sizeof(float));
         put(&s, uint8_t(e.ring.empty() ? 0 : 1));
         if (!e.ring.empty()) s.append(reinterpret_cast<const char*>(e.ring.data()), e.ring.size());
     }
@@ -136,7 +137,7 @@ GtDatabase load_gt_database(const std::string& path) {
         size_t nb = size_t(n) * size_t(db.dim) * sizeof(float);
         r.need(nb);
         e.points.resize(size_t(n) * size_t(db.dim));
-        std::memcpy(e.points.data(), bytes.data() + r.off, nb);
+        if (nb > 0) std::memcpy(e.points.data(), bytes.data() + r.off, nb);  // objects may hold no point
         r.off += nb;
         if (r.get<uint8_t>()) {
             r.need(size_t(n));

@@ -50,6 +50,8 @@ GtDatabase make_db(int n) {
 TEST(GtSampling, DatabaseFileRoundTripAndErrors) {
     GtDatabase db = make_db(5);
     db.entries[2].ring.clear();
+    db.entries[3].points.clear();  // an object no ray hit (fully occluded) is a valid entry
+    db.entries[3].ring.clear();
     std::string path = std::filesystem::temp_directory_path() / ("lsf_gtdb_" + std::to_string(::getpid()) + ".bin");
     save_gt_database(path, db);
     GtDatabase back = load_gt_database(path);
