@@ -2,15 +2,13 @@
 #include "detectors/datasets/dataset.h"
 
 #include <algorithm>
-
-#include <cstdlib>
 #include <map>
-#include <sys/stat.h>
 
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
 #include "lib/core/check.h"
+#include "lib/io/io_util.h"
 
 namespace lsf::det {
 namespace {
@@ -51,9 +49,9 @@ std::map<std::string, int> class_counts(const std::vector<std::string>& v, const
     std::map<std::string, int> m;
     for (const std::string& s : v) {
         const size_t colon = s.find(':');
-        char* end = nullptr;
-        const long n = colon == std::string::npos ? -1 : std::strtol(s.c_str() + colon + 1, &end, 10);
-        LSF_CHECK(colon != std::string::npos && colon > 0 && end && *end == '\0' && n >= 0,
+        long long n = -1;
+        LSF_CHECK(colon != std::string::npos && colon > 0 && parse_int(s.substr(colon + 1), &n) && n >= 0 &&
+                      n <= 1000000,
                   "%s: %s entry '%s' must be CLASS:COUNT, e.g. Car:15", where.c_str(), what, s.c_str());
         m[s.substr(0, colon)] = int(n);
     }
@@ -88,6 +86,30 @@ std::string gt_database_path(const AugmentorConfig& c, const std::string& root, 
     return p.front() == '/' ? p : root + "/" + p;
 }
 
+// The columns of src_feature_list that used_feature_list keeps, in its order.
+std::vector<int> used_columns(const DetectorConfig& cfg) {
+    const auto& src = cfg.data_config.point_feature_encoding.src_feature_list;
+    std::vector<int> cols;
+    for (const auto& f : cfg.data_config.point_feature_encoding.used_feature_list) {
+        const auto it = std::find(src.begin(), src.end(), f);
+        LSF_CHECK(it != src.end(), "used feature '%s' is not in src_feature_list", f.c_str());
+        cols.push_back(int(it - src.begin()));
+    }
+    return cols;
+}
+
+// The points' used columns, row-major; `what` names the cloud in errors.
+std::vector<float> used_points(const PointCloud& pc, const std::vector<int>& cols, const std::string& what) {
+    const int top = cols.empty() ? -1 : *std::max_element(cols.begin(), cols.end());
+    LSF_CHECK(top < pc.dim, "%s: the points have %d features, column %d of src_feature_list is used", what.c_str(),
+              pc.dim, top);
+    std::vector<float> out;
+    out.reserve(size_t(pc.size()) * cols.size());
+    for (int64_t p = 0; p < pc.size(); ++p)
+        for (int c : cols) out.push_back(pc.point(p)[c]);
+    return out;
+}
+
 }  // namespace
 
 DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training,
@@ -101,20 +123,14 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
     kitti_ = std::make_unique<KittiDataset>(root, o);
-    const auto& src = d.point_feature_encoding.src_feature_list;
-    for (const auto& f : d.point_feature_encoding.used_feature_list) {
-        const auto it = std::find(src.begin(), src.end(), f);
-        LSF_CHECK(it != src.end(), "used feature '%s' is not in src_feature_list", f.c_str());
-        used_columns_.push_back(int(it - src.begin()));
-    }
+    used_columns_ = used_columns(cfg);
     if (!training) return;
-    (void)global_aug(d.data_augmentor, cfg.source_file);  // fail early on unsupported augmentations
+    global_ = global_aug(d.data_augmentor, cfg.source_file);  // fails early on unsupported augmentations
     for (const AugmentorConfig& c : d.data_augmentor.aug_config_list) {
         if (c.name != "gt_sampling" || in(d.data_augmentor.disable_aug_list, c.name)) continue;
         gt_cfg_ = gt_sampling_config(c, cfg.class_names, cfg.source_file);
         const std::string path = gt_database_path(c, root, o.split);
-        struct stat st;
-        LSF_CHECK(::stat(path.c_str(), &st) == 0,
+        LSF_CHECK(file_exists(path),
                   "%s: gt_sampling needs the database %s; build it with `lsf gt-database %s --split %s` "
                   "(or disable it: --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST gt_sampling)",
                   cfg.source_file.c_str(), path.c_str(), root.c_str(), o.split.c_str());
@@ -132,20 +148,14 @@ FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
     for (const KittiObject& o : k.objects) a.names.push_back(o.type);
     if (training_) {
         if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
-        augment::apply_global(augment::draw_global(global_aug(cfg_.data_config.data_augmentor, cfg_.source_file), rng), &a);
+        augment::apply_global(augment::draw_global(global_, rng), &a);
         std::vector<uint8_t> keep(a.boxes.size());
         for (size_t j = 0; j < a.boxes.size(); ++j) keep[j] = in(cfg_.class_names, a.names[j]);
         augment::filter_boxes(&a, keep);
     }
     FrameData f;
     f.num_point_features = int(used_columns_.size());
-    const int dim = a.points.dim;
-    f.points.reserve(size_t(a.points.size()) * used_columns_.size());
-    for (int64_t p = 0; p < a.points.size(); ++p)
-        for (int c : used_columns_) {
-            LSF_CHECK(c < dim, "frame %s: points have %d features, column %d is used", k.id.c_str(), dim, c);
-            f.points.push_back(a.points.point(p)[c]);
-        }
+    f.points = used_points(a.points, used_columns_, "frame " + k.id);
     for (size_t j = 0; j < a.boxes.size(); ++j) {
         const Box3D& b = a.boxes[j];
         f.gt.boxes.insert(f.gt.boxes.end(), {float(b.x), float(b.y), float(b.z), float(b.l), float(b.w), float(b.h),
@@ -163,19 +173,10 @@ FrameData DetectionDataset::get_item(int64_t i, uint64_t seed, int64_t epoch) co
 }
 
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc) {
-    const auto& src = cfg.data_config.point_feature_encoding.src_feature_list;
+    const std::vector<int> cols = used_columns(cfg);
     FrameData f;
-    f.num_point_features = 0;
-    for (const auto& name : cfg.data_config.point_feature_encoding.used_feature_list) {
-        const int c = int(std::find(src.begin(), src.end(), name) - src.begin());
-        LSF_CHECK(c < int(src.size()), "used feature '%s' is not in src_feature_list", name.c_str());
-        LSF_CHECK(c < pc.dim, "the point cloud has %d features; '%s' is column %d of src_feature_list", pc.dim,
-                  name.c_str(), c);
-        ++f.num_point_features;
-    }
-    for (int64_t p = 0; p < pc.size(); ++p)
-        for (const auto& name : cfg.data_config.point_feature_encoding.used_feature_list)
-            f.points.push_back(pc.point(p)[std::find(src.begin(), src.end(), name) - src.begin()]);
+    f.num_point_features = int(cols.size());
+    f.points = used_points(pc, cols, "the point cloud");
     Rng unused(0);
     process_frame(cfg, false, unused, f);
     return f;

@@ -12,6 +12,7 @@
 
 #include "detectors/config/schema.h"
 #include "detectors/datasets/processor/data_processor.h"
+#include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
 #include "lib/io/kitti_dataset.h"
 
@@ -36,6 +37,7 @@ private:
     bool training_;
     std::unique_ptr<KittiDataset> kitti_;
     std::vector<int> used_columns_;  // columns of the stored points that used_feature_list keeps
+    augment::GlobalAugConfig global_;  // the world augmentations (training)
     std::shared_ptr<const augment::GtDatabase> gt_db_;  // training with gt_sampling enabled, else null
     augment::GtSamplingConfig gt_cfg_;
 };
