@@ -1,9 +1,9 @@
 // `lsf detect`: one point cloud through a trained detector, no dataset (issue 7, OpenPCDet
-// tools/demo.py; docs/training.md). The config comes from the checkpoint (apps/trainer.h
-// load_model). The cloud goes through the test-time pipeline (frame_from_cloud; the camera-FOV crop
-// first when the config has FOV_POINTS_ONLY), one line per detection is printed (LiDAR frame),
-// --out writes a KITTI result file (with --calib, else the nominal KITTI calibration) and --render
-// a BEV picture.
+// tools/demo.py; docs/training.md). The config comes from the checkpoint (det::load_detector).
+// The cloud goes through the test-time pipeline (frame_from_cloud; the camera-FOV crop first
+// when the config has FOV_POINTS_ONLY), one line per detection is printed (LiDAR frame), --out
+// writes a KITTI result file (with --calib, else the nominal KITTI calibration) and --render a
+// BEV picture.
 #include <algorithm>
 #include <cstdio>
 
@@ -63,7 +63,7 @@ int run_detect(int argc, char** argv) {
     LSF_CHECK(a.positional().empty(), "detect: unexpected argument '%s'", a.positional()[0].c_str());
     app::set_threads(int(a.integer("--threads", 0)));
     const std::string cfg_path = a.has("--cfg") ? a.str("--cfg") : a.str("--cfg_file", "");
-    app::LoadedModel m = app::load_model(a.str("--ckpt"), cfg_path, a.all("--set"));
+    det::LoadedDetector m = det::load_detector(a.str("--ckpt"), cfg_path, a.all("--set"));
     const std::string points = a.str("--points");
     PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
     const Calib calib = a.has("--calib") ? read_kitti_calib(a.str("--calib")) : app::nominal_calib();

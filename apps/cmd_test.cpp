@@ -49,7 +49,7 @@ int run_test(int argc, char** argv) {
     app::set_threads(int(a.integer("--threads", 0)));
     const std::string ckpt = a.str("--ckpt");
     const std::string cfg_path = a.has("--cfg") ? a.str("--cfg") : a.str("--cfg_file", "");
-    app::LoadedModel m = app::load_model(ckpt, cfg_path, a.all("--set"));
+    det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
     const std::string root = a.str("--data", m.cfg.data_config.data_path);
     const std::string split = a.str("--split", m.cfg.data_config.data_split.test);
     const std::string out =

@@ -77,7 +77,7 @@ void log_resume(const det::DetectorConfig& cfg, const det::TrainOptions& o, app:
         return;
     }
     log.line("--resume: continuing from " + last);
-    const std::string stored = app::checkpoint_config_text(last);
+    const std::string stored = det::checkpoint_config_text(last);
     if (!stored.empty() && stored != det::config_to_yaml(cfg))
         log.line("warning: the config differs from the one stored in " + last +
                  "; continuing with the new one (the resolved config is in train.log)");

@@ -213,7 +213,7 @@ std::string terms_text(const det::IterReport& r) {
 // Validation after an epoch: the checkpoint just written, reloaded, on the test split.
 void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, int epoch, const std::string& ckpt,
                     RunLog& log) {
-    LoadedModel m = load_model(ckpt);
+    det::LoadedDetector m = det::load_detector(ckpt);
     const std::string split = o.eval_split.empty() ? cfg.data_config.data_split.test : o.eval_split;
     const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
     const auto t0 = std::chrono::steady_clock::now();

@@ -32,13 +32,6 @@ private:
     bool echo_;
 };
 
-// A model rebuilt from a checkpoint (det::load_detector: its config or cfg_path, overrides, weights).
-using LoadedModel = det::LoadedDetector;
-using det::checkpoint_config_text;
-inline LoadedModel load_model(const std::string& ckpt, const std::string& cfg_path = "",
-                              const std::vector<std::string>& overrides = {}) {
-    return det::load_detector(ckpt, cfg_path, overrides);
-}
 // A nominal calibration for frames without one (`lsf detect` on a bare point file): KITTI's axis
 // change (x_cam = -y, y_cam = -z, z_cam = x), R0 = I and a 721.5 px KITTI P2 at (609.6, 172.9).
 Calib nominal_calib();
