@@ -1,4 +1,4 @@
-// Shared test helpers: random tensors, closeness checks and the float64 central-difference
+// Shared test helpers: random tensors, closeness checks, error_of and the float64 central-difference
 // gradient check every primitive goes through (ggml's test-backend-ops grad mode).
 #pragma once
 #include <gtest/gtest.h>
@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/core/check.h"
 #include "lib/ops/ops.h"
 
 namespace lsf::test {
@@ -89,6 +90,16 @@ inline std::string real_data_dir() {
     if (!f) return "";
     std::fclose(f);
     return d;
+}
+
+// The message of the lsf::Error thrown by f ("" when nothing is thrown).
+template <class F> std::string error_of(F f) {
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
 }
 
 }  // namespace lsf::test

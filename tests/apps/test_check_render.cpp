@@ -1,7 +1,6 @@
 // CLI tests of `lsf check` and `lsf render`: run the built binary (LSF_BIN) on the real frames
 // and on broken copies, and look at the pictures it writes (PNG header, PPM pixels).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -13,27 +12,14 @@
 #include <string>
 #include <vector>
 
+#include "tests/cli_util.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CmdResult {
-    int code = -1;
-    std::string out;  // stdout + stderr
-};
-
-CmdResult run_lsf(const std::string& args) {
-    CmdResult r;
-    std::string cmd = std::string(LSF_BIN) + " " + args + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    if (!p) return r;
-    char buf[4096];
-    size_t n;
-    while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-    int st = pclose(p);
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
 
 std::string real(const std::string& sub) { return std::string(LSF_REAL_DATA_DIR) + "/" + sub; }
 

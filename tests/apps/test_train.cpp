@@ -7,7 +7,6 @@
 // resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the last good checkpoint, and
 // valid result files on a real KITTI frame.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -21,30 +20,14 @@
 #include <utility>
 #include <vector>
 
+#include "tests/cli_util.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CmdResult {
-    int code = -1;
-    std::string out;  // stdout + stderr
-};
-
-CmdResult run_lsf(const std::string& args) {
-    CmdResult r;
-    // Passive OpenMP waiting: on a machine shared with other jobs, spinning worker threads make
-    // each small parallel region wait for descheduled spinners (30x slower measured under load).
-    const char* wp = std::getenv("OMP_WAIT_POLICY");
-    const std::string cmd = std::string(wp ? "" : "OMP_WAIT_POLICY=passive ") + LSF_BIN + " " + args + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    if (!p) return r;
-    char buf[4096];
-    size_t n;
-    while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-    const int st = pclose(p);
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
 
 std::string read_all(const std::string& path) {
     std::ifstream f(path, std::ios::binary);

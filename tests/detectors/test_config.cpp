@@ -8,6 +8,7 @@
 
 #include "detectors/config/config.h"
 #include "lib/core/check.h"
+#include "tests/test_util.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -17,15 +18,7 @@ namespace {
 const std::string kData = std::string(LSF_SOURCE_DIR) + "/data";
 std::string cfg_path(const std::string& rel) { return kData + "/cfgs/" + rel; }
 
-// The error message of f(), "" if it does not throw lsf::Error.
-template <class F> std::string error_of(F f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using lsf::test::error_of;
 
 DetectorConfig from_text(const std::string& text) {
     ConfigLoadOptions o;

@@ -14,6 +14,7 @@
 #include "lib/ops/ops.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
+#include "tests/test_util.h"
 #include "nn/param_store.h"
 
 using namespace lsf;
@@ -69,15 +70,7 @@ void write_bytes(const std::string& p, const std::vector<uint8_t>& b) {
     f.write(reinterpret_cast<const char*>(b.data()), std::streamsize(b.size()));
 }
 
-// The message of the lsf::Error thrown by f ("" when nothing is thrown).
-template <class F> std::string error_of(F f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
+using lsf::test::error_of;
 }  // namespace
 
 TEST(Checkpoint, Crc32KnownVector) {

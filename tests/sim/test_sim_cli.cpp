@@ -8,34 +8,20 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sys/wait.h>
 #include <unistd.h>
 #include <sstream>
 
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
+#include "tests/cli_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 const std::string kBin = LSF_BIN, kSrc = LSF_SOURCE_DIR, kReal = LSF_REAL_DATA_DIR;
 
-struct CmdResult {
-    int code;
-    std::string out;
-};
-
-CmdResult run(const std::string& args) {
-    std::string cmd = kBin + " " + args + " 2>&1";
-    CmdResult r{-1, ""};
-    FILE* p = popen(cmd.c_str(), "r");
-    if (!p) return r;
-    char buf[4096];
-    while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-    int st = pclose(p);
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    return r;
-}
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
 
 std::string tmp_dir(const std::string& name) {
     std::string d = fs::temp_directory_path() / ("lsf_simcli_" + std::to_string(::getpid()) + "_" + name);
@@ -60,15 +46,15 @@ TEST(SimulateCli, SameBytesOnOneAndTwoThreadsAndFromTheSavedProfile) {
     std::string a = tmp_dir("a"), b = tmp_dir("b"), c = tmp_dir("c");
     std::string prof = kSrc + "/data/sensors/kitti-like.yaml";
     CmdResult ra =
-        run("simulate --profile " + prof + " --frames 3 --val-frames 2 --seed 5 --out " + a + " --threads 1");
+        run_lsf("simulate --profile " + prof + " --frames 3 --val-frames 2 --seed 5 --out " + a + " --threads 1");
     ASSERT_EQ(ra.code, 0) << ra.out;
     CmdResult rb =
-        run("simulate --profile " + prof + " --frames 3 --val-frames 2 --seed 5 --out " + b + " --threads 2");
+        run_lsf("simulate --profile " + prof + " --frames 3 --val-frames 2 --seed 5 --out " + b + " --threads 2");
     ASSERT_EQ(rb.code, 0) << rb.out;
     auto ta = tree(a);
     EXPECT_EQ(ta.size(), 5 * 5 + 3u);  // 5 files per frame, 2 ImageSets, profile.yaml
     EXPECT_TRUE(ta == tree(b)) << "thread count changed the dataset";
-    CmdResult rc = run("simulate --profile " + a + "/profile.yaml --frames 3 --val-frames 2 --seed 5 --out " + c);
+    CmdResult rc = run_lsf("simulate --profile " + a + "/profile.yaml --frames 3 --val-frames 2 --seed 5 --out " + c);
     ASSERT_EQ(rc.code, 0) << rc.out;
     EXPECT_TRUE(ta == tree(c)) << "ROOT/profile.yaml does not reproduce the dataset";
     EXPECT_EQ(lsf::read_image_set(a + "/ImageSets/train.txt"),
@@ -81,7 +67,7 @@ TEST(SimulateCli, ShippedProfilesWriteConsistentFrames) {
     REQUIRE_LSF();
     for (const char* name : {"waymo-like", "kitti-like", "nuscenes-like"}) {
         std::string d = tmp_dir(name);
-        CmdResult r = run(std::string("simulate --profile ") + name + " --frames 1 --seed 1 --out " + d);
+        CmdResult r = run_lsf(std::string("simulate --profile ") + name + " --frames 1 --seed 1 --out " + d);
         ASSERT_EQ(r.code, 0) << r.out;
         lsf::PointCloud pc = lsf::read_kitti_velodyne(d + "/training/velodyne/000000.bin");
         std::vector<uint8_t> ring = lsf::read_kitti_ring(d + "/training/ring/000000.bin", pc.size());
@@ -102,7 +88,7 @@ TEST(SimulateCli, UnknownProfileKeysAreErrorsWithTheLine) {
     fs::create_directories(d);
     std::ofstream(d + "/p.yaml")
         << "sensor:\n  beams: 40\n  elevation_deg: {min: -20, max: 5}\n  point_per_beam: 900\n";
-    CmdResult r = run("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
+    CmdResult r = run_lsf("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.out.find("p.yaml:4"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("unknown key 'point_per_beam'"), std::string::npos) << r.out;
@@ -110,12 +96,12 @@ TEST(SimulateCli, UnknownProfileKeysAreErrorsWithTheLine) {
     std::ofstream(d + "/p.yaml")
         << "sensor:\n  beams: 40\n  elevation_deg: {min: -20, max: 5}\n  points_per_beam: 900\n"
         << "scene:\n  classes:\n    Car: {count: [2, 4]}\n";
-    r = run("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
+    r = run_lsf("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
     ASSERT_EQ(r.code, 0) << r.out;
     std::vector<uint8_t> ring = lsf::read_kitti_ring(d + "/out/training/ring/000000.bin");
     EXPECT_EQ(*std::max_element(ring.begin(), ring.end()), 39);
     std::ofstream(d + "/p.yaml") << "sensor:\n  beams: 40\n  dropout: 1.5\n";
-    r = run("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
+    r = run_lsf("simulate --profile " + d + "/p.yaml --frames 1 --seed 1 --out " + d + "/out");
     EXPECT_EQ(r.code, 2);
     EXPECT_NE(r.out.find("dropout"), std::string::npos) << r.out;
     fs::remove_all(d);
@@ -124,8 +110,8 @@ TEST(SimulateCli, UnknownProfileKeysAreErrorsWithTheLine) {
 TEST(DownsampleCli, SimulatedAndRealKittiData) {
     REQUIRE_LSF();
     std::string a = tmp_dir("ds_in"), b = tmp_dir("ds_out");
-    ASSERT_EQ(run("simulate --profile kitti-like --frames 2 --seed 3 --out " + a).code, 0);
-    CmdResult r = run("downsample --in " + a + " --beams 16 --halve --out " + b);
+    ASSERT_EQ(run_lsf("simulate --profile kitti-like --frames 2 --seed 3 --out " + a).code, 0);
+    CmdResult r = run_lsf("downsample --in " + a + " --beams 16 --halve --out " + b);
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("beams found 64 (ring), beams kept 16"), std::string::npos) << r.out;
     for (const char* id : {"000000", "000001"}) {
@@ -139,16 +125,16 @@ TEST(DownsampleCli, SimulatedAndRealKittiData) {
                   lsf::read_file_text(b + "/training/label_2/" + s + ".txt"));
     }
     EXPECT_EQ(lsf::read_image_set(b + "/ImageSets/train.txt").size(), 2u);
-    CmdResult g = run("gt-database " + a);
+    CmdResult g = run_lsf("gt-database " + a);
     EXPECT_EQ(g.code, 0) << g.out;
     EXPECT_TRUE(fs::exists(a + "/lsf_gt_database_train.bin"));
     fs::remove_all(a);
     fs::remove_all(b);
     if (!fs::exists(kReal + "/kitti_openpcdet_pr653")) GTEST_SKIP() << "real data not found at " << kReal;
-    r = run("downsample --in " + kReal + "/kitti_openpcdet_pr653 --beams 32 --method scan --out " + b);
+    r = run_lsf("downsample --in " + kReal + "/kitti_openpcdet_pr653 --beams 32 --method scan --out " + b);
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("6 frames, beams found 64 (scan), beams kept 32"), std::string::npos) << r.out;
-    r = run("downsample --in " + kReal +
+    r = run_lsf("downsample --in " + kReal +
             "/kitti_pointpillars_demo --velodyne-dir velodyne_reduced --beams 32 "
             "--method scan --out " +
             b + "_r");
