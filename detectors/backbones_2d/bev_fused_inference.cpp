@@ -59,17 +59,6 @@ bool fold_sequential(const nn::Sequential& seq, std::vector<FoldedConv>* out) {
     }
     return pad == 0;
 }
-
-// An f32 tensor on a buffer of the caching allocator.
-Tensor wrap(std::shared_ptr<uint8_t> storage, const Shape& shape) {
-    auto impl = std::make_shared<TensorImpl>();
-    impl->dtype = DType::f32;
-    impl->shape = shape;
-    impl->numel = 1;
-    for (int64_t d : shape) impl->numel *= d;
-    impl->storage = std::move(storage);
-    return Tensor(std::move(impl));
-}
 #endif
 
 }  // namespace
@@ -106,10 +95,10 @@ bool bev_forward_fused_inference(nn::ModuleList<nn::Sequential>& blocks, nn::Mod
     if (!kernels::conv_chain_forward_onednn(B, x.size(1), x.size(2), x.size(3), x.data<float>(), levels, c_total, Ho,
                                             Wo, &r))
         return false;
-    out->spatial_features_2d = wrap(std::move(r.out), {B, c_total, Ho, Wo});
+    out->spatial_features_2d = Tensor::from_storage(std::move(r.out), {B, c_total, Ho, Wo});
     out->block_outputs.clear();
     for (size_t i = 0; i < block_shapes.size(); ++i)
-        out->block_outputs.push_back(wrap(std::move(r.block_out[i]), block_shapes[i]));
+        out->block_outputs.push_back(Tensor::from_storage(std::move(r.block_out[i]), block_shapes[i]));
     return true;
 #else
     (void)blocks, (void)deblocks, (void)x, (void)out;

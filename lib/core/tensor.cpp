@@ -45,13 +45,19 @@ int64_t shape_numel(const Shape& s) {
     return n;
 }
 
-Tensor Tensor::empty(const Shape& shape, DType dtype) {
+Tensor Tensor::from_storage(std::shared_ptr<uint8_t> storage, const Shape& shape, DType dtype) {
+    LSF_CHECK(storage != nullptr, "Tensor::from_storage: no storage for shape %s", shape_str(shape).c_str());
     auto impl = std::make_shared<TensorImpl>();
     impl->dtype = dtype;
     impl->shape = shape;
     impl->numel = shape_numel(shape);
-    impl->storage = allocate_storage(std::max<size_t>(1, size_t(impl->numel) * dtype_size(dtype)));
+    impl->storage = std::move(storage);
     return Tensor(std::move(impl));
+}
+
+Tensor Tensor::empty(const Shape& shape, DType dtype) {
+    const int64_t n = shape_numel(shape);
+    return from_storage(allocate_storage(std::max<size_t>(1, size_t(n) * dtype_size(dtype))), shape, dtype);
 }
 
 Tensor Tensor::zeros(const Shape& shape, DType dtype) {

@@ -50,6 +50,9 @@ public:
 
     // ---- creation (memory from the caching allocator, lib/core/allocator.h) ----
     static Tensor empty(const Shape& shape, DType dtype = DType::f32);  // uninitialised
+    // A tensor over existing storage (64-byte aligned, at least numel(shape) elements), e.g. a
+    // buffer a kernel filled from the caching allocator.
+    static Tensor from_storage(std::shared_ptr<uint8_t> storage, const Shape& shape, DType dtype = DType::f32);
     static Tensor zeros(const Shape& shape, DType dtype = DType::f32);
     static Tensor full(const Shape& shape, double value, DType dtype = DType::f32);
     static Tensor ones(const Shape& shape, DType dtype = DType::f32) { return full(shape, 1.0, dtype); }
