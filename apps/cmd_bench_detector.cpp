@@ -13,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -209,14 +208,6 @@ std::vector<double> run_torch(const app::Args& a, const det::DetectorConfig& cfg
     return {fwd, train};
 }
 
-double rss_mb(const char* field) {  // VmRSS / VmHWM of this process
-    std::ifstream f("/proc/self/status");
-    std::string line;
-    while (std::getline(f, line))
-        if (line.rfind(field, 0) == 0) return std::atof(line.c_str() + std::strlen(field)) / 1024.0;
-    return 0;
-}
-
 // --inference-child: model + one test frame + reps + 1 eval forwards, nothing else in the process;
 // prints one line for the parent: VmHWM, allocator peak and VmRSS before the first forward, in MB.
 int run_inference_child(const det::DetectorConfig& cfg, const std::string& root, const std::string& frame, int reps) {
@@ -229,10 +220,10 @@ int run_inference_child(const det::DetectorConfig& cfg, const std::string& root,
     LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", frame.c_str(), root.c_str());
     det::Batch batch;
     batch.frames.push_back(test_set.get_item(idx, 0, 0));
-    const double before = rss_mb("VmRSS:");
+    const double before = sparse::status_mb("VmRSS:");
     allocator_reset_peak();
     for (int r = 0; r < reps + 1; ++r) model->predict(batch);
-    std::printf("LSF_INFERENCE_CHILD %.1f %.1f %.1f\n", rss_mb("VmHWM:"),
+    std::printf("LSF_INFERENCE_CHILD %.1f %.1f %.1f\n", sparse::peak_rss_mb(),
                 double(allocator_stats().peak_in_use) / 1048576.0, before);
     return 0;
 }
@@ -350,9 +341,10 @@ int run_bench_detector(int argc, char** argv) {
     std::printf("\n  with the end-of-run rate alone (%.0f GFLOP/s, %.0f ms): forward %.2f", c.end_gflops, c.end_ms,
                 c.end_ms > 0 ? fwd_ms / c.end_ms : 0.0);
     if (fb_ms > 0) std::printf(", forward+backward %.2f", fb_ms / (3 * c.end_ms));
-    std::printf("\n  paired with the rate sampled after each repetition (median): forward %.2f",
-                paired(fwd.back().t, fwd_rates, 1.0));
-    if (fb_ms > 0) std::printf(", forward+backward %.2f", paired(tr[2], train_rates, 3.0));
+    const double fwd_paired = paired(fwd.back().t, fwd_rates, 1.0);
+    const double fb_paired = fb_ms > 0 ? paired(tr[2], train_rates, 3.0) : 0.0;
+    std::printf("\n  paired with the rate sampled after each repetition (median): forward %.2f", fwd_paired);
+    if (fb_ms > 0) std::printf(", forward+backward %.2f", fb_paired);
     std::printf("\n");
     std::vector<double> torch;
     if (!a.has("--no-torch")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
@@ -381,8 +373,8 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("dense_gmac", c.macs / 1e9);
         rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
         rep.kv("dense_ceiling_ms", c.ms);
-        rep.kv("forward_over_ceiling_paired_median", paired(fwd.back().t, fwd_rates, 1.0));
-        if (fb_ms > 0) rep.kv("train_over_3x_ceiling_paired_median", paired(tr[2], train_rates, 3.0));
+        rep.kv("forward_over_ceiling_paired_median", fwd_paired);
+        if (fb_ms > 0) rep.kv("train_over_3x_ceiling_paired_median", fb_paired);
         if (!torch.empty()) rep.kv("torch_bev_head_forward_ms", torch[0]), rep.kv("torch_bev_head_train_ms", torch[1]);
         rep.kv("bev_head_forward_ms", bev_head_ms);
         rep.kv("fma_start_gflops", fma0);

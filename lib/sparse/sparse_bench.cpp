@@ -118,11 +118,11 @@ double onednn_offset_gemm_seconds(const KernelMap&, int, int, int) { return 0; }
 double onednn_conv_gflops(int) { return 0; }
 #endif
 
-double peak_rss_mb() {
+double status_mb(const char* field) {
     std::ifstream f("/proc/self/status");
     std::string line;
     while (std::getline(f, line))
-        if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
+        if (line.rfind(field, 0) == 0) return std::atof(line.c_str() + std::strlen(field)) / 1024.0;
     return 0;
 }
 

@@ -22,7 +22,8 @@ double fma_peak_gflops(double seconds);
 double onednn_offset_gemm_seconds(const KernelMap& m, int cin, int cout, int reps);
 // oneDNN fp32 conv 3x3 pad 1, 128 -> 128 channels at 200 x 176 (BaseBEVBackbone's block 1): GFLOP/s.
 double onednn_conv_gflops(int reps);
-double peak_rss_mb();  // VmHWM of this process
+double status_mb(const char* field);  // a memory line of /proc/self/status ("VmRSS:", "VmHWM:") in MB
+inline double peak_rss_mb() { return status_mb("VmHWM:"); }  // VmHWM of this process
 
 // Inputs and outputs of one benchmarked layer, exported to the PyTorch peer.
 struct LayerData {
