@@ -22,6 +22,7 @@
 #include "detectors/config/config.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/detector.h"
+#include "lib/autograd/autograd.h"
 #include "lib/core/allocator.h"
 #include "lib/core/check.h"
 #include "lib/io/kitti.h"
@@ -129,8 +130,10 @@ std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& bat
 }
 
 // Training-mode forward + loss, and backward, per repetition (gradients land in the ParamStore).
+// `profile` receives the backward time per op of the timed repetitions.
 std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch, int reps, RateSamples* rates,
-                                std::vector<double>* faults) {
+                                std::vector<double>* faults, std::vector<OpTime>* profile) {
+    BackwardProfile prof;
     model.module().train();
     std::array<Timer, 3> t;  // forward+loss, backward, total
     for (int r = 0; r < reps + 1; ++r) {
@@ -139,13 +142,18 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
         const double t0 = now_s();
         det::LossTerms l = model.training_loss(batch);
         const double t1 = now_s();
+        if (r == 0) {
+            BackwardProfile warm_up;  // kept out of `prof`
+            l.total.backward();
+            continue;
+        }
         l.total.backward();
         const double t2 = now_s();
-        if (r == 0) continue;
         t[0].s.push_back(t1 - t0), t[1].s.push_back(t2 - t1), t[2].s.push_back(t2 - t0);
         faults->push_back(double(minor_faults() - f0));
         rates->sample();
     }
+    *profile = prof.by_time();
     return t;
 }
 
@@ -309,12 +317,22 @@ int run_bench_detector(int argc, char** argv) {
     std::array<Timer, 3> tr{};
     if (!a.has("--no-backward")) {
         allocator_reset_peak();
-        tr = time_train(*model, train_batch, reps, &train_rates, &train_faults);
+        std::vector<OpTime> ops;
+        tr = time_train(*model, train_batch, reps, &train_rates, &train_faults, &ops);
         std::printf("\ntraining step (batch 1; %.0f minor page faults per repetition, median)   min ms   median ms\n",
                     median_of(train_faults));
         const char* names[3] = {"forward + loss", "backward", "forward + backward"};
         for (int k = 0; k < 3; ++k) std::printf("  %-32s %8.1f %10.1f\n", names[k], tr[size_t(k)].min_ms(),
                                                 tr[size_t(k)].med_ms());
+        std::printf("  backward by op (mean ms per repetition):");
+        double shown = 0, all = 0;
+        for (const OpTime& o : ops) all += o.seconds;
+        for (size_t k = 0; k < ops.size() && k < 8; ++k) {
+            std::printf("%s %s %.1f (%lld)", k ? "," : "", ops[k].name.c_str(), 1e3 * ops[k].seconds / reps,
+                        (long long)(ops[k].calls / reps));
+            shown += ops[k].seconds;
+        }
+        std::printf(", other %.1f\n", 1e3 * (all - shown) / reps);
         std::printf("peak memory of training: tensors %.0f MB, process RSS %.0f MB\n",
                     double(allocator_stats().peak_in_use) / 1048576.0, sparse::peak_rss_mb());
     }

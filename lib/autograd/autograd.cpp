@@ -1,6 +1,8 @@
 // Graph recording and the reverse walk (see autograd.h).
 #include "lib/autograd/autograd.h"
 
+#include <algorithm>
+#include <chrono>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -9,6 +11,25 @@
 namespace lsf {
 namespace {
 thread_local bool g_grad_enabled = true;
+thread_local BackwardProfile* g_profile = nullptr;
+}
+
+BackwardProfile::BackwardProfile() : prev_(g_profile) { g_profile = this; }
+BackwardProfile::~BackwardProfile() { g_profile = prev_; }
+
+void BackwardProfile::add(const char* name, double seconds) {
+    for (OpTime& o : ops_)
+        if (o.name == name) {
+            ++o.calls, o.seconds += seconds;
+            return;
+        }
+    ops_.push_back({name, 1, seconds});
+}
+
+std::vector<OpTime> BackwardProfile::by_time() const {
+    std::vector<OpTime> v = ops_;
+    std::stable_sort(v.begin(), v.end(), [](const OpTime& a, const OpTime& b) { return a.seconds > b.seconds; });
+    return v;
 }
 
 bool grad_enabled() { return g_grad_enabled; }
@@ -88,7 +109,10 @@ void backward(const Tensor& root, const Tensor& grad_root) {
         if (git == grads.end()) continue;  // no gradient reached this node
         Tensor g(git->second);
         grads.erase(git);
+        const auto t0 = std::chrono::steady_clock::now();
         Grads in_grads = n->backward(g);
+        if (g_profile)
+            g_profile->add(n->name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         LSF_CHECK(in_grads.size() == n->inputs.size(), "op %s: backward returned %zu gradients for %zu inputs",
                   n->name, in_grads.size(), n->inputs.size());
         for (size_t i = 0; i < n->inputs.size(); ++i) {

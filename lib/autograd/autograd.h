@@ -8,6 +8,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "lib/core/tensor.h"
@@ -43,6 +44,27 @@ inline bool needs_grad(const Tensor& a, const Tensor& b, const Tensor& c) { retu
 
 // Attach the op's node to `out` (which becomes a non-leaf requiring grad).
 void record(Tensor& out, const char* name, const std::vector<Tensor>& inputs, BackwardFn backward);
+
+// Per-op time of backward passes: while a BackwardProfile lives on a thread, every backward() on
+// that thread adds each node's backward call (wall time, its name from ops.def) to it. Used by
+// `lsf bench detector` to show where a training step's backward goes.
+struct OpTime {
+    std::string name;
+    int64_t calls = 0;
+    double seconds = 0;
+};
+class BackwardProfile {
+public:
+    BackwardProfile();
+    ~BackwardProfile();
+    BackwardProfile(const BackwardProfile&) = delete;
+    BackwardProfile& operator=(const BackwardProfile&) = delete;
+    void add(const char* name, double seconds);
+    std::vector<OpTime> by_time() const;  // descending total time
+private:
+    BackwardProfile* prev_;
+    std::vector<OpTime> ops_;
+};
 
 // Run backward from `root` (one element) with d root = 1, or from any root with a given gradient.
 void backward(const Tensor& root);
