@@ -1,7 +1,9 @@
 // Loss primitives, elementwise (cross_entropy per row), forward and backward side by side:
 //   smooth_l1            OpenPCDet WeightedSmoothL1Loss.smooth_l1_loss (NaN targets give 0 loss)
 //   sigmoid_focal_loss   OpenPCDet SigmoidFocalClassificationLoss (pcdet/utils/loss_utils.py):
-//                        alpha_t * pt^gamma * BCE-with-logits, gradient through pt as in PyTorch
+//                        alpha_t * pt^gamma * BCE-with-logits, gradient through pt as in PyTorch;
+//                        pt^gamma by multiplication for a small integer gamma (OpenPCDet's 2.0), the
+//                        targets' gradient only when they required grad (never in training)
 //   binary_cross_entropy_with_logits, cross_entropy (logits (N, K), i64 target, target < 0 ignored)
 // Code weights, anchor weights and reductions are composites in nn/functional (mul, sum).
 #include <cmath>
@@ -42,17 +44,41 @@ void check_loss_pair(const Tensor& a, const Tensor& b, const char* op) {
     check_same_shape(a, b, op);
 }
 
-// Focal-loss pieces of OpenPCDet: alpha_t, pt = t (1 - p) + (1 - t) p, and pt^(gamma - 1).
+// Focal-loss pieces of OpenPCDet at one element: p = sigmoid(x), alpha_t, pt = t (1 - p) + (1 - t) p
+// and the BCE with logits; e = exp(-|x|) is shared by p and the BCE.
 struct Focal {
-    double p, aw, pt, ptg, ptg1, bce;
-    Focal(double x, double t, double alpha, double gamma) {
-        p = sigmoid_d(x);
+    double p, aw, pt, bce;
+    Focal(double x, double t, double alpha) {
+        const double e = std::exp(-std::abs(x));
+        p = x >= 0 ? 1 / (1 + e) : e / (1 + e);
         aw = t * alpha + (1 - t) * (1 - alpha);
         pt = t * (1 - p) + (1 - t) * p;
-        ptg = std::pow(pt, gamma);
-        ptg1 = (gamma == 0 || pt <= 0) ? 0.0 : std::pow(pt, gamma - 1);
-        bce = bce_logits(x, t);
+        bce = std::max(x, 0.0) - x * t + std::log1p(e);
     }
+};
+
+// pt^gamma and pt^(gamma - 1): repeated multiplication when gamma is an integer in [0, 8], else
+// std::pow. pt^(gamma - 1) only appears times gamma: 0 at gamma = 0, and taken as 0 at pt = 0
+// for a fractional gamma (where gamma < 1 would give inf).
+class FocalPow {
+public:
+    explicit FocalPow(double gamma)
+        : gamma_(gamma), n_(gamma == std::floor(gamma) && gamma <= 8 ? int(gamma) : -1) {}
+    double pow(double pt) const { return n_ >= 0 ? ipow(pt, n_) : std::pow(pt, gamma_); }
+    double pow_m1(double pt) const {
+        if (n_ >= 1) return ipow(pt, n_ - 1);
+        if (n_ == 0 || pt <= 0) return 0;
+        return std::pow(pt, gamma_ - 1);
+    }
+
+private:
+    static double ipow(double v, int n) {
+        double r = 1;
+        for (int i = 0; i < n; ++i) r *= v;
+        return r;
+    }
+    double gamma_;
+    int n_;  // gamma as a small integer, -1 when fractional or large
 };
 
 }  // namespace
@@ -82,24 +108,30 @@ Tensor smooth_l1(const Tensor& pred, const Tensor& target, double beta) {
 Tensor sigmoid_focal_loss(const Tensor& logits, const Tensor& targets, double alpha, double gamma) {
     check_loss_pair(logits, targets, "sigmoid_focal_loss");
     LSF_CHECK(gamma >= 0, "sigmoid_focal_loss: gamma %g < 0", gamma);
-    Tensor out = map2(logits, targets, [alpha, gamma](double x, double t) {
-        Focal f(x, t, alpha, gamma);
-        return f.aw * f.ptg * f.bce;
+    const FocalPow pw(gamma);
+    Tensor out = map2(logits, targets, [alpha, pw](double x, double t) {
+        Focal f(x, t, alpha);
+        return f.aw * pw.pow(f.pt) * f.bce;
     });
     if (needs_grad(logits, targets))
         record(out, "sigmoid_focal_loss", {logits, targets},
-               [x = logits.detach(), t = targets.detach(), alpha, gamma](const Tensor& g) -> Grads {
-                   Tensor gx = chain2(g, x, t, [alpha, gamma](double xv, double tv) {
-                       Focal f(xv, tv, alpha, gamma);
-                       double dpt = (1 - 2 * tv) * f.p * (1 - f.p);
-                       return f.aw * (gamma * f.ptg1 * dpt * f.bce + f.ptg * (f.p - tv));
-                   });
-                   Tensor gt = chain2(g, x, t, [alpha, gamma](double xv, double tv) {
-                       Focal f(xv, tv, alpha, gamma);
-                       return (2 * alpha - 1) * f.ptg * f.bce + f.aw * gamma * f.ptg1 * (1 - 2 * f.p) * f.bce -
-                              f.aw * f.ptg * xv;
-                   });
-                   return {gx, gt};
+               [x = logits.detach(), t = targets.detach(), gx = logits.requires_grad(),
+                gt = targets.requires_grad(), alpha, gamma, pw](const Tensor& g) -> Grads {
+                   Tensor dx, dt;  // undefined = no gradient
+                   if (gx)
+                       dx = chain2(g, x, t, [alpha, gamma, pw](double xv, double tv) {
+                           Focal f(xv, tv, alpha);
+                           double dpt = (1 - 2 * tv) * f.p * (1 - f.p);
+                           return f.aw * (gamma * pw.pow_m1(f.pt) * dpt * f.bce + pw.pow(f.pt) * (f.p - tv));
+                       });
+                   if (gt)
+                       dt = chain2(g, x, t, [alpha, gamma, pw](double xv, double tv) {
+                           Focal f(xv, tv, alpha);
+                           const double ptg = pw.pow(f.pt);
+                           return (2 * alpha - 1) * ptg * f.bce +
+                                  f.aw * gamma * pw.pow_m1(f.pt) * (1 - 2 * f.p) * f.bce - f.aw * ptg * xv;
+                       });
+                   return {dx, dt};
                });
     return out;
 }

@@ -1,5 +1,6 @@
 // Gradient checks and value tests of softmax, log_softmax, dropout, batch_norm (+ fused ReLU) and
-// the loss primitives (smooth_l1, sigmoid_focal_loss as OpenPCDet's loss_utils.py, BCE, CE).
+// the loss primitives (smooth_l1, sigmoid_focal_loss as OpenPCDet's loss_utils.py over integer and
+// fractional gamma, BCE, CE).
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -138,18 +139,39 @@ GRADCHECK_TEST(sigmoid_focal_loss) {
               {randn({2, 4}, 1, DType::f64, 3.0), t});
     gradcheck("sigmoid_focal_loss", [](const V& v) { return sigmoid_focal_loss(v[0], v[1], 0.5, 1.5); },
               {randn({2, 4}, 2, DType::f64, 2.0), t.clone()});
+    // Integer gamma multiplies (0, 1, 3 besides OpenPCDet's 2); gamma < 1 goes through std::pow.
+    for (double gamma : {0.0, 1.0, 3.0, 0.5})
+        gradcheck("sigmoid_focal_loss", [gamma](const V& v) { return sigmoid_focal_loss(v[0], v[1], 0.25, gamma); },
+                  {randn({2, 4}, 3, DType::f64, 2.0), t.clone()});
 }
 
 TEST(SigmoidFocalLoss, MatchesOpenPCDetFormula) {
     // OpenPCDet: alpha_w = t a + (1 - t)(1 - a); pt = t (1 - p) + (1 - t) p; loss = alpha_w pt^g bce.
     const std::vector<double> xs = {-3.0, -0.2, 0.0, 1.7, 25.0}, ts = {1, 0, 1, 0, 1};
-    Tensor l = sigmoid_focal_loss(Tensor::from_vector<double>(xs, {5}), Tensor::from_vector<double>(ts, {5}));
-    for (size_t i = 0; i < xs.size(); ++i) {
-        const double x = xs[i], t = ts[i], p = 1 / (1 + std::exp(-x));
-        const double bce = std::max(x, 0.0) - x * t + std::log1p(std::exp(-std::abs(x)));
-        const double aw = t * 0.25 + (1 - t) * 0.75, pt = t * (1 - p) + (1 - t) * p;
-        EXPECT_NEAR(l.data<double>()[i], aw * pt * pt * bce, 1e-12) << i;
+    for (double gamma : {2.0, 3.0, 1.5}) {
+        Tensor l = sigmoid_focal_loss(Tensor::from_vector<double>(xs, {5}), Tensor::from_vector<double>(ts, {5}),
+                                      0.25, gamma);
+        for (size_t i = 0; i < xs.size(); ++i) {
+            const double x = xs[i], t = ts[i], p = 1 / (1 + std::exp(-x));
+            const double bce = std::max(x, 0.0) - x * t + std::log1p(std::exp(-std::abs(x)));
+            const double aw = t * 0.25 + (1 - t) * 0.75, pt = t * (1 - p) + (1 - t) * p;
+            EXPECT_NEAR(l.data<double>()[i], aw * std::pow(pt, gamma) * bce, 1e-12) << i << " gamma " << gamma;
+        }
     }
+}
+
+TEST(SigmoidFocalLoss, TargetsWithoutGradGetNoGradient) {
+    // Training: targets never require grad, so no gradient is computed for them; the logits'
+    // gradient is the same as when both require grad.
+    Tensor x = randn({3, 5}, 1, DType::f32, 3.0), t = Tensor::zeros({3, 5}, DType::f32);
+    t.data<float>()[2] = t.data<float>()[9] = 1.f;
+    Tensor g = randn({3, 5}, 2, DType::f32);
+    Tensor x1 = x.clone().set_requires_grad(), x2 = x.clone().set_requires_grad(), t2 = t.clone().set_requires_grad();
+    backward(sigmoid_focal_loss(x1, t), g);
+    backward(sigmoid_focal_loss(x2, t2), g);
+    EXPECT_FALSE(t.grad().defined());
+    EXPECT_TRUE(t2.grad().defined());
+    EXPECT_EQ(x1.grad().to_vector<float>(), x2.grad().to_vector<float>());
 }
 
 GRADCHECK_TEST(binary_cross_entropy_with_logits) {
