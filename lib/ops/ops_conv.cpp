@@ -3,12 +3,15 @@
 // gradient checks, LSF_WITH_ONEDNN=OFF) through the direct-loop reference (conv2d_ref.h).
 // A transposed conv is a conv's backward-data pass: forward = bwd_data(x), its backward data =
 // forward conv of the gradient, its backward weights = bwd_weights(src = gradient, diff_dst = x).
+// When kernel == stride and padding == 0 (every deblock of OpenPCDet's BaseBEVBackbone) it is GEMMs
+// on the NCHW buffers instead, f32 and f64 (lib/kernels/deconv_gemm.h): no layout reorders.
 // OpenPCDet: BaseBEVBackbone's Conv2d blocks and ConvTranspose2d deblocks.
 #include <memory>
 #include <type_traits>
 
 #include "lib/kernels/conv2d_onednn.h"
 #include "lib/kernels/conv2d_ref.h"
+#include "lib/kernels/deconv_gemm.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 
@@ -45,6 +48,24 @@ void conv_bwd(const Conv2dShape& s, const T* x, const T* w, const T* dy, T* dx, 
 #endif
     if (dx) kernels::conv2d_bwd_data_ref(s, dy, w, dx);
     if (dw) kernels::conv2d_bwd_weights_ref(s, x, dy, dw, db);
+}
+
+// The transposed conv that is the backward-data pass of the conv s. Kernel == stride, no padding:
+// each input pixel owns a k x k output patch, and the GEMM kernels take it.
+bool is_patch_deconv(const Conv2dShape& s) { return s.pad == 0 && s.kh == s.stride && s.kw == s.stride; }
+kernels::DeconvPatchShape patch_shape(const Conv2dShape& s) { return {s.B, s.Co, s.Ho, s.Wo, s.Ci, s.stride}; }
+
+// y = conv_transpose(x, w), no bias: the one place that picks the transposed conv's kernel.
+template <class T> void deconv_fwd(const Conv2dShape& s, const T* x, const T* w, T* y) {
+    if (is_patch_deconv(s)) return kernels::deconv_patch_fwd_gemm(patch_shape(s), x, w, y);
+    conv_bwd<T>(s, nullptr, w, x, y, nullptr, nullptr);
+}
+
+// dx (if non-null) and dw (if non-null) of y = conv_transpose(x, w) for the gradient dy of y.
+template <class T> void deconv_bwd(const Conv2dShape& s, const T* x, const T* w, const T* dy, T* dx, T* dw) {
+    if (is_patch_deconv(s)) return kernels::deconv_patch_bwd_gemm(patch_shape(s), x, w, dy, dx, dw);
+    if (dx) conv_fwd<T>(s, dy, w, nullptr, dx);
+    if (dw) conv_bwd<T>(s, dy, nullptr, x, nullptr, dw, nullptr);
 }
 
 template <class T> T* ptr_or_null(Tensor& t) { return t.defined() ? t.data<T>() : nullptr; }
@@ -107,7 +128,7 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& w, const Tensor& b, int s
                                                 stride, padding);
     Tensor y = Tensor::empty({s.B, s.Ci, Ho, Wo}, x.dtype());
     LSF_DISPATCH_FLOAT(x.dtype(), T, {
-        conv_bwd<T>(s, nullptr, w.data<T>(), x.data<T>(), y.data<T>(), nullptr, nullptr);
+        deconv_fwd<T>(s, x.data<T>(), w.data<T>(), y.data<T>());
         if (b.defined()) kernels::add_channel_bias(y.data<T>(), b.data<T>(), s.B, s.Ci, Ho * Wo);
     });
     if (needs_grad(x, w, b)) {
@@ -118,8 +139,8 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& w, const Tensor& b, int s
                    Tensor dw = gw ? Tensor::empty(ws.shape(), g.dtype()) : Tensor();
                    Tensor db = gb ? Tensor::empty({s.Ci}, g.dtype()) : Tensor();
                    LSF_DISPATCH_FLOAT(g.dtype(), T, {
-                       if (gx) conv_fwd<T>(s, g.data<T>(), ws.data<T>(), nullptr, dx.data<T>());
-                       if (gw) conv_bwd<T>(s, g.data<T>(), nullptr, xs.data<T>(), nullptr, dw.data<T>(), nullptr);
+                       deconv_bwd<T>(s, xs.data<T>(), ws.data<T>(), g.data<T>(), ptr_or_null<T>(dx),
+                                     ptr_or_null<T>(dw));
                        if (gb) kernels::channel_sum(g.data<T>(), db.data<T>(), s.B, s.Ci, s.H * s.W);
                    });
                    return {dx, dw, db};

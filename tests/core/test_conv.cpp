@@ -1,6 +1,12 @@
-// conv2d / conv_transpose2d: float64 gradient checks (reference kernels), the reference against
-// textbook loops written here, and the oneDNN kernels against the reference (forward, backward
-// data, backward weights + bias) over strides, paddings, odd sizes and channels not a multiple of 16.
+// conv2d / conv_transpose2d: float64 gradient checks (reference kernels and the kernel == stride
+// GEMM path), the reference against textbook loops written here, the GEMM path of conv_transpose2d
+// against textbook loops (forward and all gradients, f64 and f32; thread-count independent), and
+// the oneDNN kernels against the reference (forward, backward data, backward weights + bias) over
+// strides, paddings, odd sizes and channels not a multiple of 16.
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "lib/kernels/conv2d_onednn.h"
 #include "lib/kernels/conv2d_ref.h"
 #include "tests/test_util.h"
@@ -22,6 +28,9 @@ GRADCHECK_TEST(conv_transpose2d) {
               {randn({2, 3, 3, 2}, 1), randn({3, 2, 2, 2}, 2), randn({2}, 3)});
     gradcheck("conv_transpose2d", [](const V& v) { return conv_transpose2d(v[0], v[1], Tensor(), 2, 1); },
               {randn({1, 2, 3, 3}, 4), randn({2, 3, 3, 3}, 5)});
+    // Kernel == stride, no padding (the first case too): the GEMM path.
+    gradcheck("conv_transpose2d", [](const V& v) { return conv_transpose2d(v[0], v[1], v[2], 1, 0); },
+              {randn({2, 3, 3, 2}, 6), randn({3, 4, 1, 1}, 7), randn({4}, 8)});
 }
 
 namespace {
@@ -68,6 +77,28 @@ Tensor naive_conv_transpose(const Tensor& x, const Tensor& w, int s, int p) {
                             }
     return y;
 }
+
+// Its gradients for dy (f64): dx[n,c,h,q] = sum dy[n,o,oh,ow] w[c,o,i,j], dw[c,o,i,j] = sum x[n,c,h,q] dy[n,o,oh,ow].
+void naive_conv_transpose_grads(const Tensor& x, const Tensor& w, const Tensor& dy, int s, int p, Tensor& dx,
+                                Tensor& dw) {
+    const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = w.size(1), kh = w.size(2), kw = w.size(3);
+    const int64_t Ho = dy.size(2), Wo = dy.size(3);
+    dx = Tensor::zeros(x.shape(), DType::f64), dw = Tensor::zeros(w.shape(), DType::f64);
+    for (int64_t n = 0; n < B; ++n)
+        for (int64_t c = 0; c < C; ++c)
+            for (int64_t h = 0; h < H; ++h)
+                for (int64_t q = 0; q < W; ++q)
+                    for (int64_t o = 0; o < O; ++o)
+                        for (int64_t i = 0; i < kh; ++i)
+                            for (int64_t j = 0; j < kw; ++j) {
+                                int64_t oh = h * s - p + i, ow = q * s - p + j;
+                                if (oh < 0 || oh >= Ho || ow < 0 || ow >= Wo) continue;
+                                const int64_t ix = ((n * C + c) * H + h) * W + q, iw = ((c * O + o) * kh + i) * kw + j;
+                                const double g = dy.data<double>()[((n * O + o) * Ho + oh) * Wo + ow];
+                                dx.data<double>()[ix] += g * w.data<double>()[iw];
+                                dw.data<double>()[iw] += g * x.data<double>()[ix];
+                            }
+}
 }  // namespace
 
 TEST(Conv2d, ReferenceMatchesTextbookLoops) {
@@ -106,6 +137,59 @@ TEST(Conv2d, Float32OpMatchesFloat64Reference) {
         EXPECT_TENSOR_NEAR(bf.grad(), b.grad(), 1e-3);
     }
 }
+
+TEST(ConvTranspose2d, KernelEqualsStrideGemmMatchesTextbookLoops) {
+    // k = s = 1, 2, 3 with no padding take the GEMM path (k = 1 writes the GEMM straight into y).
+    // B = 2, odd H and W, channels not a multiple of 16, with and without bias, f64 and f32.
+    struct Case { int64_t ci, co, h, w; };
+    for (int k = 1; k <= 3; ++k)
+        for (const Case& c : {Case{3, 4, 5, 7}, Case{20, 17, 3, 9}})
+            for (bool bias : {false, true})
+                for (DType dt : {DType::f64, DType::f32}) {
+                    Tensor x = randn({2, c.ci, c.h, c.w}, 1), w = randn({c.ci, c.co, k, k}, 2), b = randn({c.co}, 3);
+                    Tensor dy = randn({2, c.co, c.h * k, c.w * k}, 4), dx, dw;
+                    naive_conv_transpose_grads(x, w, dy, k, 0, dx, dw);
+                    Tensor xt = x.to(dt).set_requires_grad(), wt = w.to(dt).set_requires_grad();
+                    Tensor bt = bias ? b.to(dt).set_requires_grad() : Tensor();
+                    Tensor y = conv_transpose2d(xt, wt, bt, k, 0);
+                    backward(y, dy.to(dt));
+                    Tensor y_ref = naive_conv_transpose(x, w, k, 0);
+                    if (bias) y_ref = add(y_ref, reshape(b, {1, c.co, 1, 1}));
+                    const double tol = dt == DType::f64 ? 1e-12 : 1e-4;
+                    const std::string what = "k=" + std::to_string(k) + " ci=" + std::to_string(c.ci) +
+                                             (bias ? " bias " : " ") + dtype_name(dt);
+                    EXPECT_TENSOR_NEAR(y, y_ref, tol) << what;
+                    EXPECT_TENSOR_NEAR(xt.grad(), dx, tol) << what;
+                    EXPECT_TENSOR_NEAR(wt.grad(), dw, 10 * tol) << what;
+                    if (bias) {
+                        EXPECT_TENSOR_NEAR(bt.grad(), sum(dy, {0, 2, 3}), 10 * tol) << what;
+                    }
+                }
+}
+
+#ifdef _OPENMP
+TEST(ConvTranspose2d, KernelEqualsStrideGemmDoesNotDependOnThreadCount) {
+    // Large enough for the GEMMs to split into tiles; output and gradients bit-identical on 1 thread.
+    auto run = [](std::vector<float>& out) {
+        Tensor x = randn({2, 64, 40, 39}, 1, DType::f32).set_requires_grad();
+        Tensor w = randn({64, 48, 2, 2}, 2, DType::f32).set_requires_grad();
+        Tensor y = conv_transpose2d(x, w, Tensor(), 2, 0);
+        backward(y, randn(y.shape(), 3, DType::f32));
+        out = y.to_vector<float>();
+        for (const Tensor& t : {x.grad(), w.grad()}) {
+            std::vector<float> v = t.to_vector<float>();
+            out.insert(out.end(), v.begin(), v.end());
+        }
+    };
+    std::vector<float> a, b;
+    run(a);
+    const int n = omp_get_max_threads();
+    omp_set_num_threads(1);
+    run(b);
+    omp_set_num_threads(n);
+    EXPECT_EQ(a, b);
+}
+#endif
 
 #ifdef LSF_WITH_ONEDNN
 TEST(Conv2dOnednn, MatchesReferenceKernels) {
