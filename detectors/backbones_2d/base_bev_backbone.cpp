@@ -2,6 +2,7 @@
 #include "detectors/backbones_2d/base_bev_backbone.h"
 
 #include "detectors/backbones_2d/bev_fused_inference.h"
+#include "detectors/backbones_2d/bev_fused_train.h"
 #include "detectors/model_utils/fused_sequential.h"
 #include "lib/ops/ops.h"
 #include "nn/layers.h"
@@ -62,7 +63,10 @@ Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
     std::vector<Tensor> ups;
     Tensor x = spatial_features;
     for (size_t i = 0; i < blocks_->size(); ++i) {
-        x = forward_fused((*blocks_)[i], x);
+        Tensor y;
+        x = fused_training_ && is_training() && block_forward_fused_train((*blocks_)[i], x, &y)
+                ? y
+                : forward_fused((*blocks_)[i], x);
         out.block_outputs.push_back(x);
         ups.push_back(forward_fused((*deblocks_)[i], x));
     }

@@ -4,7 +4,9 @@
 // concatenated into spatial_features_2d. Module names match OpenPCDet's state_dict
 // (blocks.0.1.weight, deblocks.1.0.weight, ...). BN eps 1e-3, momentum 0.01. In eval mode without
 // autograd recording the forward takes the fused path of bev_fused_inference.h (BN folded, one
-// oneDNN chain in the blocked layout); set_fused_inference(false) forces the layer-by-layer path.
+// oneDNN chain in the blocked layout); in training mode each block runs as one autograd op with
+// blocked activations (bev_fused_train.h). set_fused_inference(false) / set_fused_training(false)
+// force the layer-by-layer path.
 #pragma once
 #include <memory>
 #include <vector>
@@ -28,12 +30,13 @@ public:
     int64_t num_bev_features() const { return num_bev_features_; }
     int64_t input_channels() const { return input_channels_; }
     void set_fused_inference(bool on) { fused_inference_ = on; }
+    void set_fused_training(bool on) { fused_training_ = on; }
 
 private:
     BaseBEVBackboneConfig cfg_;
     bool records_grad(const Tensor& x) const;  // would the layer-by-layer forward record a backward?
     int64_t input_channels_, num_bev_features_ = 0;
-    bool fused_inference_ = true;
+    bool fused_inference_ = true, fused_training_ = true;
     std::shared_ptr<nn::ModuleList<nn::Sequential>> blocks_, deblocks_;
 };
 

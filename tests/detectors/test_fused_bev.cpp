@@ -12,6 +12,7 @@
 #include "detectors/backbones_2d/base_bev_backbone.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "lib/kernels/conv2d_chain_onednn.h"
+#include "lib/kernels/conv_bn_relu_train_onednn.h"
 #include "nn/layers.h"
 
 using namespace lsf;
@@ -93,6 +94,93 @@ TEST(FusedBev, EvalNoGradPathEqualsUnfusedModules) {
     for (size_t i = 0; i < 2; ++i)
         EXPECT_LE(test::max_abs_diff(got.block_outputs[i], ref.block_outputs[i]), 1e-5 * max_abs(ref.block_outputs[i]))
             << "block " << i;
+}
+
+// The smallest |pre-ReLU value| of a training-mode forward of seq (BN on copies of the running
+// statistics, so the module is not changed); x becomes seq(x).
+double min_abs_pre_relu(nn::Sequential& seq, Tensor* x) {
+    NoGradGuard ng;
+    double m = 1e30;
+    int pad = 0;
+    for (size_t i = 0; i < seq.size(); ++i) {
+        if (auto* z = dynamic_cast<nn::ZeroPad2d*>(&seq[i])) pad += z->padding;
+        else if (auto* c = dynamic_cast<nn::Conv2d*>(&seq[i])) *x = conv2d(*x, c->weight, c->bias, c->stride, pad + c->padding), pad = 0;
+        else if (auto* bn = dynamic_cast<nn::BatchNorm*>(&seq[i])) {
+            Tensor rm = bn->running_mean.clone(), rv = bn->running_var.clone();
+            *x = batch_norm(*x, bn->weight, bn->bias, rm, rv, true, bn->momentum, bn->eps);
+            const Tensor d = x->to(DType::f64);
+            for (int64_t k = 0; k < d.numel(); ++k) m = std::min(m, std::abs(d.data<double>()[k]));
+        } else *x = seq[i].forward(*x);
+    }
+    return m;
+}
+
+// The training path (each block one autograd op with blocked activations, bev_fused_train.h) against
+// the layer-by-layer ops on an identical copy: outputs, running statistics, batch counters and the
+// gradients of the input and of every parameter, for input channels that fill 16-float blocks (48)
+// and that do not (20). A ReLU input within f32 rounding of 0 may fall on either side in the two
+// paths and legitimately change every gradient below it (by ~1e-2 relative, seen with 20 x 22
+// maps): the inputs are small enough for none to be that close, which the test checks first.
+TEST(FusedBev, TrainingPathEqualsUnfusedValuesStatisticsAndGradients) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no fused training path";
+#else
+    for (const int64_t cin : {48, 20}) {
+        SCOPED_TRACE("input channels " + std::to_string(cin));
+        Rng ra(21), rb(21);
+        BaseBEVBackbone fused(small_bev(), cin, ra), ref(small_bev(), cin, rb);
+        randomize_bn(fused, 200), randomize_bn(ref, 200);
+        fused.train(), ref.train();
+        ref.set_fused_training(false);
+        Tensor xf = test::randn({2, cin, 8, 10}, 31, DType::f32).set_requires_grad(true);
+        Tensor xr = xf.detach().clone().set_requires_grad(true);
+        {
+            auto* blocks = dynamic_cast<nn::ModuleList<nn::Sequential>*>(ref.children()[0].second.get());
+            ASSERT_TRUE(blocks != nullptr);
+            Tensor t = xf.detach();
+            double m = 1e30;
+            for (size_t i = 0; i < blocks->size(); ++i) m = std::min(m, min_abs_pre_relu((*blocks)[i], &t));
+            ASSERT_GT(m, 1e-5) << "a ReLU input is within f32 rounding of 0: pick another input seed";
+        }
+        const int plans0 = kernels::conv_bn_relu_chain_plan_count();
+        const Backbone2dOutput of = fused.forward(xf), orf = ref.forward(xr);
+        EXPECT_GT(kernels::conv_bn_relu_chain_plan_count(), plans0) << "the fused path did not run";
+        const Tensor probe = test::randn(orf.spatial_features_2d.shape(), 32, DType::f32);
+        sum(mul(of.spatial_features_2d, probe)).backward();
+        sum(mul(orf.spatial_features_2d, probe)).backward();
+        // Tolerance: oneDNN sums the statistics and the convolutions in other orders in f32 (the ops
+        // keep BN statistics in double); through 7 normalised layers that stays near 1e-6 of the
+        // largest value (measured below). A wrong statistic, mask or gradient term is O(0.1).
+        auto near = [](const Tensor& got, const Tensor& want, const std::string& what) {
+            const double scale = max_abs(want), err = test::max_abs_diff(got, want);
+            EXPECT_LE(err, 1e-4 * scale) << what << ": max |fused - unfused| " << err << " of " << scale;
+            return scale > 0 ? err / scale : 0.0;
+        };
+        double worst = near(of.spatial_features_2d, orf.spatial_features_2d, "spatial_features_2d");
+        for (size_t i = 0; i < 2; ++i)
+            worst = std::max(worst, near(of.block_outputs[i], orf.block_outputs[i], "block " + std::to_string(i)));
+        ASSERT_TRUE(xf.grad().defined());
+        worst = std::max(worst, near(xf.grad(), xr.grad(), "input gradient"));
+        const auto pf = fused.named_parameters(), pr = ref.named_parameters();
+        ASSERT_EQ(pf.size(), pr.size());
+        for (size_t i = 0; i < pf.size(); ++i) {
+            ASSERT_TRUE(pf[i].tensor.grad().defined()) << pf[i].name;
+            worst = std::max(worst, near(pf[i].tensor.grad(), pr[i].tensor.grad(), pf[i].name + " gradient"));
+        }
+        const auto bf = fused.named_buffers(), br = ref.named_buffers();
+        ASSERT_EQ(bf.size(), br.size());
+        for (size_t i = 0; i < bf.size(); ++i) {
+            if (bf[i].tensor.dtype() == DType::i64) {
+                EXPECT_EQ(bf[i].tensor.data<int64_t>()[0], br[i].tensor.data<int64_t>()[0]) << bf[i].name;
+                EXPECT_EQ(bf[i].tensor.data<int64_t>()[0], 1) << bf[i].name;
+            } else {
+                worst = std::max(worst, near(bf[i].tensor, br[i].tensor, bf[i].name));
+            }
+        }
+        std::printf("[fused bev train, %lld channels] worst max |fused - unfused| / max |unfused| = %.2e\n",
+                    (long long)cin, worst);
+    }
+#endif
 }
 
 TEST(FusedBev, TrainingOrRecordingUsesTheAutogradPath) {

@@ -1,0 +1,293 @@
+// oneDNN training chains (see conv_bn_relu_train_onednn.h). One Plan per chain shape holds, per
+// layer, the forward_training convolution, its backward-data and backward-weights primitives and
+// the batch normalisation forward (training, use_scale | use_shift | fuse_norm_relu) and backward
+// primitives, all on the same blocked activation layouts, plus the weight reorders; the plan's
+// scratchpad is user-managed (one caching-allocator buffer per call, sized for the largest
+// primitive), so concurrent calls do not share state.
+#include "lib/kernels/conv_bn_relu_train_onednn.h"
+
+#ifdef LSF_WITH_ONEDNN
+#include <dnnl.hpp>
+
+#include <algorithm>
+#include <cstring>
+#include <map>
+#include <mutex>
+
+#include "lib/core/allocator.h"
+#include "lib/core/check.h"
+#include "lib/kernels/onednn_engine.h"
+
+namespace lsf::kernels {
+namespace {
+
+using dnnl::memory;
+using tag = memory::format_tag;
+using dt = memory::data_type;
+using nf = dnnl::normalization_flags;
+const nf kBnFlags = nf::use_scale | nf::use_shift | nf::fuse_norm_relu;
+
+struct Layer {
+    int64_t ho = 0, wo = 0;
+    memory::desc src_md, dst_md;  // blocked conv input and conv output (= BN data, and its gradients)
+    memory::desc w_user, w_fwd, w_bwd, dw_md, stat_md, ws_md;
+    memory::desc scr_fwd, scr_bwd_d, scr_bwd_w, scr_bn, scr_bn_bwd;  // scratchpads (all in one buffer)
+    dnnl::convolution_forward fwd;
+    dnnl::convolution_backward_data bwd_d;
+    dnnl::convolution_backward_weights bwd_w;
+    dnnl::batch_normalization_forward bn;
+    dnnl::batch_normalization_backward bn_bwd;
+    dnnl::reorder w_to_fwd, w_to_bwd, dw_to_user;  // created only where the layouts differ
+};
+
+struct Plan {
+    memory::desc x_user, y_user;
+    dnnl::reorder x_in, y_out, dy_in, dx_out;
+    std::vector<Layer> layers;
+    size_t scratch_bytes = 64;
+};
+
+dnnl::reorder make_reorder(const memory::desc& from, const memory::desc& to) {
+    return dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), from, cpu_engine(), to));
+}
+
+// nChw16c when the channels fill whole 16-float blocks, else the convolution's pick.
+memory::desc act_md(int64_t B, int64_t c, int64_t h, int64_t w) {
+    return memory::desc({B, c, h, w}, dt::f32, c % 16 == 0 ? tag::nChw16c : tag::any);
+}
+
+// Layer l on a (B, c.ci, h, w) input in layout `src` (act_md when null).
+Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const memory::desc* src, size_t* scratch) {
+    Layer L;
+    const int64_t k = c.k, st = c.stride, p = c.pad;
+    L.ho = (h + 2 * p - k) / st + 1, L.wo = (w + 2 * p - k) / st + 1;
+    const memory::dims strides{st, st}, pad_l{p, p};
+    const memory::dims pad_r{(L.ho - 1) * st + k - h - p, (L.wo - 1) * st + k - w - p};  // floor of the tail
+    L.w_user = memory::desc({c.co, c.ci, k, k}, dt::f32, tag::oihw);
+    const memory::desc w_any({c.co, c.ci, k, k}, dt::f32, tag::any);
+    dnnl::primitive_attr attr;
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    const auto alg = dnnl::algorithm::convolution_direct;
+    dnnl::convolution_forward::primitive_desc fpd(
+        dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training, alg, src ? *src : act_md(B, c.ci, h, w),
+                                        w_any, act_md(B, c.co, L.ho, L.wo), strides, pad_l, pad_r),
+        attr, cpu_engine());
+    L.src_md = fpd.src_desc(), L.dst_md = fpd.dst_desc(), L.w_fwd = fpd.weights_desc();
+    dnnl::convolution_backward_data::primitive_desc dpd(
+        dnnl::convolution_backward_data::desc(alg, L.src_md, w_any, L.dst_md, strides, pad_l, pad_r), attr,
+        cpu_engine(), fpd);
+    dnnl::convolution_backward_weights::primitive_desc wpd(
+        dnnl::convolution_backward_weights::desc(alg, L.src_md, w_any, L.dst_md, strides, pad_l, pad_r), attr,
+        cpu_engine(), fpd);
+    LSF_CHECK(dpd.diff_src_desc() == L.src_md && dpd.diff_dst_desc() == L.dst_md && wpd.src_desc() == L.src_md &&
+                  wpd.diff_dst_desc() == L.dst_md,
+              "conv_bn_relu_chain: oneDNN changed the activation layout of a backward pass");
+    L.w_bwd = dpd.weights_desc(), L.dw_md = wpd.diff_weights_desc();
+    const float eps = float(c.eps);
+    dnnl::batch_normalization_forward::primitive_desc bpd(
+        dnnl::batch_normalization_forward::desc(dnnl::prop_kind::forward_training, L.dst_md, eps, kBnFlags), attr,
+        cpu_engine());
+    dnnl::batch_normalization_backward::primitive_desc bbpd(
+        dnnl::batch_normalization_backward::desc(dnnl::prop_kind::backward, L.dst_md, L.dst_md, eps, kBnFlags), attr,
+        cpu_engine(), bpd);
+    LSF_CHECK(bpd.dst_desc() == L.dst_md && bbpd.diff_src_desc() == L.dst_md,
+              "conv_bn_relu_chain: oneDNN changed the layout of a batch normalisation");
+    L.stat_md = memory::desc({c.co}, dt::f32, tag::x);
+    L.ws_md = bpd.workspace_desc();
+    L.fwd = dnnl::convolution_forward(fpd);
+    L.bwd_d = dnnl::convolution_backward_data(dpd);
+    L.bwd_w = dnnl::convolution_backward_weights(wpd);
+    L.bn = dnnl::batch_normalization_forward(bpd);
+    L.bn_bwd = dnnl::batch_normalization_backward(bbpd);
+    if (L.w_fwd != L.w_user) L.w_to_fwd = make_reorder(L.w_user, L.w_fwd);
+    if (L.w_bwd != L.w_user) L.w_to_bwd = make_reorder(L.w_user, L.w_bwd);
+    if (L.dw_md != L.w_user) L.dw_to_user = make_reorder(L.dw_md, L.w_user);
+    L.scr_fwd = fpd.scratchpad_desc(), L.scr_bwd_d = dpd.scratchpad_desc(), L.scr_bwd_w = wpd.scratchpad_desc();
+    L.scr_bn = bpd.scratchpad_desc(), L.scr_bn_bwd = bbpd.scratchpad_desc();
+    for (const memory::desc* s : {&L.scr_fwd, &L.scr_bwd_d, &L.scr_bwd_w, &L.scr_bn, &L.scr_bn_bwd})
+        *scratch = std::max(*scratch, s->get_size());
+    return L;
+}
+
+std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<ConvBnLayer>& layers) {
+    auto plan = std::make_unique<Plan>();
+    int64_t c = C, h = H, w = W;
+    for (const ConvBnLayer& l : layers) {
+        if (l.ci != c || l.co < 1 || l.k < 1 || l.stride < 1 || l.pad < 0) return nullptr;
+        const memory::desc* src = plan->layers.empty() ? nullptr : &plan->layers.back().dst_md;
+        Layer L = make_layer(l, B, h, w, src, &plan->scratch_bytes);
+        c = l.co, h = L.ho, w = L.wo;
+        plan->layers.push_back(std::move(L));
+    }
+    plan->x_user = memory::desc({B, C, H, W}, dt::f32, tag::nchw);
+    plan->y_user = memory::desc({B, c, h, w}, dt::f32, tag::nchw);
+    plan->x_in = make_reorder(plan->x_user, plan->layers.front().src_md);
+    plan->dx_out = make_reorder(plan->layers.front().src_md, plan->x_user);
+    plan->y_out = make_reorder(plan->layers.back().dst_md, plan->y_user);
+    plan->dy_in = make_reorder(plan->y_user, plan->layers.back().dst_md);
+    return plan;
+}
+
+std::mutex g_plans_mu;
+std::map<std::vector<int64_t>, std::unique_ptr<Plan>>& plans() {
+    static auto* m = new std::map<std::vector<int64_t>, std::unique_ptr<Plan>>();  // never destroyed
+    return *m;
+}
+
+// The plan for this chain, created on first use; nullptr when oneDNN cannot run it.
+Plan* get_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<ConvBnLayer>& layers) {
+    std::vector<int64_t> key{B, C, H, W};
+    for (const ConvBnLayer& l : layers) {
+        int64_t eps_bits = 0;
+        std::memcpy(&eps_bits, &l.eps, sizeof eps_bits);
+        key.insert(key.end(), {l.ci, l.co, l.k, l.stride, l.pad, eps_bits});
+    }
+    std::lock_guard<std::mutex> lock(g_plans_mu);
+    auto it = plans().find(key);
+    if (it != plans().end()) return it->second.get();
+    std::unique_ptr<Plan> p;
+    try {
+        p = make_plan(B, C, H, W, layers);
+    } catch (const dnnl::error&) {
+        p.reset();
+    }
+    return (plans()[key] = std::move(p)).get();
+}
+
+memory mem(const memory::desc& md, const void* p) { return memory(md, cpu_engine(), const_cast<void*>(p)); }
+std::shared_ptr<uint8_t> alloc(const memory::desc& md) { return allocate_storage(md.get_size()); }
+void run(const dnnl::reorder& r, dnnl::stream& st, memory from, memory to) { r.execute(st, from, to); }
+
+// The weights in layout `want`: the user buffer itself, or its reorder into *buf.
+memory weights_as(const memory::desc& user, const float* w, const memory::desc& want, const dnnl::reorder& r,
+                  dnnl::stream& st, std::shared_ptr<uint8_t>* buf) {
+    if (want == user) return mem(user, w);
+    *buf = alloc(want);
+    memory m = mem(want, buf->get());
+    run(r, st, mem(user, w), m);
+    return m;
+}
+
+}  // namespace
+
+struct ConvBnChainSaved {
+    const Plan* plan = nullptr;
+    int64_t B = 0;
+    // Per layer: the conv input (the previous layer's BN + ReLU output), the conv output (BN input),
+    // the ReLU workspace, batch mean and variance.
+    std::vector<std::shared_ptr<uint8_t>> input, conv_out, workspace;
+    std::vector<std::vector<float>> mean, var;
+};
+
+bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
+                                      const std::vector<ConvBnLayer>& layers, ConvBnChainForward* out) {
+    if (layers.empty()) return false;
+    const Plan* p = get_plan(B, C, H, W, layers);
+    if (!p) return false;
+    dnnl::stream st(cpu_engine());
+    auto s = std::make_shared<ConvBnChainSaved>();
+    s->plan = p, s->B = B;
+    std::shared_ptr<uint8_t> scratch = allocate_storage(p->scratch_bytes);
+    const size_t n = layers.size();
+    s->input.push_back(alloc(p->layers[0].src_md));
+    run(p->x_in, st, mem(p->x_user, x), mem(p->layers[0].src_md, s->input[0].get()));
+    std::shared_ptr<uint8_t> last;  // the last layer's BN + ReLU output
+    for (size_t l = 0; l < n; ++l) {
+        const Layer& L = p->layers[l];
+        const ConvBnLayer& c = layers[l];
+        std::shared_ptr<uint8_t> wbuf;
+        memory wm = weights_as(L.w_user, c.w, L.w_fwd, L.w_to_fwd, st, &wbuf);
+        s->conv_out.push_back(alloc(L.dst_md));
+        L.fwd.execute(st, {{DNNL_ARG_SRC, mem(L.src_md, s->input[l].get())},
+                           {DNNL_ARG_WEIGHTS, wm},
+                           {DNNL_ARG_DST, mem(L.dst_md, s->conv_out[l].get())},
+                           {DNNL_ARG_SCRATCHPAD, mem(L.scr_fwd, scratch.get())}});
+        s->mean.emplace_back(size_t(c.co)), s->var.emplace_back(size_t(c.co));
+        s->workspace.push_back(alloc(L.ws_md));
+        std::shared_ptr<uint8_t> y = alloc(L.dst_md);
+        L.bn.execute(st, {{DNNL_ARG_SRC, mem(L.dst_md, s->conv_out[l].get())},
+                          {DNNL_ARG_DST, mem(L.dst_md, y.get())},
+                          {DNNL_ARG_SCALE, mem(L.stat_md, c.gamma)},
+                          {DNNL_ARG_SHIFT, mem(L.stat_md, c.beta)},
+                          {DNNL_ARG_MEAN, mem(L.stat_md, s->mean[l].data())},
+                          {DNNL_ARG_VARIANCE, mem(L.stat_md, s->var[l].data())},
+                          {DNNL_ARG_WORKSPACE, mem(L.ws_md, s->workspace[l].get())},
+                          {DNNL_ARG_SCRATCHPAD, mem(L.scr_bn, scratch.get())}});
+        st.wait();  // before wbuf is released
+        if (l + 1 < n) s->input.push_back(std::move(y));
+        else last = std::move(y);
+    }
+    ConvBnChainForward r;
+    r.Ho = p->layers.back().ho, r.Wo = p->layers.back().wo;
+    r.y = allocate_storage(p->y_user.get_size());
+    run(p->y_out, st, mem(p->layers.back().dst_md, last.get()), mem(p->y_user, r.y.get()));
+    st.wait();
+    r.mean = s->mean, r.var = s->var;
+    r.saved = std::move(s);
+    *out = std::move(r);
+    return true;
+}
+
+void conv_bn_relu_chain_backward_train(const ConvBnChainSaved& s, const std::vector<ConvBnLayer>& layers,
+                                       const float* dy, float* dx, const std::vector<float*>& dw,
+                                       const std::vector<float*>& dgamma, const std::vector<float*>& dbeta) {
+    const Plan* p = s.plan;
+    const size_t n = layers.size();
+    LSF_CHECK(n == p->layers.size() && dw.size() == n && dgamma.size() == n && dbeta.size() == n,
+              "conv_bn_relu_chain backward: %zu layers, %zu planned, %zu / %zu / %zu gradients", n, p->layers.size(),
+              dw.size(), dgamma.size(), dbeta.size());
+    dnnl::stream st(cpu_engine());
+    std::shared_ptr<uint8_t> scratch = allocate_storage(p->scratch_bytes);
+    std::shared_ptr<uint8_t> g = alloc(p->layers.back().dst_md);  // d(BN + ReLU output) of layer l
+    run(p->dy_in, st, mem(p->y_user, dy), mem(p->layers.back().dst_md, g.get()));
+    for (size_t l = n; l-- > 0;) {
+        const Layer& L = p->layers[l];
+        const ConvBnLayer& c = layers[l];
+        std::shared_ptr<uint8_t> dconv = alloc(L.dst_md);
+        L.bn_bwd.execute(st, {{DNNL_ARG_SRC, mem(L.dst_md, s.conv_out[l].get())},
+                              {DNNL_ARG_MEAN, mem(L.stat_md, s.mean[l].data())},
+                              {DNNL_ARG_VARIANCE, mem(L.stat_md, s.var[l].data())},
+                              {DNNL_ARG_DIFF_DST, mem(L.dst_md, g.get())},
+                              {DNNL_ARG_SCALE, mem(L.stat_md, c.gamma)},
+                              {DNNL_ARG_SHIFT, mem(L.stat_md, c.beta)},  // unused, but oneDNN 2.6 asks for it
+                              {DNNL_ARG_WORKSPACE, mem(L.ws_md, s.workspace[l].get())},
+                              {DNNL_ARG_DIFF_SRC, mem(L.dst_md, dconv.get())},
+                              {DNNL_ARG_DIFF_SCALE, mem(L.stat_md, dgamma[l])},
+                              {DNNL_ARG_DIFF_SHIFT, mem(L.stat_md, dbeta[l])},
+                              {DNNL_ARG_SCRATCHPAD, mem(L.scr_bn_bwd, scratch.get())}});
+        st.wait();
+        g.reset();
+        std::shared_ptr<uint8_t> dwbuf = L.dw_md == L.w_user ? nullptr : alloc(L.dw_md);
+        memory dwm = mem(L.dw_md, dwbuf ? static_cast<void*>(dwbuf.get()) : static_cast<void*>(dw[l]));
+        L.bwd_w.execute(st, {{DNNL_ARG_SRC, mem(L.src_md, s.input[l].get())},
+                             {DNNL_ARG_DIFF_DST, mem(L.dst_md, dconv.get())},
+                             {DNNL_ARG_DIFF_WEIGHTS, dwm},
+                             {DNNL_ARG_SCRATCHPAD, mem(L.scr_bwd_w, scratch.get())}});
+        if (dwbuf) run(L.dw_to_user, st, dwm, mem(L.w_user, dw[l]));
+        if (l > 0 || dx) {
+            std::shared_ptr<uint8_t> wbuf;
+            memory wm = weights_as(L.w_user, c.w, L.w_bwd, L.w_to_bwd, st, &wbuf);
+            g = alloc(L.src_md);
+            L.bwd_d.execute(st, {{DNNL_ARG_DIFF_DST, mem(L.dst_md, dconv.get())},
+                                 {DNNL_ARG_WEIGHTS, wm},
+                                 {DNNL_ARG_DIFF_SRC, mem(L.src_md, g.get())},
+                                 {DNNL_ARG_SCRATCHPAD, mem(L.scr_bwd_d, scratch.get())}});
+            st.wait();  // before wbuf is released
+        }
+        st.wait();  // before dconv and dwbuf are released
+    }
+    if (dx) {
+        run(p->dx_out, st, mem(p->layers[0].src_md, g.get()), mem(p->x_user, dx));
+        st.wait();
+    }
+}
+
+int conv_bn_relu_chain_plan_count() {
+    std::lock_guard<std::mutex> lock(g_plans_mu);
+    int n = 0;
+    for (const auto& kv : plans()) n += kv.second != nullptr;
+    return n;
+}
+
+}  // namespace lsf::kernels
+#endif
