@@ -45,7 +45,8 @@ bool parse_block(nn::Sequential& seq, Parsed* out) {
 
 // BatchNorm::forward's side effects: running estimates moved by momentum (unbiased variance of the
 // M = B H W values per channel) and the batch counter.
-void update_running_stats(nn::BatchNorm& bn, const std::vector<float>& mean, const std::vector<float>& var, int64_t M) {
+void update_running_stats(nn::BatchNorm& bn, const std::vector<double>& mean, const std::vector<double>& var,
+                          int64_t M) {
     float* rm = bn.running_mean.data<float>();
     float* rv = bn.running_var.data<float>();
     const double m = bn.momentum, unbias = double(M) / double(M - 1);

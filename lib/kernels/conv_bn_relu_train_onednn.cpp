@@ -1,21 +1,24 @@
 // oneDNN training chains (see conv_bn_relu_train_onednn.h). One Plan per chain shape holds, per
-// layer, the forward_training convolution, its backward-data and backward-weights primitives and
-// the batch normalisation forward (training, use_scale | use_shift | fuse_norm_relu) and backward
-// primitives, all on the same blocked activation layouts, plus the weight reorders; the plan's
-// scratchpad is user-managed (one caching-allocator buffer per call, sized for the largest
-// primitive), so concurrent calls do not share state.
+// layer, the forward_training convolution and its backward-data and backward-weights primitives on
+// the same blocked activation layouts (conv outputs nChw16c), plus the weight reorders; BN + ReLU
+// and its backward are lib/kernels/bn_blocked.h on that layout (oneDNN's batch normalisation took
+// 2-4x longer here and sums in a thread-dependent order). The plan's scratchpad is user-managed (one
+// caching-allocator buffer per call, sized for the largest primitive), so concurrent calls do not
+// share state.
 #include "lib/kernels/conv_bn_relu_train_onednn.h"
 
 #ifdef LSF_WITH_ONEDNN
 #include <dnnl.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
 
 #include "lib/core/allocator.h"
 #include "lib/core/check.h"
+#include "lib/kernels/bn_blocked.h"
 #include "lib/kernels/onednn_engine.h"
 
 namespace lsf::kernels {
@@ -24,19 +27,15 @@ namespace {
 using dnnl::memory;
 using tag = memory::format_tag;
 using dt = memory::data_type;
-using nf = dnnl::normalization_flags;
-const nf kBnFlags = nf::use_scale | nf::use_shift | nf::fuse_norm_relu;
 
 struct Layer {
     int64_t ho = 0, wo = 0;
-    memory::desc src_md, dst_md;  // blocked conv input and conv output (= BN data, and its gradients)
-    memory::desc w_user, w_fwd, w_bwd, dw_md, stat_md, ws_md;
-    memory::desc scr_fwd, scr_bwd_d, scr_bwd_w, scr_bn, scr_bn_bwd;  // scratchpads (all in one buffer)
+    memory::desc src_md, dst_md;  // blocked conv input and conv output (nChw16c; = BN data, and its gradients)
+    memory::desc w_user, w_fwd, w_bwd, dw_md;
+    memory::desc scr_fwd, scr_bwd_d, scr_bwd_w;  // scratchpads (all in one buffer)
     dnnl::convolution_forward fwd;
     dnnl::convolution_backward_data bwd_d;
     dnnl::convolution_backward_weights bwd_w;
-    dnnl::batch_normalization_forward bn;
-    dnnl::batch_normalization_backward bn_bwd;
     dnnl::reorder w_to_fwd, w_to_bwd, dw_to_user;  // created only where the layouts differ
 };
 
@@ -56,7 +55,8 @@ memory::desc act_md(int64_t B, int64_t c, int64_t h, int64_t w) {
     return memory::desc({B, c, h, w}, dt::f32, c % 16 == 0 ? tag::nChw16c : tag::any);
 }
 
-// Layer l on a (B, c.ci, h, w) input in layout `src` (act_md when null).
+// Layer l on a (B, c.ci, h, w) input in layout `src` (act_md when null); its output is nChw16c
+// (c.co % 16 == 0, checked by make_plan) for the BN kernels.
 Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const memory::desc* src, size_t* scratch) {
     Layer L;
     const int64_t k = c.k, st = c.stride, p = c.pad;
@@ -70,7 +70,8 @@ Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const me
     const auto alg = dnnl::algorithm::convolution_direct;
     dnnl::convolution_forward::primitive_desc fpd(
         dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training, alg, src ? *src : act_md(B, c.ci, h, w),
-                                        w_any, act_md(B, c.co, L.ho, L.wo), strides, pad_l, pad_r),
+                                        w_any, memory::desc({B, c.co, L.ho, L.wo}, dt::f32, tag::nChw16c), strides,
+                                        pad_l, pad_r),
         attr, cpu_engine());
     L.src_md = fpd.src_desc(), L.dst_md = fpd.dst_desc(), L.w_fwd = fpd.weights_desc();
     dnnl::convolution_backward_data::primitive_desc dpd(
@@ -83,28 +84,14 @@ Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const me
                   wpd.diff_dst_desc() == L.dst_md,
               "conv_bn_relu_chain: oneDNN changed the activation layout of a backward pass");
     L.w_bwd = dpd.weights_desc(), L.dw_md = wpd.diff_weights_desc();
-    const float eps = float(c.eps);
-    dnnl::batch_normalization_forward::primitive_desc bpd(
-        dnnl::batch_normalization_forward::desc(dnnl::prop_kind::forward_training, L.dst_md, eps, kBnFlags), attr,
-        cpu_engine());
-    dnnl::batch_normalization_backward::primitive_desc bbpd(
-        dnnl::batch_normalization_backward::desc(dnnl::prop_kind::backward, L.dst_md, L.dst_md, eps, kBnFlags), attr,
-        cpu_engine(), bpd);
-    LSF_CHECK(bpd.dst_desc() == L.dst_md && bbpd.diff_src_desc() == L.dst_md,
-              "conv_bn_relu_chain: oneDNN changed the layout of a batch normalisation");
-    L.stat_md = memory::desc({c.co}, dt::f32, tag::x);
-    L.ws_md = bpd.workspace_desc();
     L.fwd = dnnl::convolution_forward(fpd);
     L.bwd_d = dnnl::convolution_backward_data(dpd);
     L.bwd_w = dnnl::convolution_backward_weights(wpd);
-    L.bn = dnnl::batch_normalization_forward(bpd);
-    L.bn_bwd = dnnl::batch_normalization_backward(bbpd);
     if (L.w_fwd != L.w_user) L.w_to_fwd = make_reorder(L.w_user, L.w_fwd);
     if (L.w_bwd != L.w_user) L.w_to_bwd = make_reorder(L.w_user, L.w_bwd);
     if (L.dw_md != L.w_user) L.dw_to_user = make_reorder(L.dw_md, L.w_user);
     L.scr_fwd = fpd.scratchpad_desc(), L.scr_bwd_d = dpd.scratchpad_desc(), L.scr_bwd_w = wpd.scratchpad_desc();
-    L.scr_bn = bpd.scratchpad_desc(), L.scr_bn_bwd = bbpd.scratchpad_desc();
-    for (const memory::desc* s : {&L.scr_fwd, &L.scr_bwd_d, &L.scr_bwd_w, &L.scr_bn, &L.scr_bn_bwd})
+    for (const memory::desc* s : {&L.scr_fwd, &L.scr_bwd_d, &L.scr_bwd_w})
         *scratch = std::max(*scratch, s->get_size());
     return L;
 }
@@ -113,7 +100,7 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, cons
     auto plan = std::make_unique<Plan>();
     int64_t c = C, h = H, w = W;
     for (const ConvBnLayer& l : layers) {
-        if (l.ci != c || l.co < 1 || l.k < 1 || l.stride < 1 || l.pad < 0) return nullptr;
+        if (l.ci != c || l.co % kBlk != 0 || l.co < 1 || l.k < 1 || l.stride < 1 || l.pad < 0) return nullptr;
         const memory::desc* src = plan->layers.empty() ? nullptr : &plan->layers.back().dst_md;
         Layer L = make_layer(l, B, h, w, src, &plan->scratch_bytes);
         c = l.co, h = L.ho, w = L.wo;
@@ -174,10 +161,30 @@ struct ConvBnChainSaved {
     const Plan* plan = nullptr;
     int64_t B = 0;
     // Per layer: the conv input (the previous layer's BN + ReLU output), the conv output (BN input),
-    // the ReLU workspace, batch mean and variance.
-    std::vector<std::shared_ptr<uint8_t>> input, conv_out, workspace;
-    std::vector<std::vector<float>> mean, var;
+    // batch mean and 1 / sqrt(var + eps); `last` is the last layer's BN + ReLU output (its ReLU mask).
+    std::vector<std::shared_ptr<uint8_t>> input, conv_out;
+    std::shared_ptr<uint8_t> last;
+    std::vector<std::vector<double>> mean, invstd;
 };
+
+namespace {
+float* fptr(const std::shared_ptr<uint8_t>& b) { return reinterpret_cast<float*>(b.get()); }
+
+// BN (batch statistics) + ReLU of layer l's conv output into *y; fills mean, var and invstd.
+void bn_relu_forward(const Layer& L, const ConvBnLayer& c, int64_t B, const float* x, float* y, std::vector<double>* mean,
+                     std::vector<double>* var, std::vector<double>* invstd) {
+    const int64_t CB = c.co / kBlk, HW = L.ho * L.wo;
+    mean->assign(size_t(c.co), 0.0), var->assign(size_t(c.co), 0.0), invstd->assign(size_t(c.co), 0.0);
+    bn_stats_blocked(x, B, CB, HW, mean->data(), var->data());
+    std::vector<float> scale(size_t(c.co)), shift(size_t(c.co));
+    for (size_t k = 0; k < scale.size(); ++k) {
+        (*invstd)[k] = 1.0 / std::sqrt((*var)[k] + c.eps);
+        const double sc = double(c.gamma[k]) * (*invstd)[k];
+        scale[k] = float(sc), shift[k] = float(double(c.beta[k]) - (*mean)[k] * sc);
+    }
+    bn_relu_apply_blocked(x, y, B, CB, HW, scale.data(), shift.data());
+}
+}  // namespace
 
 bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                       const std::vector<ConvBnLayer>& layers, ConvBnChainForward* out) {
@@ -189,9 +196,9 @@ bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W
     s->plan = p, s->B = B;
     std::shared_ptr<uint8_t> scratch = allocate_storage(p->scratch_bytes);
     const size_t n = layers.size();
+    ConvBnChainForward r;
     s->input.push_back(alloc(p->layers[0].src_md));
     run(p->x_in, st, mem(p->x_user, x), mem(p->layers[0].src_md, s->input[0].get()));
-    std::shared_ptr<uint8_t> last;  // the last layer's BN + ReLU output
     for (size_t l = 0; l < n; ++l) {
         const Layer& L = p->layers[l];
         const ConvBnLayer& c = layers[l];
@@ -202,27 +209,18 @@ bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W
                            {DNNL_ARG_WEIGHTS, wm},
                            {DNNL_ARG_DST, mem(L.dst_md, s->conv_out[l].get())},
                            {DNNL_ARG_SCRATCHPAD, mem(L.scr_fwd, scratch.get())}});
-        s->mean.emplace_back(size_t(c.co)), s->var.emplace_back(size_t(c.co));
-        s->workspace.push_back(alloc(L.ws_md));
+        st.wait();  // before wbuf is released and the BN reads the result
         std::shared_ptr<uint8_t> y = alloc(L.dst_md);
-        L.bn.execute(st, {{DNNL_ARG_SRC, mem(L.dst_md, s->conv_out[l].get())},
-                          {DNNL_ARG_DST, mem(L.dst_md, y.get())},
-                          {DNNL_ARG_SCALE, mem(L.stat_md, c.gamma)},
-                          {DNNL_ARG_SHIFT, mem(L.stat_md, c.beta)},
-                          {DNNL_ARG_MEAN, mem(L.stat_md, s->mean[l].data())},
-                          {DNNL_ARG_VARIANCE, mem(L.stat_md, s->var[l].data())},
-                          {DNNL_ARG_WORKSPACE, mem(L.ws_md, s->workspace[l].get())},
-                          {DNNL_ARG_SCRATCHPAD, mem(L.scr_bn, scratch.get())}});
-        st.wait();  // before wbuf is released
+        r.mean.emplace_back(), r.var.emplace_back(), s->invstd.emplace_back();
+        bn_relu_forward(L, c, B, fptr(s->conv_out[l]), fptr(y), &r.mean.back(), &r.var.back(), &s->invstd.back());
+        s->mean.push_back(r.mean.back());
         if (l + 1 < n) s->input.push_back(std::move(y));
-        else last = std::move(y);
+        else s->last = std::move(y);
     }
-    ConvBnChainForward r;
     r.Ho = p->layers.back().ho, r.Wo = p->layers.back().wo;
     r.y = allocate_storage(p->y_user.get_size());
-    run(p->y_out, st, mem(p->layers.back().dst_md, last.get()), mem(p->y_user, r.y.get()));
+    run(p->y_out, st, mem(p->layers.back().dst_md, s->last.get()), mem(p->y_user, r.y.get()));
     st.wait();
-    r.mean = s->mean, r.var = s->var;
     r.saved = std::move(s);
     *out = std::move(r);
     return true;
@@ -240,22 +238,16 @@ void conv_bn_relu_chain_backward_train(const ConvBnChainSaved& s, const std::vec
     std::shared_ptr<uint8_t> scratch = allocate_storage(p->scratch_bytes);
     std::shared_ptr<uint8_t> g = alloc(p->layers.back().dst_md);  // d(BN + ReLU output) of layer l
     run(p->dy_in, st, mem(p->y_user, dy), mem(p->layers.back().dst_md, g.get()));
+    st.wait();
     for (size_t l = n; l-- > 0;) {
         const Layer& L = p->layers[l];
         const ConvBnLayer& c = layers[l];
         std::shared_ptr<uint8_t> dconv = alloc(L.dst_md);
-        L.bn_bwd.execute(st, {{DNNL_ARG_SRC, mem(L.dst_md, s.conv_out[l].get())},
-                              {DNNL_ARG_MEAN, mem(L.stat_md, s.mean[l].data())},
-                              {DNNL_ARG_VARIANCE, mem(L.stat_md, s.var[l].data())},
-                              {DNNL_ARG_DIFF_DST, mem(L.dst_md, g.get())},
-                              {DNNL_ARG_SCALE, mem(L.stat_md, c.gamma)},
-                              {DNNL_ARG_SHIFT, mem(L.stat_md, c.beta)},  // unused, but oneDNN 2.6 asks for it
-                              {DNNL_ARG_WORKSPACE, mem(L.ws_md, s.workspace[l].get())},
-                              {DNNL_ARG_DIFF_SRC, mem(L.dst_md, dconv.get())},
-                              {DNNL_ARG_DIFF_SCALE, mem(L.stat_md, dgamma[l])},
-                              {DNNL_ARG_DIFF_SHIFT, mem(L.stat_md, dbeta[l])},
-                              {DNNL_ARG_SCRATCHPAD, mem(L.scr_bn_bwd, scratch.get())}});
-        st.wait();
+        std::vector<double> sum_g(size_t(c.co)), sum_gxhat(size_t(c.co));
+        const float* y = fptr(l + 1 < n ? s.input[l + 1] : s.last);  // this layer's output: the ReLU mask
+        bn_relu_backward_blocked(fptr(g), y, fptr(s.conv_out[l]), fptr(dconv), s.B, c.co / kBlk, L.ho * L.wo,
+                                 s.mean[l].data(), s.invstd[l].data(), c.gamma, sum_g.data(), sum_gxhat.data());
+        for (int64_t k = 0; k < c.co; ++k) dgamma[l][k] = float(sum_gxhat[size_t(k)]), dbeta[l][k] = float(sum_g[size_t(k)]);
         g.reset();
         std::shared_ptr<uint8_t> dwbuf = L.dw_md == L.w_user ? nullptr : alloc(L.dw_md);
         memory dwm = mem(L.dw_md, dwbuf ? static_cast<void*>(dwbuf.get()) : static_cast<void*>(dw[l]));

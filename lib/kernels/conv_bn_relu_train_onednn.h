@@ -1,8 +1,8 @@
 // Training-mode chains of [Conv2d (no bias) -> BatchNorm2d (batch statistics) -> ReLU] layers through
 // oneDNN with the activations kept in oneDNN's blocked layout (nChw16c) from layer to layer, forward
 // and backward: the NCHW input is reordered once, the output once, the incoming gradient once and the
-// input gradient once, instead of around every convolution. BN + ReLU is oneDNN's batch
-// normalisation with fuse_norm_relu (the ReLU mask is a bit workspace). This is one level of
+// input gradient once, instead of around every convolution. BN + ReLU runs on the blocked layout
+// (lib/kernels/bn_blocked.h, statistics in double, thread-count independent). This is one level of
 // OpenPCDet BaseBEVBackbone's blocks in training; tested against the layer-by-layer autograd ops
 // (tests/detectors/test_fused_bev.cpp). Only compiled with LSF_WITH_ONEDNN.
 #pragma once
@@ -22,19 +22,20 @@ struct ConvBnLayer {
     const float* beta = nullptr;   // (co)
 };
 
-// What the backward pass needs from one forward: every layer's blocked input and conv output, its
-// batch mean and variance and its ReLU mask. Opaque; owned by the autograd node.
+// What the backward pass needs from one forward: every layer's blocked input, conv output and
+// output (the ReLU mask), and its batch statistics. Opaque; owned by the autograd node.
 struct ConvBnChainSaved;
 
 struct ConvBnChainForward {
     std::shared_ptr<uint8_t> y;              // (B, co_last, Ho, Wo) NCHW f32, from the caching allocator
     int64_t Ho = 0, Wo = 0;
-    std::vector<std::vector<float>> mean, var;  // per layer: batch mean and biased variance (co)
+    std::vector<std::vector<double>> mean, var;  // per layer: batch mean and biased variance (co)
     std::shared_ptr<ConvBnChainSaved> saved;
 };
 
 // x (B, C, H, W) NCHW -> *out. Returns false (out untouched) when the layers do not chain
-// (ci of a layer != co of the previous one, or != C) or oneDNN has no primitive for a layer.
+// (ci of a layer != co of the previous one, or != C), a co is not a multiple of 16 or oneDNN has no
+// primitive for a layer.
 bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                       const std::vector<ConvBnLayer>& layers, ConvBnChainForward* out);
 
