@@ -41,13 +41,15 @@ RpnLoss SECONDNet::loss(const SecondNetOutput& out, const std::vector<GtBoxes>& 
     return dense_head_->loss(out.rpn, dense_head_->assign_targets(gt));
 }
 
+// Only the anchors that can pass SCORE_THRESH are decoded (predict_boxes_above): the same detections
+// as decoding all of them, since post_process drops the rest before NMS.
 std::vector<Detections> SECONDNet::post_processing(const SecondNetOutput& out) const {
-    const PredictedBoxes p = dense_head_->predict_boxes(out.rpn);
     std::vector<Detections> d;
-    for (int64_t b = 0; b < p.batch; ++b) {
+    for (int64_t b = 0; b < out.rpn.cls_preds.size(0); ++b) {
+        const PredictedBoxes p = dense_head_->predict_boxes_above(out.rpn, b, cfg_.model.post_processing.score_thresh);
         FramePredictions f;
-        f.cls = p.cls_logits.data() + b * p.num_anchors * p.num_class;
-        f.boxes = p.boxes.data() + b * p.num_anchors * 7;
+        f.cls = p.cls_logits.data();
+        f.boxes = p.boxes.data();
         f.num_boxes = p.num_anchors;
         f.num_class = int(p.num_class);
         d.push_back(post_process(f, cfg_.model.post_processing));

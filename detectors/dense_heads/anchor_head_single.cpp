@@ -2,6 +2,7 @@
 // is in anchor_head_loss.cpp.
 #include "detectors/dense_heads/anchor_head_single.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "lib/geometry/anchors.h"
@@ -102,6 +103,41 @@ PredictedBoxes AnchorHeadSingle::predict_boxes(const DenseHeadOutput& out) const
             boxes[n * 7 + 6] =
                 float(apply_direction_bin(boxes[n * 7 + 6], best, cfg_.dir_offset, cfg_.dir_limit_offset, bins));
         }
+    }
+    return p;
+}
+
+PredictedBoxes AnchorHeadSingle::predict_boxes_above(const DenseHeadOutput& out, int64_t b, double min_prob) const {
+    const int64_t B = out.cls_preds.size(0), N = anchors_.count(), C = num_class_;
+    LSF_CHECK(b >= 0 && b < B, "predict_boxes_above: frame %lld of %lld", (long long)b, (long long)B);
+    check_shape(out.box_preds, {B, N, 7}, "AnchorHeadSingle box_preds");
+    const Tensor cls = out.cls_preds.to(DType::f32), codes = out.box_preds.to(DType::f32);
+    const Tensor dir = out.dir_cls_preds.defined() ? out.dir_cls_preds.to(DType::f32) : Tensor();
+    const float* lg = cls.data<float>() + b * N * C;
+    // prob >= min_prob <=> logit >= log(min_prob / (1 - min_prob)); the margin keeps every row whose
+    // probability rounds onto the threshold (post-processing compares the probabilities exactly).
+    const double lt = min_prob <= 0 ? -HUGE_VAL : min_prob >= 1 ? HUGE_VAL : std::log(min_prob / (1 - min_prob)) - 1e-4;
+    PredictedBoxes p;
+    p.batch = 1, p.num_class = C;
+    for (int64_t n = 0; n < N; ++n) {
+        float best = lg[n * C];
+        for (int64_t c = 1; c < C; ++c) best = std::max(best, lg[n * C + c]);
+        if (double(best) >= lt) p.anchor_index.push_back(n);
+    }
+    p.num_anchors = int64_t(p.anchor_index.size());
+    p.cls_logits.resize(size_t(p.num_anchors * C));
+    p.boxes.resize(size_t(p.num_anchors * 7));
+    const ResidualCoder coder;
+    const int bins = cfg_.num_dir_bins;
+    for (int64_t r = 0; r < p.num_anchors; ++r) {
+        const int64_t n = p.anchor_index[size_t(r)];
+        std::copy(lg + n * C, lg + (n + 1) * C, p.cls_logits.data() + r * C);
+        float* box = p.boxes.data() + r * 7;
+        coder.decode(codes.data<float>() + (b * N + n) * 7, anchors_.anchors.data() + n * 7, 1, box);
+        if (!dir.defined()) continue;
+        const float* d = dir.data<float>() + (b * N + n) * bins;
+        const int best = int(std::max_element(d, d + bins) - d);  // the first maximum, as predict_boxes
+        box[6] = float(apply_direction_bin(box[6], best, cfg_.dir_offset, cfg_.dir_limit_offset, bins));
     }
     return p;
 }

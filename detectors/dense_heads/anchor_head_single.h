@@ -32,6 +32,7 @@ struct PredictedBoxes {  // generate_predicted_boxes, no gradient
     int64_t batch = 0, num_anchors = 0, num_class = 0;
     std::vector<float> cls_logits;  // (B, N, num_class)
     std::vector<float> boxes;       // (B, N, 7) decoded, heading with the direction bin applied
+    std::vector<int64_t> anchor_index;  // predict_boxes_above: the anchor of each row (else empty)
 };
 
 class AnchorHeadSingle : public nn::Module {
@@ -45,6 +46,10 @@ public:
     std::vector<AnchorTargets> assign_targets(const std::vector<GtBoxes>& gt) const;
     RpnLoss loss(const DenseHeadOutput& out, const std::vector<AnchorTargets>& targets) const;
     PredictedBoxes predict_boxes(const DenseHeadOutput& out) const;
+    // Frame b's rows of predict_boxes whose best class probability reaches min_prob (a SCORE_THRESH),
+    // in anchor order: the only boxes post-processing can keep, found from the logits without
+    // decoding the rest (~99 % of the anchors). batch = 1, num_anchors = the rows kept.
+    PredictedBoxes predict_boxes_above(const DenseHeadOutput& out, int64_t b, double min_prob) const;
 
     const AnchorSet& anchors() const { return anchors_; }
     int num_class() const { return num_class_; }

@@ -267,6 +267,39 @@ TEST(AnchorHead, ZeroCodesDecodeToAnchors) {
     EXPECT_NEAR(p.boxes[3 * 7 + 6], 1.57, 1e-5);  // heading 1.57 stays in bin 0's half-turn
 }
 
+// predict_boxes_above keeps exactly the rows of predict_boxes whose best class probability reaches
+// the threshold, in anchor order, with the same decoded boxes, for every frame.
+TEST(AnchorHead, BoxesAboveAScoreAreTheRowsOfAllBoxes) {
+    LossCase c = make_loss_case();
+    const DenseHeadOutput o = as_output(c, DType::f32);
+    const PredictedBoxes all = c.head->predict_boxes(o);
+    const int64_t C = all.num_class;
+    bool strict_subset = false;  // some threshold keeps some rows and drops others
+    for (const double thresh : {0.0, 0.3, 0.5, 0.7}) {
+        for (int64_t b = 0; b < all.batch; ++b) {
+            const PredictedBoxes p = c.head->predict_boxes_above(o, b, thresh);
+            std::vector<int64_t> want;
+            for (int64_t n = 0; n < all.num_anchors; ++n) {
+                const float* l = all.cls_logits.data() + (b * all.num_anchors + n) * C;
+                if (1 / (1 + std::exp(-double(*std::max_element(l, l + C))))  >= thresh) want.push_back(n);
+            }
+            EXPECT_EQ(p.anchor_index, want) << "threshold " << thresh << ", frame " << b;
+            strict_subset = strict_subset || (!want.empty() && int64_t(want.size()) < all.num_anchors);
+            ASSERT_EQ(p.num_anchors, int64_t(p.anchor_index.size()));
+            ASSERT_EQ(p.boxes.size(), size_t(p.num_anchors) * 7);
+            for (int64_t r = 0; r < p.num_anchors; ++r) {
+                const int64_t n = p.anchor_index[size_t(r)];
+                for (int k = 0; k < 7; ++k)
+                    EXPECT_NEAR(p.boxes[size_t(r * 7 + k)], all.boxes[size_t((b * all.num_anchors + n) * 7 + k)], 1e-5);
+                for (int64_t k = 0; k < C; ++k)
+                    EXPECT_EQ(p.cls_logits[size_t(r * C + k)], all.cls_logits[size_t((b * all.num_anchors + n) * C + k)]);
+            }
+        }
+    }
+    EXPECT_TRUE(strict_subset) << "the case's logits do not exercise the selection";
+    EXPECT_EQ(c.head->predict_boxes_above(o, 0, 0.0).num_anchors, all.num_anchors);
+}
+
 TEST(AnchorHead, TinyForwardBackwardLowersTheLoss) {
     BaseBEVBackboneConfig bc;
     bc.layer_nums = {1, 1};
