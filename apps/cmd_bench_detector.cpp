@@ -315,9 +315,9 @@ int run_bench_detector(int argc, char** argv) {
                 double(as.bytes_cached) / 1048576.0);
 
     std::array<Timer, 3> tr{};
+    std::vector<OpTime> ops;  // backward time per op
     if (!a.has("--no-backward")) {
         allocator_reset_peak();
-        std::vector<OpTime> ops;
         tr = time_train(*model, train_batch, reps, &train_rates, &train_faults, &ops);
         std::printf("\ntraining step (batch 1; %.0f minor page faults per repetition, median)   min ms   median ms\n",
                     median_of(train_faults));
@@ -383,6 +383,7 @@ int run_bench_detector(int argc, char** argv) {
         for (const StageRow& r : fwd) rep.kv("forward_min_ms/" + r.name, r.t.min_ms());
         rep.kv("forward_median_ms", fwd.back().t.med_ms());
         if (fb_ms > 0) rep.kv("train_forward_backward_min_ms", fb_ms), rep.kv("train_median_ms", tr[2].med_ms());
+        for (const OpTime& o : ops) rep.kv("backward_mean_ms/" + o.name, 1e3 * o.seconds / reps);
         rep.kv("inference_peak_tensor_mb", infer_peak_mb);
         rep.kv("inference_peak_rss_mb_in_process", infer_rss);
         if (child_mem.size() == 3)
