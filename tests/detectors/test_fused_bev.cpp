@@ -183,6 +183,26 @@ TEST(FusedBev, TrainingPathEqualsUnfusedValuesStatisticsAndGradients) {
 #endif
 }
 
+// Output channels that do not fill 16-float blocks: the training chain declines (no plan) and the
+// block runs layer by layer, with the same values as the forced layer-by-layer path.
+TEST(FusedBev, TrainingPathFallsBackForChannelsOutsideBlocks) {
+    BaseBEVBackboneConfig c = small_bev();
+    c.num_filters = {24, 40};
+    Rng ra(22), rb(22);
+    BaseBEVBackbone a(c, 16, ra), b(c, 16, rb);
+    a.train(), b.train();
+    b.set_fused_training(false);
+    const Tensor x = test::randn({2, 16, 8, 10}, 33, DType::f32);
+#ifdef LSF_WITH_ONEDNN
+    const int plans0 = kernels::conv_bn_relu_chain_plan_count();
+#endif
+    const Backbone2dOutput oa = a.forward(x), ob = b.forward(x);
+#ifdef LSF_WITH_ONEDNN
+    EXPECT_EQ(kernels::conv_bn_relu_chain_plan_count(), plans0);
+#endif
+    EXPECT_EQ(test::max_abs_diff(oa.spatial_features_2d, ob.spatial_features_2d), 0.0);
+}
+
 TEST(FusedBev, TrainingOrRecordingUsesTheAutogradPath) {
     Rng rng(8);
     BaseBEVBackbone bev(small_bev(), 16, rng);
