@@ -52,18 +52,7 @@ struct Plan {
     size_t scratch_bytes = 64;
 };
 
-dnnl::reorder make_reorder(const memory::desc& from, const memory::desc& to) {
-    return dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), from, cpu_engine(), to));
-}
-
-// An activation layout: nChw16c when the channels fill whole 16-float blocks, else oneDNN's pick.
-// (With format any, forward_inference picks nhwc and brgconv; nChw16c takes jit:avx512_core, the
-// kernel of the training path, which was not slower here in the same runs.)
-memory::desc act_md(int64_t B, int64_t c, int64_t h, int64_t w) {
-    return memory::desc({B, c, h, w}, dt::f32, c % 16 == 0 ? tag::nChw16c : tag::any);
-}
-
-// One block conv on a (B, c.ci, h, w) source in layout `src` (act_md when null).
+// One block conv on a (B, c.ci, h, w) source in layout `src` (blocked_act_md when null).
 Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory::desc* src) {
     Step s;
     const int64_t k = c.k, st = c.stride, p = c.pad;
@@ -72,8 +61,8 @@ Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory
     const memory::dims pad_r{(s.ho - 1) * st + k - h - p, (s.wo - 1) * st + k - w - p};  // floor of the tail
     s.w_user = memory::desc({c.co, c.ci, k, k}, dt::f32, tag::oihw);
     s.b_md = memory::desc({c.co}, dt::f32, tag::x);
-    const memory::desc src_md = src ? *src : act_md(B, c.ci, h, w);
-    const memory::desc w_any({c.co, c.ci, k, k}, dt::f32, tag::any), dst_md = act_md(B, c.co, s.ho, s.wo);
+    const memory::desc src_md = src ? *src : blocked_act_md(B, c.ci, h, w);
+    const memory::desc w_any({c.co, c.ci, k, k}, dt::f32, tag::any), dst_md = blocked_act_md(B, c.co, s.ho, s.wo);
     dnnl::primitive_attr attr;
     attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
     if (c.relu) {
@@ -140,10 +129,9 @@ void push_conv_key(std::vector<int64_t>& k, const ChainConv& c) {
     k.insert(k.end(), {int64_t(c.transposed), c.ci, c.co, c.k, c.stride, c.pad, int64_t(c.relu)});
 }
 
-std::mutex g_plans_mu;
-std::map<std::vector<int64_t>, std::unique_ptr<Plan>>& plans() {
-    static auto* m = new std::map<std::vector<int64_t>, std::unique_ptr<Plan>>();  // never destroyed
-    return *m;
+PlanCache<Plan>& plans() {
+    static auto* c = new PlanCache<Plan>();  // never destroyed (static order)
+    return *c;
 }
 
 // The plan for this chain, created on first use; nullptr when oneDNN cannot run it.
@@ -156,16 +144,7 @@ Plan* get_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<Cha
         push_conv_key(key, lv.deblock);
         key.push_back(lv.out_c0);
     }
-    std::lock_guard<std::mutex> lock(g_plans_mu);
-    auto it = plans().find(key);
-    if (it != plans().end()) return it->second.get();
-    std::unique_ptr<Plan> p;
-    try {
-        p = make_plan(B, C, H, W, levels, Ctot, Ho, Wo);
-    } catch (const dnnl::error&) {
-        p.reset();
-    }
-    return (plans()[key] = std::move(p)).get();
+    return plans().get(key, [&] { return make_plan(B, C, H, W, levels, Ctot, Ho, Wo); });
 }
 
 // Run one (non-transposed) conv: src (step.src_md) -> a new buffer in step.dst_md, returned.
@@ -293,12 +272,7 @@ bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const
     return true;
 }
 
-int conv_chain_onednn_plan_count() {
-    std::lock_guard<std::mutex> lock(g_plans_mu);
-    int n = 0;
-    for (const auto& kv : plans()) n += kv.second != nullptr;
-    return n;
-}
+int conv_chain_onednn_plan_count() { return plans().count(); }
 
 }  // namespace lsf::kernels
 #endif

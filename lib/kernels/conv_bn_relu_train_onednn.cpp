@@ -46,16 +46,7 @@ struct Plan {
     size_t scratch_bytes = 64;
 };
 
-dnnl::reorder make_reorder(const memory::desc& from, const memory::desc& to) {
-    return dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), from, cpu_engine(), to));
-}
-
-// nChw16c when the channels fill whole 16-float blocks, else the convolution's pick.
-memory::desc act_md(int64_t B, int64_t c, int64_t h, int64_t w) {
-    return memory::desc({B, c, h, w}, dt::f32, c % 16 == 0 ? tag::nChw16c : tag::any);
-}
-
-// Layer l on a (B, c.ci, h, w) input in layout `src` (act_md when null); its output is nChw16c
+// Layer l on a (B, c.ci, h, w) input in layout `src` (blocked_act_md when null); its output is nChw16c
 // (c.co % 16 == 0, checked by make_plan) for the BN kernels.
 Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const memory::desc* src, size_t* scratch) {
     Layer L;
@@ -69,7 +60,7 @@ Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const me
     attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
     const auto alg = dnnl::algorithm::convolution_direct;
     dnnl::convolution_forward::primitive_desc fpd(
-        dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training, alg, src ? *src : act_md(B, c.ci, h, w),
+        dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training, alg, src ? *src : blocked_act_md(B, c.ci, h, w),
                                         w_any, memory::desc({B, c.co, L.ho, L.wo}, dt::f32, tag::nChw16c), strides,
                                         pad_l, pad_r),
         attr, cpu_engine());
@@ -115,10 +106,9 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, cons
     return plan;
 }
 
-std::mutex g_plans_mu;
-std::map<std::vector<int64_t>, std::unique_ptr<Plan>>& plans() {
-    static auto* m = new std::map<std::vector<int64_t>, std::unique_ptr<Plan>>();  // never destroyed
-    return *m;
+PlanCache<Plan>& plans() {
+    static auto* c = new PlanCache<Plan>();  // never destroyed (static order)
+    return *c;
 }
 
 // The plan for this chain, created on first use; nullptr when oneDNN cannot run it.
@@ -129,16 +119,7 @@ Plan* get_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<Con
         std::memcpy(&eps_bits, &l.eps, sizeof eps_bits);
         key.insert(key.end(), {l.ci, l.co, l.k, l.stride, l.pad, eps_bits});
     }
-    std::lock_guard<std::mutex> lock(g_plans_mu);
-    auto it = plans().find(key);
-    if (it != plans().end()) return it->second.get();
-    std::unique_ptr<Plan> p;
-    try {
-        p = make_plan(B, C, H, W, layers);
-    } catch (const dnnl::error&) {
-        p.reset();
-    }
-    return (plans()[key] = std::move(p)).get();
+    return plans().get(key, [&] { return make_plan(B, C, H, W, layers); });
 }
 
 memory mem(const memory::desc& md, const void* p) { return memory(md, cpu_engine(), const_cast<void*>(p)); }
@@ -274,12 +255,7 @@ void conv_bn_relu_chain_backward_train(const ConvBnChainSaved& s, const std::vec
     }
 }
 
-int conv_bn_relu_chain_plan_count() {
-    std::lock_guard<std::mutex> lock(g_plans_mu);
-    int n = 0;
-    for (const auto& kv : plans()) n += kv.second != nullptr;
-    return n;
-}
+int conv_bn_relu_chain_plan_count() { return plans().count(); }
 
 }  // namespace lsf::kernels
 #endif
