@@ -12,6 +12,19 @@
 #include "nn/init.h"
 
 namespace lsf::det {
+namespace {
+
+// t in f32: t itself when it already is (Tensor::to copies even then).
+Tensor as_f32(const Tensor& t) { return t.dtype() == DType::f32 ? t : t.to(DType::f32); }
+
+// The decoded heading box[6] turned by the direction bin the logits d (bins) pick: the first maximum.
+void apply_dir_logits(const AnchorHeadConfig& cfg, const float* d, float* box) {
+    const int bins = cfg.num_dir_bins;
+    const int best = int(std::max_element(d, d + bins) - d);
+    box[6] = float(apply_direction_bin(box[6], best, cfg.dir_offset, cfg.dir_limit_offset, bins));
+}
+
+}  // namespace
 
 AnchorHeadSingle::AnchorHeadSingle(const AnchorHeadConfig& cfg, const std::vector<std::string>& class_names,
                                    int64_t input_channels, const std::vector<double>& point_cloud_range,
@@ -84,25 +97,17 @@ PredictedBoxes AnchorHeadSingle::predict_boxes(const DenseHeadOutput& out) const
     p.batch = B;
     p.num_anchors = N;
     p.num_class = num_class_;
-    p.cls_logits = out.cls_preds.to(DType::f32).to_vector<float>();
-    const std::vector<float> codes = out.box_preds.to(DType::f32).to_vector<float>();
-    p.boxes.resize(codes.size());
-    std::vector<float> dir;
-    if (out.dir_cls_preds.defined()) dir = out.dir_cls_preds.to(DType::f32).to_vector<float>();
+    p.cls_logits = as_f32(out.cls_preds).to_vector<float>();
+    const Tensor codes = as_f32(out.box_preds);
+    p.boxes.resize(size_t(B * N * 7));
+    const Tensor dir = out.dir_cls_preds.defined() ? as_f32(out.dir_cls_preds) : Tensor();
     const ResidualCoder coder;
-    const int bins = cfg_.num_dir_bins;
     for (int64_t b = 0; b < B; ++b) {
         float* boxes = p.boxes.data() + b * N * 7;
-        coder.decode(codes.data() + b * N * 7, anchors_.anchors.data(), int(N), boxes);
-        if (dir.empty()) continue;
-        for (int64_t n = 0; n < N; ++n) {
-            const float* d = dir.data() + (b * N + n) * bins;
-            int best = 0;
-            for (int k = 1; k < bins; ++k)
-                if (d[k] > d[best]) best = k;
-            boxes[n * 7 + 6] =
-                float(apply_direction_bin(boxes[n * 7 + 6], best, cfg_.dir_offset, cfg_.dir_limit_offset, bins));
-        }
+        coder.decode(codes.data<float>() + b * N * 7, anchors_.anchors.data(), int(N), boxes);
+        if (!dir.defined()) continue;
+        for (int64_t n = 0; n < N; ++n)
+            apply_dir_logits(cfg_, dir.data<float>() + (b * N + n) * cfg_.num_dir_bins, boxes + n * 7);
     }
     return p;
 }
@@ -111,8 +116,8 @@ PredictedBoxes AnchorHeadSingle::predict_boxes_above(const DenseHeadOutput& out,
     const int64_t B = out.cls_preds.size(0), N = anchors_.count(), C = num_class_;
     LSF_CHECK(b >= 0 && b < B, "predict_boxes_above: frame %lld of %lld", (long long)b, (long long)B);
     check_shape(out.box_preds, {B, N, 7}, "AnchorHeadSingle box_preds");
-    const Tensor cls = out.cls_preds.to(DType::f32), codes = out.box_preds.to(DType::f32);
-    const Tensor dir = out.dir_cls_preds.defined() ? out.dir_cls_preds.to(DType::f32) : Tensor();
+    const Tensor cls = as_f32(out.cls_preds), codes = as_f32(out.box_preds);
+    const Tensor dir = out.dir_cls_preds.defined() ? as_f32(out.dir_cls_preds) : Tensor();
     const float* lg = cls.data<float>() + b * N * C;
     // prob >= min_prob <=> logit >= log(min_prob / (1 - min_prob)); the margin keeps every row whose
     // probability rounds onto the threshold (post-processing compares the probabilities exactly).
@@ -128,16 +133,12 @@ PredictedBoxes AnchorHeadSingle::predict_boxes_above(const DenseHeadOutput& out,
     p.cls_logits.resize(size_t(p.num_anchors * C));
     p.boxes.resize(size_t(p.num_anchors * 7));
     const ResidualCoder coder;
-    const int bins = cfg_.num_dir_bins;
     for (int64_t r = 0; r < p.num_anchors; ++r) {
         const int64_t n = p.anchor_index[size_t(r)];
         std::copy(lg + n * C, lg + (n + 1) * C, p.cls_logits.data() + r * C);
         float* box = p.boxes.data() + r * 7;
         coder.decode(codes.data<float>() + (b * N + n) * 7, anchors_.anchors.data() + n * 7, 1, box);
-        if (!dir.defined()) continue;
-        const float* d = dir.data<float>() + (b * N + n) * bins;
-        const int best = int(std::max_element(d, d + bins) - d);  // the first maximum, as predict_boxes
-        box[6] = float(apply_direction_bin(box[6], best, cfg_.dir_offset, cfg_.dir_limit_offset, bins));
+        if (dir.defined()) apply_dir_logits(cfg_, dir.data<float>() + (b * N + n) * cfg_.num_dir_bins, box);
     }
     return p;
 }
