@@ -62,19 +62,24 @@ private:
 
 }  // namespace
 
-std::string checkpoint_config_text(const std::string& ckpt_path) {
-    const nn::CheckpointData data = nn::checkpoint_read(ckpt_path);
+namespace {
+std::string config_text(const nn::CheckpointData& data) {
     const std::string* text = data.find_text("config");
     return text ? *text : std::string();
 }
+}  // namespace
+
+std::string checkpoint_config_text(const std::string& ckpt_path) { return config_text(nn::checkpoint_read(ckpt_path)); }
 
 LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cfg_path,
                              const std::vector<std::string>& overrides) {
+    nn::CheckpointData data;  // the file is read once, for its config (without --cfg) and its weights
     LoadedDetector l;
     if (!cfg_path.empty()) {
         l.cfg = load_config(cfg_path);
     } else {
-        const std::string text = checkpoint_config_text(ckpt_path);
+        data = nn::checkpoint_read(ckpt_path);
+        const std::string text = config_text(data);
         LSF_CHECK(!text.empty(), "%s: the checkpoint carries no config; pass --cfg", ckpt_path.c_str());
         l.cfg = load_config_string(text, ckpt_path + " (config)");
     }
@@ -82,7 +87,8 @@ LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cf
     validate_config(l.cfg);
     Rng rng(0);
     l.det = build_detector(l.cfg, rng);
-    nn::load_model_state(ckpt_path, l.det->module(), true);
+    if (!cfg_path.empty()) data = nn::checkpoint_read(ckpt_path);
+    nn::load_model_state(data, ckpt_path, l.det->module(), true);
     l.det->module().eval();
     return l;
 }

@@ -133,7 +133,11 @@ std::vector<std::string> load_state_dict(Module& model, const std::vector<NamedT
 }
 
 std::vector<std::string> load_model_state(const std::string& path, Module& model, bool strict) {
-    CheckpointData d = checkpoint_read(path);
+    return load_model_state(checkpoint_read(path), path, model, strict);
+}
+
+std::vector<std::string> load_model_state(const CheckpointData& d, const std::string& path, Module& model,
+                                          bool strict) {
     std::vector<NamedTensor> ms = section(d, kModel);
     LSF_CHECK(!ms.empty(), "checkpoint '%s' has no model_state entries", path.c_str());
     return load_state_dict(model, ms, strict, "checkpoint '" + path + "'");

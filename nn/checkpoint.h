@@ -50,6 +50,9 @@ TrainState load_checkpoint(const std::string& path, Module& model, Optimizer* op
 // Weights only (OpenPCDet --pretrained_model / --ckpt for testing). strict = false loads the
 // matching names and returns the names that were skipped (missing, unexpected or mis-shaped).
 std::vector<std::string> load_model_state(const std::string& path, Module& model, bool strict = true);
+// The same from a checkpoint already read (`path` only names it in errors).
+std::vector<std::string> load_model_state(const CheckpointData& data, const std::string& path, Module& model,
+                                          bool strict = true);
 
 // The in-memory form of load_model_state (weight import from any source, e.g. a converted
 // PyTorch dump): `what` names the source in errors.
