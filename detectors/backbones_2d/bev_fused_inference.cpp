@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "detectors/model_utils/fused_sequential.h"
 #include "lib/kernels/conv2d_chain_onednn.h"
 #include "nn/layers.h"
 
@@ -15,19 +16,16 @@ struct FoldedConv {
     Tensor scale, b;  // (co): weight scale and bias of the folded BN (the chain scales the weights)
 };
 
-// Folds `seq` = groups of [ZeroPad2d] (Conv2d | ConvTranspose2d) BatchNorm [ReLU]; false otherwise.
-bool fold_sequential(const nn::Sequential& seq, std::vector<FoldedConv>* out) {
-    int pad = 0;
-    for (size_t i = 0; i < seq.size(); ++i) {
-        if (auto* zp = dynamic_cast<nn::ZeroPad2d*>(&seq[i])) {
-            pad += zp->padding;
-            continue;
-        }
-        auto* conv = dynamic_cast<nn::Conv2d*>(&seq[i]);
-        auto* convt = dynamic_cast<nn::ConvTranspose2d*>(&seq[i]);
-        auto* bn = i + 1 < seq.size() ? dynamic_cast<nn::BatchNorm*>(&seq[i + 1]) : nullptr;
-        if ((!conv && !convt) || !bn || bn->is_training()) return false;
-        if (convt && (pad != 0 || convt->padding != 0)) return false;  // a ZeroPad2d cannot precede a deconv here
+// Folds `seq` = groups of [ZeroPad2d] (Conv2d | ConvTranspose2d) BatchNorm (eval) [ReLU]; false otherwise.
+bool fold_sequential(nn::Sequential& seq, std::vector<FoldedConv>* out) {
+    std::vector<ConvBnGroup> groups;
+    if (!conv_bn_groups(seq, &groups)) return false;
+    for (const ConvBnGroup& grp : groups) {
+        nn::Conv2d* conv = grp.conv;
+        nn::ConvTranspose2d* convt = grp.deconv;
+        nn::BatchNorm* bn = grp.bn;
+        if (bn->is_training()) return false;
+        if (convt && (grp.pad != 0 || convt->padding != 0)) return false;  // a ZeroPad2d cannot precede a deconv here
         const Tensor& w = conv ? conv->weight : convt->weight;
         const Tensor& cb = conv ? conv->bias : convt->bias;
         if (w.dtype() != DType::f32 || bn->weight.dtype() != DType::f32) return false;
@@ -37,9 +35,8 @@ bool fold_sequential(const nn::Sequential& seq, std::vector<FoldedConv>* out) {
         f.c.co = conv ? w.size(0) : w.size(1);
         f.c.k = int(w.size(2));
         f.c.stride = conv ? conv->stride : convt->stride;
-        f.c.pad = pad + (conv ? conv->padding : 0);
-        pad = 0;
-        f.c.relu = i + 2 < seq.size() && dynamic_cast<nn::ReLU*>(&seq[i + 2]) != nullptr;
+        f.c.pad = grp.pad + (conv ? conv->padding : 0);
+        f.c.relu = grp.relu;
         const int64_t co = f.c.co;
         f.scale = Tensor::empty({co}, DType::f32);
         f.b = Tensor::empty({co}, DType::f32);
@@ -54,10 +51,9 @@ bool fold_sequential(const nn::Sequential& seq, std::vector<FoldedConv>* out) {
         f.c.w = w.data<float>();
         f.c.w_scale = f.scale.data<float>();
         f.c.b = f.b.data<float>();
-        i += f.c.relu ? 2 : 1;  // past the BN (and the ReLU)
         out->push_back(std::move(f));
     }
-    return pad == 0;
+    return true;
 }
 #endif
 

@@ -1,6 +1,7 @@
 // block_forward_fused_train: see bev_fused_train.h.
 #include "detectors/backbones_2d/bev_fused_train.h"
 
+#include "detectors/model_utils/fused_sequential.h"
 #include "lib/autograd/autograd.h"
 #include "lib/kernels/conv_bn_relu_train_onednn.h"
 #include "nn/layers.h"
@@ -16,31 +17,25 @@ struct Parsed {
     std::vector<Tensor> params;  // w, gamma, beta per layer
 };
 
-// seq as groups of [ZeroPad2d] Conv2d (no bias) BatchNorm (training) ReLU; false otherwise.
+// seq as groups of [ZeroPad2d] Conv2d (no bias) BatchNorm2d (training) ReLU; false otherwise.
 bool parse_block(nn::Sequential& seq, Parsed* out) {
-    int pad = 0;
-    for (size_t i = 0; i < seq.size(); ++i) {
-        if (auto* zp = dynamic_cast<nn::ZeroPad2d*>(&seq[i])) {
-            pad += zp->padding;
-            continue;
-        }
-        auto* conv = dynamic_cast<nn::Conv2d*>(&seq[i]);
-        auto* bn = i + 1 < seq.size() ? dynamic_cast<nn::BatchNorm2d*>(&seq[i + 1]) : nullptr;
-        auto* relu = i + 2 < seq.size() ? dynamic_cast<nn::ReLU*>(&seq[i + 2]) : nullptr;
-        if (!conv || !bn || !relu || conv->bias.defined() || !bn->is_training()) return false;
+    std::vector<ConvBnGroup> groups;
+    if (!conv_bn_groups(seq, &groups) || groups.empty()) return false;
+    for (const ConvBnGroup& g : groups) {
+        nn::Conv2d* conv = g.conv;
+        auto* bn = dynamic_cast<nn::BatchNorm2d*>(g.bn);
+        if (!conv || !bn || !g.relu || conv->bias.defined() || !bn->is_training()) return false;
         if (conv->weight.dtype() != DType::f32 || bn->weight.dtype() != DType::f32 || conv->kernel_size < 1) return false;
         kernels::ConvBnLayer l;
         l.ci = conv->in_channels, l.co = conv->out_channels;
-        l.k = conv->kernel_size, l.stride = conv->stride, l.pad = pad + conv->padding;
+        l.k = conv->kernel_size, l.stride = conv->stride, l.pad = g.pad + conv->padding;
         l.eps = bn->eps;
         l.w = conv->weight.data<float>(), l.gamma = bn->weight.data<float>(), l.beta = bn->bias.data<float>();
         out->layers.push_back(l);
         out->bns.push_back(bn);
         out->params.insert(out->params.end(), {conv->weight, bn->weight, bn->bias});
-        pad = 0;
-        i += 2;
     }
-    return pad == 0 && !out->layers.empty();
+    return true;
 }
 
 // BatchNorm::forward's side effects: running estimates moved by momentum (unbiased variance of the

@@ -35,4 +35,25 @@ Tensor forward_fused(nn::Sequential& seq, Tensor x) {
     return x;
 }
 
+bool conv_bn_groups(nn::Sequential& seq, std::vector<ConvBnGroup>* out) {
+    int pad = 0;
+    for (size_t i = 0; i < seq.size(); ++i) {
+        if (auto* zp = dynamic_cast<nn::ZeroPad2d*>(&seq[i])) {
+            pad += zp->padding;
+            continue;
+        }
+        ConvBnGroup g;
+        g.conv = dynamic_cast<nn::Conv2d*>(&seq[i]);
+        g.deconv = dynamic_cast<nn::ConvTranspose2d*>(&seq[i]);
+        g.bn = i + 1 < seq.size() ? dynamic_cast<nn::BatchNorm*>(&seq[i + 1]) : nullptr;
+        if ((!g.conv && !g.deconv) || !g.bn) return false;
+        g.relu = i + 2 < seq.size() && dynamic_cast<nn::ReLU*>(&seq[i + 2]) != nullptr;
+        g.pad = pad;
+        pad = 0;
+        i += g.relu ? 2 : 1;  // past the BN (and the ReLU)
+        out->push_back(g);
+    }
+    return pad == 0;
+}
+
 }  // namespace lsf::det
