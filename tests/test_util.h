@@ -1,7 +1,11 @@
-// Shared test helpers: random tensors, closeness checks, error_of and the float64 central-difference
-// gradient check every primitive goes through (ggml's test-backend-ops grad mode).
+// Shared test helpers: random tensors, closeness checks, error_of, a thread-count comparison and the
+// float64 central-difference gradient check every primitive goes through (ggml's test-backend-ops
+// grad mode).
 #pragma once
 #include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <cmath>
 #include <cstdlib>
@@ -101,5 +105,27 @@ template <class F> std::string error_of(F f) {
     }
     return "";
 }
+
+#ifdef _OPENMP
+// The f32 values of the tensors run() returns, concatenated: {with the default OpenMP team, with 1
+// thread} (the count is restored). A test of thread-count independence expects the two equal.
+template <class F> std::pair<std::vector<float>, std::vector<float>> on_default_and_one_thread(F run) {
+    auto values = [&run] {
+        std::vector<float> out;
+        for (const Tensor& t : run()) {
+            const std::vector<float> v = t.to_vector<float>();
+            out.insert(out.end(), v.begin(), v.end());
+        }
+        return out;
+    };
+    std::pair<std::vector<float>, std::vector<float>> r;
+    r.first = values();
+    const int n = omp_get_max_threads();
+    omp_set_num_threads(1);
+    r.second = values();
+    omp_set_num_threads(n);
+    return r;
+}
+#endif
 
 }  // namespace lsf::test

@@ -57,11 +57,12 @@ Tensor naive_conv(const Tensor& x, const Tensor& w, const Tensor& b, int s, int 
     return y;
 }
 
-// Textbook transposed conv (f64): every input pixel scatters x * w[c, o] onto the output.
-Tensor naive_conv_transpose(const Tensor& x, const Tensor& w, int s, int p) {
+// Every tap of a transposed conv of x (B, C, H, W) with w (C, O, kh, kw) onto a (B, O, Ho, Wo)
+// output: f(x index, w index, output index) for each input pixel, output channel and kernel offset
+// that lands inside the output.
+template <class F>
+void for_each_deconv_tap(const Tensor& x, const Tensor& w, int s, int p, int64_t Ho, int64_t Wo, F f) {
     const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = w.size(1), kh = w.size(2), kw = w.size(3);
-    const int64_t Ho = (H - 1) * s - 2 * p + kh, Wo = (W - 1) * s - 2 * p + kw;
-    Tensor y = Tensor::zeros({B, O, Ho, Wo}, DType::f64);
     for (int64_t n = 0; n < B; ++n)
         for (int64_t c = 0; c < C; ++c)
             for (int64_t h = 0; h < H; ++h)
@@ -69,35 +70,33 @@ Tensor naive_conv_transpose(const Tensor& x, const Tensor& w, int s, int p) {
                     for (int64_t o = 0; o < O; ++o)
                         for (int64_t i = 0; i < kh; ++i)
                             for (int64_t j = 0; j < kw; ++j) {
-                                int64_t oh = h * s - p + i, ow = q * s - p + j;
+                                const int64_t oh = h * s - p + i, ow = q * s - p + j;
                                 if (oh < 0 || oh >= Ho || ow < 0 || ow >= Wo) continue;
-                                y.data<double>()[((n * O + o) * Ho + oh) * Wo + ow] +=
-                                    x.data<double>()[((n * C + c) * H + h) * W + q] *
-                                    w.data<double>()[((c * O + o) * kh + i) * kw + j];
+                                f(((n * C + c) * H + h) * W + q, ((c * O + o) * kh + i) * kw + j,
+                                  ((n * O + o) * Ho + oh) * Wo + ow);
                             }
+}
+
+// Textbook transposed conv (f64): every input pixel scatters x * w[c, o] onto the output.
+Tensor naive_conv_transpose(const Tensor& x, const Tensor& w, int s, int p) {
+    const int64_t Ho = (x.size(2) - 1) * s - 2 * p + w.size(2), Wo = (x.size(3) - 1) * s - 2 * p + w.size(3);
+    Tensor y = Tensor::zeros({x.size(0), w.size(1), Ho, Wo}, DType::f64);
+    const double *xd = x.data<double>(), *wd = w.data<double>();
+    double* yd = y.data<double>();
+    for_each_deconv_tap(x, w, s, p, Ho, Wo, [&](int64_t ix, int64_t iw, int64_t iy) { yd[iy] += xd[ix] * wd[iw]; });
     return y;
 }
 
 // Its gradients for dy (f64): dx[n,c,h,q] = sum dy[n,o,oh,ow] w[c,o,i,j], dw[c,o,i,j] = sum x[n,c,h,q] dy[n,o,oh,ow].
 void naive_conv_transpose_grads(const Tensor& x, const Tensor& w, const Tensor& dy, int s, int p, Tensor& dx,
                                 Tensor& dw) {
-    const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = w.size(1), kh = w.size(2), kw = w.size(3);
-    const int64_t Ho = dy.size(2), Wo = dy.size(3);
     dx = Tensor::zeros(x.shape(), DType::f64), dw = Tensor::zeros(w.shape(), DType::f64);
-    for (int64_t n = 0; n < B; ++n)
-        for (int64_t c = 0; c < C; ++c)
-            for (int64_t h = 0; h < H; ++h)
-                for (int64_t q = 0; q < W; ++q)
-                    for (int64_t o = 0; o < O; ++o)
-                        for (int64_t i = 0; i < kh; ++i)
-                            for (int64_t j = 0; j < kw; ++j) {
-                                int64_t oh = h * s - p + i, ow = q * s - p + j;
-                                if (oh < 0 || oh >= Ho || ow < 0 || ow >= Wo) continue;
-                                const int64_t ix = ((n * C + c) * H + h) * W + q, iw = ((c * O + o) * kh + i) * kw + j;
-                                const double g = dy.data<double>()[((n * O + o) * Ho + oh) * Wo + ow];
-                                dx.data<double>()[ix] += g * w.data<double>()[iw];
-                                dw.data<double>()[iw] += g * x.data<double>()[ix];
-                            }
+    const double *xd = x.data<double>(), *wd = w.data<double>(), *g = dy.data<double>();
+    double *dxd = dx.data<double>(), *dwd = dw.data<double>();
+    for_each_deconv_tap(x, w, s, p, dy.size(2), dy.size(3), [&](int64_t ix, int64_t iw, int64_t iy) {
+        dxd[ix] += g[iy] * wd[iw];
+        dwd[iw] += g[iy] * xd[ix];
+    });
 }
 }  // namespace
 
@@ -170,23 +169,13 @@ TEST(ConvTranspose2d, KernelEqualsStrideGemmMatchesTextbookLoops) {
 #ifdef _OPENMP
 TEST(ConvTranspose2d, KernelEqualsStrideGemmDoesNotDependOnThreadCount) {
     // Large enough for the GEMMs to split into tiles; output and gradients bit-identical on 1 thread.
-    auto run = [](std::vector<float>& out) {
+    const auto [a, b] = lsf::test::on_default_and_one_thread([] {
         Tensor x = randn({2, 64, 40, 39}, 1, DType::f32).set_requires_grad();
         Tensor w = randn({64, 48, 2, 2}, 2, DType::f32).set_requires_grad();
         Tensor y = conv_transpose2d(x, w, Tensor(), 2, 0);
         backward(y, randn(y.shape(), 3, DType::f32));
-        out = y.to_vector<float>();
-        for (const Tensor& t : {x.grad(), w.grad()}) {
-            std::vector<float> v = t.to_vector<float>();
-            out.insert(out.end(), v.begin(), v.end());
-        }
-    };
-    std::vector<float> a, b;
-    run(a);
-    const int n = omp_get_max_threads();
-    omp_set_num_threads(1);
-    run(b);
-    omp_set_num_threads(n);
+        return std::vector<Tensor>{y, x.grad(), w.grad()};
+    });
     EXPECT_EQ(a, b);
 }
 #endif

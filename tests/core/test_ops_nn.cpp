@@ -222,7 +222,7 @@ TEST(BatchNorm, RowsLayoutMatchesPlaneLayout) {
 #ifdef _OPENMP
 TEST(Determinism, BatchNormAndGatherDoNotDependOnThreadCount) {
     // Outputs and gradients are bit-identical with 1 thread and with the default team.
-    auto run = [](std::vector<float>& out) {
+    const auto [a, b] = lsf::test::on_default_and_one_thread([] {
         Tensor x = randn({2, 64, 40, 40}, 1, DType::f32).set_requires_grad();
         Tensor gamma = Tensor::ones({64}).set_requires_grad(), beta = Tensor::zeros({64}).set_requires_grad();
         Tensor rm = Tensor::zeros({64}), rv = Tensor::ones({64});
@@ -230,18 +230,8 @@ TEST(Determinism, BatchNormAndGatherDoNotDependOnThreadCount) {
         Tensor y = batch_norm_relu(x, gamma, beta, rm, rv, true);
         Tensor z = gather(y, 3, idx);  // every column gathers element 3: the backward accumulates 40 terms
         backward(z, randn(z.shape(), 2, DType::f32));
-        out = y.to_vector<float>();
-        for (const Tensor& t : {x.grad(), gamma.grad(), rm, rv}) {
-            std::vector<float> v = t.to_vector<float>();
-            out.insert(out.end(), v.begin(), v.end());
-        }
-    };
-    std::vector<float> a, b;
-    run(a);
-    const int n = omp_get_max_threads();
-    omp_set_num_threads(1);
-    run(b);
-    omp_set_num_threads(n);
+        return std::vector<Tensor>{y, x.grad(), gamma.grad(), rm, rv};
+    });
     EXPECT_EQ(a, b);
 }
 #endif
