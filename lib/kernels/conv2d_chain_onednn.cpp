@@ -11,7 +11,6 @@
 #include <dnnl.hpp>
 
 #include <algorithm>
-#include <map>
 #include <memory>
 #include <mutex>
 

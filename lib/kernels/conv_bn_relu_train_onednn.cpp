@@ -2,7 +2,8 @@
 // layer, the forward_training convolution and its backward-data and backward-weights primitives on
 // the same blocked activation layouts (conv outputs nChw16c), plus the weight reorders; BN + ReLU
 // and its backward are lib/kernels/bn_blocked.h on that layout (oneDNN's batch normalisation took
-// 2-4x longer here and sums in a thread-dependent order). The plan's scratchpad is user-managed (one
+// 17.5 ms against 9.5 forward + backward per 128 x 200 x 176 layer here, and sums in a
+// thread-dependent order). The plan's scratchpad is user-managed (one
 // caching-allocator buffer per call, sized for the largest primitive), so concurrent calls do not
 // share state.
 #include "lib/kernels/conv_bn_relu_train_onednn.h"
@@ -13,8 +14,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <map>
-#include <mutex>
 
 #include "lib/core/allocator.h"
 #include "lib/core/check.h"
