@@ -27,7 +27,7 @@ DEB_PACKAGES := cmake g++ make pkg-config libeigen3-dev libdnnl-dev libgtest-dev
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: all deps bench-deps build test demo bench install clean
-# Optional: the PyTorch peers of the benchmarks (Debian's torch, tuned with OpenBLAS; PERF.md §5).
+# Optional: the PyTorch peers of the benchmarks (Debian's torch, tuned with OpenBLAS; docs/performance.md).
 BENCH_PACKAGES := python3-torch python3-numpy libopenblas0-pthread
 
 all: build

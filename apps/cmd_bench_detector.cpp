@@ -1,11 +1,11 @@
-// apps/cmd_bench_detector.cpp (issue 7). `lsf bench detector`: per-stage forward times (VFE, 3-D
+// apps/cmd_bench_detector.cpp. `lsf bench detector`: per-stage forward times (VFE, 3-D
 // backbone, HeightCompression, BEV backbone, dense head, post-processing / ROI head) and forward +
 // backward times of a config on a real KITTI frame (../shared/data/real/kitti_openpcdet_pr653 when
 // present, else a simulated kitti-like frame); peak memory of inference measured in a child process
 // that only builds the model, reads the frame and runs the forwards (VmHWM + allocator peak); the
 // same-run dense ceiling (the network's dense 2-D MACs at the best oneDNN 3x3-conv rate of this run,
 // sampled after every timed repetition) and the same BEV backbone + head in tuned PyTorch
-// (benchmarks/dense_bev_torch.py, PERF.md §5). Method: PERF.md §6 (min and median of --reps).
+// (benchmarks/dense_bev_torch.py, docs/performance.md). Method: docs/performance.md (min and median of --reps).
 #include <omp.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -51,7 +51,7 @@ struct Timer {  // min / median of a list of seconds
     double med_ms() const { return 1e3 * median_of(s); }
 };
 
-// The BEV backbone + dense head as dense MACs (DETECTORS.md §4-5, PERF.md §2): 3x3 convs per block,
+// The BEV backbone + dense head as dense MACs (docs/detectors.md, docs/performance.md): 3x3 convs per block,
 // transposed-conv (or strided-conv) up-sampling, 1x1 head convs. H, W = the BEV map.
 double dense_2d_macs(const det::DetectorConfig& cfg, int64_t H, int64_t W, int64_t num_anchor_outputs) {
     const auto& b = cfg.model.backbone_2d;
@@ -92,14 +92,14 @@ struct StageRow {
     Timer t;
 };
 
-// The ceiling's oneDNN 3x3-conv rate, sampled after every timed repetition (PERF.md §6.1: A B A B),
+// The ceiling's oneDNN 3x3-conv rate, sampled after every timed repetition (docs/performance.md: A B A B),
 // so that the ceiling sees the same machine load as the times it is compared with.
 struct RateSamples {
     std::vector<double> gflops;
     void sample() { gflops.push_back(sparse::onednn_conv_gflops(1)); }
 };
 
-long minor_faults() {  // of this process so far (fresh pages touched: the cost PERF.md §5 warns about)
+long minor_faults() {  // of this process so far (fresh pages touched: the cost docs/performance.md warns about)
     rusage u{};
     getrusage(RUSAGE_SELF, &u);
     return u.ru_minflt;
@@ -163,7 +163,7 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
 struct Ceiling {
     int64_t H = 0, W = 0, head_out = 0;
     double macs = 0, conv_gflops = 0, ms = 0;
-    double end_gflops = 0, end_ms = 0;  // from the end-of-run measurement alone (the method before issue 7)
+    double end_gflops = 0, end_ms = 0;  // from the end-of-run measurement alone (the earlier method)
 };
 Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSamples& rates) {
     Ceiling c;
@@ -181,7 +181,7 @@ Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSample
     return c;
 }
 
-// benchmarks/dense_bev_torch.py on the same BEV shapes, tuned (PERF.md §5); {fwd_ms, train_ms} or {}.
+// benchmarks/dense_bev_torch.py on the same BEV shapes, tuned (docs/performance.md); {fwd_ms, train_ms} or {}.
 std::vector<double> run_torch(const app::Args& a, const det::DetectorConfig& cfg, int64_t H, int64_t W,
                               int64_t head_out, int reps) {
     const auto& b = cfg.model.backbone_2d;

@@ -100,7 +100,7 @@ static int run_bench_geometry(int argc, char** argv) {
     LSF_CHECK(reps > 0, "bench geometry: --reps must be > 0");
     std::mt19937 rng(static_cast<uint32_t>(a.integer("--seed", 0)));
     std::uniform_real_distribution<double> u(0, 1);
-    // 4096 car-sized boxes in the KITTI range (the pre-NMS top-k of DETECTORS.md §8).
+    // 4096 car-sized boxes in the KITTI range (the pre-NMS top-k of docs/detectors.md).
     std::vector<Box3D> boxes;
     std::vector<double> scores;
     for (int i = 0; i < 4096; ++i) {

@@ -1,4 +1,4 @@
-// `lsf bench ops`: dense-primitive benchmark (PERF.md §6.1 protocol). One run: FMA calibration at
+// `lsf bench ops`: dense-primitive benchmark (docs/performance.md protocol). One run: FMA calibration at
 // start and end, oneDNN's own conv2d primitive (blocked layouts, no reorders) against this engine's
 // conv2d forward and forward + backward through autograd on SECOND's main BEV layer (128 -> 128,
 // 3x3, pad 1, 200 x 176, batch 1), BN + ReLU fused vs separate, matmul shapes and the per-op
@@ -222,7 +222,7 @@ std::string first_line_of(const char* cmd_or_path, bool is_cmd) {
     return s;
 }
 
-// The run's context (PERF.md 6.1): source revision, thread environment, machine load.
+// The run's context (docs/performance.md): source revision, thread environment, machine load.
 void print_context(Report& rep) {
     const std::string sha = first_line_of("git -C " LSF_SOURCE_DIR " rev-parse --short HEAD 2>/dev/null", true);
     const char* vars[] = {"OMP_NUM_THREADS", "OMP_PROC_BIND", "OMP_PLACES", "LSF_NUM_THREADS"};

@@ -1,5 +1,5 @@
-// `lsf bench sparse`: the sparse engine on VoxelBackBone8x (DETECTORS.md §3) over real KITTI frames
-// (../shared/data/real/*/training/velodyne/*.bin; synthetic scene otherwise), following PERF.md §6:
+// `lsf bench sparse`: the sparse engine on VoxelBackBone8x (docs/detectors.md) over real KITTI frames
+// (../shared/data/real/*/training/velodyne/*.bin; synthetic scene otherwise), following docs/performance.md:
 // FMA calibration at start and end, warm-up, min/median of repetitions, per layer kernel-map build,
 // forward, backward (dX + dW), useful GFLOP/s (active pairs only), oneDNN matmul at the same
 // per-offset shapes, peak memory, the whole backbone forward, a voxel-count sweep, and the PyTorch
@@ -300,7 +300,7 @@ bool run_torch_peer(const std::string& py, const std::vector<std::string>& names
     if (std::system(mkdir.c_str()) != 0) return false;
     write_exchange(dir + "/layers.bin", names, maps, data);
     const std::string script = std::string(LSF_SOURCE_DIR) + "/benchmarks/sparse_torch.py";
-    // PERF.md §5: the tuned configuration (2 threads, OpenBLAS 1 thread, SkylakeX, malloc tunables).
+    // docs/performance.md: the tuned configuration (2 threads, OpenBLAS 1 thread, SkylakeX, malloc tunables).
     const std::string env = "OMP_NUM_THREADS=" + std::to_string(omp_get_max_threads()) +
                             " OMP_PROC_BIND=close OMP_PLACES=cores OPENBLAS_NUM_THREADS=1 OPENBLAS_CORETYPE=SkylakeX"
                             " GLIBC_TUNABLES=glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold="
@@ -544,7 +544,7 @@ int run_bench_sparse(int argc, char** argv) {
         if (it >= 2) tb.push_back(t);
     }
     const double bev_conv_gflops = onednn_conv_gflops(reps);  // 3x3 128->128 @ 200x176, the BEV workhorse
-    const double bev_ms = 1e3 * 2 * 69.64 / bev_conv_gflops;  // BaseBEVBackbone+head 69.64 GMAC (PERF.md §5)
+    const double bev_ms = 1e3 * 2 * 69.64 / bev_conv_gflops;  // BaseBEVBackbone+head 69.64 GMAC (docs/performance.md)
     std::printf("\nVoxelBackBone8x forward (maps + convs + BN/ReLU): min %.2f ms, median %.2f ms\n", 1e3 * min_of(tb),
                 1e3 * median_of(tb));
     std::printf("dense BEV backbone + head at the same-run oneDNN conv rate %.0f GFLOP/s: %.0f ms -> 3D/2D = %.1f %%"

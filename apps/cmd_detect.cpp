@@ -1,4 +1,4 @@
-// `lsf detect`: one point cloud through a trained detector, no dataset (issue 7, OpenPCDet
+// `lsf detect`: one point cloud through a trained detector, no dataset (OpenPCDet
 // tools/demo.py; docs/training.md). The config comes from the checkpoint (det::load_detector).
 // The cloud goes through the test-time pipeline (frame_from_cloud; the camera-FOV crop first
 // when the config has FOV_POINTS_ONLY), one line per detection is printed (LiDAR frame), --out

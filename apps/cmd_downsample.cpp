@@ -1,4 +1,4 @@
-// `lsf downsample`: beam-based downsampling of a KITTI-format dataset (METHOD.md §3; the paper's
+// `lsf downsample`: beam-based downsampling of a KITTI-format dataset (docs/method.md; the paper's
 // 32 / 16 / 32* / 16* copies), and `lsf bench beams`, the in-memory timing of the same library
 // call (lib/beams/beams.h). Labels, calib, images and ImageSets are copied unchanged; the output
 // carries a ring file with the kept beams renumbered from the top.

@@ -1,5 +1,5 @@
 // `lsf simulate`: writes a KITTI-format dataset of simulated street scenes seen by one LiDAR
-// profile (SIMULATOR.md "Output"): training/{velodyne,ring,label_2,calib,image_2}, ImageSets/{train,val}
+// profile (docs/simulator.md): training/{velodyne,ring,label_2,calib,image_2}, ImageSets/{train,val}
 // and ROOT/profile.yaml (the exact profile and seed). Frames 0..N-1 are train, N..N+M-1 val.
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-// `lsf test`: OpenPCDet's tools/test.py on the CPU (issue 7, docs/training.md). Rebuilds the
+// `lsf test`: OpenPCDet's tools/test.py on the CPU (docs/training.md). Rebuilds the
 // detector from a checkpoint (its own config, or --cfg / --set), predicts every frame of a split
 // (apps/trainer.h run_inference): one KITTI result file per frame in OUT/final_result/data/, the
 // KITTI evaluation (OUT/result.txt = OpenPCDet's AP table, printed; OUT/eval.json = AP_R40),

@@ -1,4 +1,4 @@
-// `lsf train`: OpenPCDet's tools/train.py on the CPU (issue 7, docs/training.md). Parses the
+// `lsf train`: OpenPCDet's tools/train.py on the CPU (docs/training.md). Parses the
 // options (OpenPCDet's spellings --cfg_file / --batch_size / --max_ckpt_save_num / --extra_tag
 // accepted too), resolves the config (+ --set), and hands over to app::run_training
 // (apps/trainer.h: progress bar, RUN/train.log, RUN/metrics.csv, validation every --eval-every

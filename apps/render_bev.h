@@ -1,4 +1,4 @@
-// Headless bird's-eye-view pictures (USERS.md §3.3; answers mmdetection3d#844, OpenPCDet#345):
+// Headless bird's-eye-view pictures (docs/io.md; answers mmdetection3d#844, OpenPCDet#345):
 // points shaded by height or intensity, ground-truth boxes (green) and detections (red) as
 // oriented rectangles with a heading tick, detection scores in a tiny built-in digit font,
 // a metre grid and a scale bar. Used by `lsf render`, `lsf test --render` and the main job.

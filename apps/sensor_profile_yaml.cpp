@@ -178,7 +178,7 @@ SimProfile load_sim_profile(const std::string& path) { return parse_sim_profile(
 std::string sim_profile_to_yaml(const SimProfile& p, uint64_t seed, int64_t frames, int64_t val_frames) {
     const sim::SensorSpec& s = p.sensor;
     const sim::SceneSpec& c = p.scene;
-    std::string y = "# lsf simulate profile (SIMULATOR.md); the exact profile and seed of this dataset\n";
+    std::string y = "# lsf simulate profile (docs/simulator.md); the exact profile and seed of this dataset\n";
     std::string name;
     for (char ch : s.name) name += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
     y += "sensor:\n  name: \"" + name + "\"\n  beams: " + std::to_string(s.beams) + "\n";

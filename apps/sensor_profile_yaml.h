@@ -1,4 +1,4 @@
-// YAML <-> SimProfile for `lsf simulate` (schema: SIMULATOR.md "Profile file"). Lives in apps/
+// YAML <-> SimProfile for `lsf simulate` (schema: docs/simulator.md). Lives in apps/
 // because lib/ never depends on yaml-cpp. Unknown keys, wrong types and out-of-range values are
 // errors naming the file and line; omitted fields keep the defaults of lib/sim/sensor_profile.h.
 #pragma once

@@ -1,4 +1,4 @@
-// apps/trainer.cpp — owned by the training/apps engineer (issue 7). See trainer.h: checkpoint ->
+// apps/trainer.cpp. See trainer.h: checkpoint ->
 // model, detections -> KITTI result files, inference over a split with stage timings, evaluation,
 // and the user-facing training run (progress, log, per-epoch validation) around det::train_model.
 #include "apps/trainer.h"

@@ -1,4 +1,4 @@
-// apps/trainer.h — owned by the training/apps engineer (issue 7). The application side of
+// apps/trainer.h. The application side of
 // training and testing, shared by `lsf train`, `lsf test`, `lsf detect`, `lsf bench detector` and
 // the later LSF teacher-student command (OpenPCDet tools/train.py, tools/test.py,
 // tools/eval_utils/eval_utils.py). The optimisation loop itself (epochs, adam_onecycle, clipping,

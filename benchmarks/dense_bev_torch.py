@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""PyTorch peer for `lsf bench detector` (issue 7; PERF.md §5-6): OpenPCDet's BaseBEVBackbone
+"""PyTorch peer for `lsf bench detector` (docs/performance.md): OpenPCDet's BaseBEVBackbone
 (pcdet/models/backbones_2d/base_bev_backbone.py: ZeroPad + Conv3x3 stride s + BN + ReLU, then
 LAYER_NUMS x [Conv3x3 + BN + ReLU] per block, ConvTranspose2d(k = s = UPSAMPLE_STRIDE) + BN + ReLU
 de-blocks, concatenated) + AnchorHeadSingle's 1x1 convs (cls, box, dir: --head-out channels in

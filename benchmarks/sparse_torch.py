@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""PyTorch peer for `lsf bench sparse` (PERF.md §5-6): runs the same sparse conv layers as
+"""PyTorch peer for `lsf bench sparse` (docs/performance.md): runs the same sparse conv layers as
 index_select -> mm -> index_add_ per kernel offset (spconv's CPU "Native" path) on the kernel maps,
 inputs and weights exported by the C++ bench, times forward (no_grad) and backward (autograd, dX and
 dW), and writes its outputs back so the bench can check max |diff| in the same run.
 Run it with the tuned environment the bench sets: OMP_NUM_THREADS=2, OPENBLAS_NUM_THREADS=1,
-OPENBLAS_CORETYPE=SkylakeX, GLIBC_TUNABLES malloc thresholds (PERF.md §5 "tuned" row).
+OPENBLAS_CORETYPE=SkylakeX, GLIBC_TUNABLES malloc thresholds (docs/performance.md, "tuned" row).
 
 usage: sparse_torch.py --in layers.bin --out results.bin --times times.txt [--reps 10]
 """

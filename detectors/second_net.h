@@ -1,4 +1,4 @@
-// SECONDNet (pcdet/models/detectors/second_net.py; DETECTORS.md §1): MeanVFE -> VoxelBackBone8x ->
+// SECONDNet (pcdet/models/detectors/second_net.py; docs/detectors.md): MeanVFE -> VoxelBackBone8x ->
 // HeightCompression -> BaseBEVBackbone -> AnchorHeadSingle, training loss = the RPN loss, inference
 // = decoded anchors + post-processing. Children carry OpenPCDet's names (vfe, backbone_3d,
 // map_to_bev_module, backbone_2d, dense_head), so state_dict keys match pcdet checkpoints.

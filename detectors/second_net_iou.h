@@ -1,4 +1,4 @@
-// SECONDNetIoU (ST3D pcdet/models/detectors/second_net_iou.py; DETECTORS.md §1, §6): SECONDNet's
+// SECONDNetIoU (ST3D pcdet/models/detectors/second_net_iou.py; docs/detectors.md): SECONDNet's
 // stages plus SECONDHead. Training: RPN loss + rcnn_loss_iou on ROI_PER_IMAGE ROIs sampled from
 // the TRAIN proposals. Inference: TEST proposals scored by sigmoid(IoU logit), then the usual
 // post-processing (score threshold, NMS) with the ROI labels. The ROI pieces (proposal_layer,

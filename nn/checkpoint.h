@@ -4,7 +4,7 @@
 // real name. The reader checks magic, version, size, a CRC-32 per record, every length and shape,
 // and the loaders check the names and shapes against the model/optimizer before changing anything;
 // every error names the file and, where it applies, the byte offset. Mirrors OpenPCDet's
-// {model_state, optimizer_state, epoch, it} dict plus what resuming needs (USERS.md §3.3, #586).
+// {model_state, optimizer_state, epoch, it} dict plus what resuming needs (docs/checkpoint.md, OpenPCDet#586).
 #pragma once
 #include <cstdint>
 #include <string>

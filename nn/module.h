@@ -4,7 +4,7 @@
 // same composition, and weight import/export is a name lookup. Registration order is state_dict
 // order: a module's parameters, then its buffers, then each child in turn (pre-order).
 // Layer is a Module with one-tensor forward (what Sequential chains); detectors derive from Module
-// and give their forward typed structs (STYLE.md rule 6).
+// and give their forward typed structs (docs/DEVELOPING.md).
 #pragma once
 #include <cstdint>
 #include <memory>

@@ -1,5 +1,5 @@
 // ParamStore: every parameter of a model packed into one flat f32 arena, with a gradient arena of
-// the same layout (llm.c's design, STYLE.md rule 5). After packing, each parameter tensor is a view
+// the same layout (llm.c's design, docs/DEVELOPING.md). After packing, each parameter tensor is a view
 // into the arena and its .grad() is a view into the grad arena, so autograd's "+=" accumulates in
 // place, zero_grad is one memset and an optimizer step is one loop over contiguous memory.
 // Segments are 64-byte aligned (padding is zero in both arenas and stays zero under every

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job (`make demo`; issue 7): simulate a kitti-like dataset (1,600 + 100 frames) and its
+# The main job (`make demo`): simulate a kitti-like dataset (1,600 + 100 frames) and its
 # gt_sampling database, train a sim/ SECOND-IoU on it (5 epochs, validation AP after each), test it
 # on the simulated validation split, print the KITTI AP table and save BEV pictures (ground truth
 # green, detections red) of a few validation frames. Sized for under 30 minutes on 2 cores; every

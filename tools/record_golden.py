@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-# Records the golden reference of the dense part of SECOND (STYLE.md §5.4, issue 7 "Correctness"):
+# Records the golden reference of the dense part of SECOND (docs/DEVELOPING.md, golden tests):
 # OpenPCDet's BaseBEVBackbone (pcdet/models/backbones_2d/base_bev_backbone.py), AnchorHeadSingle
 # (dense_heads/anchor_head_single.py + anchor_head_template.py losses), the anchor generator and
 # AxisAlignedTargetAssigner, adam_onecycle, and ST3D's SECONDHead (roi_heads/second_head.py),
@@ -358,7 +358,7 @@ class SECONDHead(nn.Module):
     def roi_grid_pool(self, rois, features):
         """rois (B, R, 7), features (B, C, H, W) detached -> (B*R, C, G, G). ST3D calls affine_grid /
         grid_sample without align_corners (written for torch < 1.3, where that meant True); its theta
-        normalises by (W - 1), i.e. align_corners True, which DETECTORS.md §6.3 specifies."""
+        normalises by (W - 1), i.e. align_corners True, which docs/detectors.md specifies."""
         cfg = self.cfg
         h, w = features.shape[2], features.shape[3]
         vx = vy = VOXEL

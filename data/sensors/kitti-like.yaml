@@ -1,4 +1,4 @@
-# KITTI-like world (SIMULATOR.md; paper Table I): Velodyne HDL-64E, 64 beams over [-23.6, 3.2] deg,
+# KITTI-like world (docs/simulator.md; paper Table I): Velodyne HDL-64E, 64 beams over [-23.6, 3.2] deg,
 # 1863 points per beam, 1.73 m above the road, 120 m range; labels only in the front camera
 # (about +-45 deg). The HDL-64E elevations are not uniform: an upper block of 32 lasers at about
 # 0.36 deg spacing and a lower block of 32 at about 0.49 deg, listed below (top first).

@@ -1,4 +1,4 @@
-# nuScenes-like world (SIMULATOR.md; paper Table I): 32 beams over [-30, 10] deg, 1084 points
+# nuScenes-like world (docs/simulator.md; paper Table I): 32 beams over [-30, 10] deg, 1084 points
 # per beam, 1.84 m above the road, 70 m range, labels all around (360 deg).
 # Car sizes: nuScenes statistics (4.63 x 1.97 x 1.74 m).
 sensor:

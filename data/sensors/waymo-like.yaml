@@ -1,4 +1,4 @@
-# Waymo-like world (SIMULATOR.md; paper Table I): 64 beams over [-17.6, 2.4] deg, 2258 points
+# Waymo-like world (docs/simulator.md; paper Table I): 64 beams over [-17.6, 2.4] deg, 2258 points
 # per beam, sensor 2.2 m above the road, 75 m range, labels all around (360 deg).
 # Car sizes: Waymo statistics of 'Train in Germany, Test in the USA' (4.80 x 2.11 x 1.79 m).
 sensor:

@@ -1,4 +1,4 @@
-// BaseBEVBackbone (pcdet/models/backbones_2d/base_bev_backbone.py; DETECTORS.md §4): per level a
+// BaseBEVBackbone (pcdet/models/backbones_2d/base_bev_backbone.py; docs/detectors.md): per level a
 // block [ZeroPad2d(1), Conv3x3 stride s (no bias), BN, ReLU, LAYER_NUMS x (Conv3x3, BN, ReLU)] and
 // a deblock [ConvTranspose2d k = s = UPSAMPLE_STRIDE (no bias), BN, ReLU]; the deblock outputs are
 // concatenated into spatial_features_2d. Module names match OpenPCDet's state_dict

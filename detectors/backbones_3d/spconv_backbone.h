@@ -1,4 +1,4 @@
-// VoxelBackBone8x (pcdet/models/backbones_3d/spconv_backbone.py; DETECTORS.md §3): conv_input
+// VoxelBackBone8x (pcdet/models/backbones_3d/spconv_backbone.py; docs/detectors.md): conv_input
 // (SubM 3^3) and four levels conv1..conv4 of post_act_blocks (SubM or strided SparseConv, no bias,
 // BatchNorm1d eps 1e-3 momentum 0.01, ReLU), then conv_out (SparseConv (3,1,1) stride (2,1,1)).
 // Module names match OpenPCDet's state_dict (conv2.0.0.weight, conv2.0.1.running_mean, ...);

@@ -1,4 +1,4 @@
-// The typed schema of an OpenPCDet-style detector config (STYLE.md §4): one aggregate per YAML
+// The typed schema of an OpenPCDet-style detector config (docs/DEVELOPING.md): one aggregate per YAML
 // section, default member initialisers = OpenPCDet's values (tools/cfgs/kitti_models/second.yaml
 // with tools/cfgs/dataset_configs/kitti_dataset.yaml; ROI_HEAD = second_iou.yaml), and one visit()
 // per struct listing each key once. Reading (config_yaml.h), writing, --set overrides and the
@@ -302,7 +302,7 @@ template <class V> void visit(NmsSectionConfig& c, V& v) {
     v("NMS_POST_MAXSIZE", c.nms_post_maxsize);
 }
 
-struct ProposalNmsConfig {  // ROI_HEAD.NMS_CONFIG: TRAIN / TEST (DETECTORS.md §6.1)
+struct ProposalNmsConfig {  // ROI_HEAD.NMS_CONFIG: TRAIN / TEST (docs/detectors.md)
     NmsSectionConfig train{false, "nms_gpu", 0.8, 9000, 512};
     NmsSectionConfig test{false, "nms_gpu", 0.7, 1024, 100};
 };
@@ -319,7 +319,7 @@ template <class V> void visit(RoiGridPoolConfig& c, V& v) {
     v("DOWNSAMPLE_RATIO", c.downsample_ratio);
 }
 
-struct ProposalTargetConfig {  // ROI_HEAD.TARGET_CONFIG (DETECTORS.md §6.2)
+struct ProposalTargetConfig {  // ROI_HEAD.TARGET_CONFIG (docs/detectors.md)
     std::string box_coder = "ResidualCoder";
     int roi_per_image = 128;
     double fg_ratio = 0.5;
@@ -401,7 +401,7 @@ template <class V> void visit(ModelConfig& c, V& v) {
     v("ROI_HEAD", c.roi_head);                       v("POST_PROCESSING", c.post_processing);
 }
 
-// ---------------- OPTIMIZATION (adam_onecycle, DETECTORS.md §9) ----------------
+// ---------------- OPTIMIZATION (adam_onecycle, docs/detectors.md) ----------------
 // The struct and its visit() are nn's (nn/optim/build.h), so build_optimizer reads it directly.
 using OptimizationConfig = nn::OptimizationConfig;
 

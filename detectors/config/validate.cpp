@@ -19,7 +19,7 @@ struct Checker {
     }
 };
 
-// The depth (z) of VoxelBackBone8x's output for a sparse grid height d (DETECTORS.md §3).
+// The depth (z) of VoxelBackBone8x's output for a sparse grid height d (docs/detectors.md).
 int backbone_out_depth(int d) {
     auto out = [](int in, int k, int s, int p) { return (in + 2 * p - k) / s + 1; };
     d = out(d, 3, 2, 1);  // conv2

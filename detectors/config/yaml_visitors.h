@@ -1,4 +1,4 @@
-// The visitors that walk detectors/config/schema.h with yaml-cpp (STYLE.md §4): MapReader reads
+// The visitors that walk detectors/config/schema.h with yaml-cpp (docs/DEVELOPING.md): MapReader reads
 // a mapping into a struct (unknown keys, wrong types and a missing NAME are errors naming the file,
 // line and key path; `_BASE_CONFIG_` loads a base file first, then the mapping is read over it, so
 // mappings merge and scalars and lists replace, as pcdet/config.py merge_new_config), YamlWriter

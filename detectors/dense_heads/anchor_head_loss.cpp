@@ -1,5 +1,5 @@
 // AnchorHeadSingle::loss (anchor_head_template.py get_cls_layer_loss + get_box_reg_layer_loss;
-// DETECTORS.md §5.4). Only positive anchors carry loc/dir weight, so those terms are computed on
+// docs/detectors.md). Only positive anchors carry loc/dir weight, so those terms are computed on
 // the gathered positive rows (the other rows contribute exactly 0). Composite: no backward code.
 #include <cmath>
 

@@ -1,5 +1,5 @@
 // AnchorHeadSingle (pcdet/models/dense_heads/anchor_head_single.py + anchor_head_template.py;
-// DETECTORS.md §5): three 1x1 convs with bias on spatial_features_2d (conv_cls A*C, conv_box A*7,
+// docs/detectors.md): three 1x1 convs with bias on spatial_features_2d (conv_cls A*C, conv_box A*7,
 // conv_dir_cls A*NUM_DIR_BINS), computed as one GEMM over their stacked weights and permuted to
 // anchor order (AnchorSet). Training: targets from the
 // AxisAlignedTargetAssigner, loss = cls (sigmoid focal, alpha 0.25, gamma 2) + loc (smooth-L1

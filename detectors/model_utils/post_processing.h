@@ -1,5 +1,5 @@
 // Post-processing of one frame's box predictions (pcdet/models/detectors/detector3d_template.py
-// post_processing with model_utils/model_nms_utils.py; DETECTORS.md §8): sigmoid scores,
+// post_processing with model_utils/model_nms_utils.py; docs/detectors.md): sigmoid scores,
 // class-agnostic (MULTI_CLASSES_NMS False: max over classes, score >= SCORE_THRESH, top
 // NMS_PRE_MAXSIZE, rotated-BEV NMS at NMS_THRESH, keep NMS_POST_MAXSIZE) or per class.
 #pragma once

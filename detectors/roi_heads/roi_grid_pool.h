@@ -1,4 +1,4 @@
-// BEV ROI grid pooling of SECOND-IoU (ST3D second_head.py roi_grid_pool; DETECTORS.md §6.3): for
+// BEV ROI grid pooling of SECOND-IoU (ST3D second_head.py roi_grid_pool; docs/detectors.md): for
 // each ROI a GRID_SIZE x GRID_SIZE grid, sampled bilinearly (zeros outside) from the BEV map with
 // affine_grid + grid_sample (align_corners True): x_pix = (x1 + x2)/2 + (x2 - x1)/2 (u cos a -
 // v sin a), y_pix = (y1 + y2)/2 + (y2 - y1)/2 (u sin a + v cos a), u, v in linspace(-1, 1, G),

@@ -1,5 +1,5 @@
 // The ROI plumbing shared by two-stage heads (pcdet/models/roi_heads/roi_head_template.py;
-// DETECTORS.md §6.1): the proposal layer turns the RPN's decoded boxes into per-frame ROIs --
+// docs/detectors.md): the proposal layer turns the RPN's decoded boxes into per-frame ROIs --
 // score = max over classes of the raw cls logit (no threshold), top NMS_PRE_MAXSIZE, rotated-BEV
 // NMS, keep NMS_POST_MAXSIZE, zero-padded -- with roi_labels = argmax class + 1. No gradient.
 // The method (LSF: shared ROIs, FCA, GERA) reuses Rois and the proposal layer directly.

@@ -1,4 +1,4 @@
-// SECONDHead, SECOND-IoU's IoU head (ST3D pcdet/models/roi_heads/second_head.py; DETECTORS.md §6.3):
+// SECONDHead, SECOND-IoU's IoU head (ST3D pcdet/models/roi_heads/second_head.py; docs/detectors.md):
 // ROIs from the proposal layer (TRAIN or TEST NMS), sampled by the ProposalTargetLayer in
 // training, BEV grid pooling (7 x 7) of the detached spatial_features_2d, shared_fc_layer
 // (Conv1d k1 no bias + BN1d + ReLU [+ Dropout between]) and iou_layers (make_fc_layers, last

@@ -1,4 +1,4 @@
-// The sample the training-time augmentations work on (DETECTORS.md §10, METHOD.md §2, §10):
+// The sample the training-time augmentations work on (docs/detectors.md, docs/method.md):
 // a point cloud with its LiDAR-frame GT boxes and their class names. Every augmentation keeps
 // points and boxes consistent (a point inside a box before is inside the moved box after) and
 // keeps the ring field aligned with the points when it is present.

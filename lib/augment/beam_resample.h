@@ -1,5 +1,5 @@
 // RBRS, random beam re-sampling (DTS, Hu et al. CVPR 2023; WoodwindHu/DTS@6a2c74c
-// pcdet/datasets/augmentor/data_augmentor.py; METHOD.md §10). Beam labels come from
+// pcdet/datasets/augmentor/data_augmentor.py; docs/method.md). Beam labels come from
 // lib/beams (ring field, else scan order, else K-means).
 //   downsample: each beam b (ring index, 0 = top) is kept independently with probability
 //               keep_prob[b] (a list, or a linear ramp from keep_prob_top to keep_prob_bottom);

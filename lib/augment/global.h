@@ -1,9 +1,9 @@
 // Global (whole-scene) augmentations: random flip along x (y -> -y), along y (x -> -x), rotation
 // about z and uniform scaling, in OpenPCDet's order (augmentor_utils.random_flip_along_x/_y,
-// global_rotation, global_scaling; DETECTORS.md §10), then heading = limit_period(h, 0.5, 2 pi).
+// global_rotation, global_scaling; docs/detectors.md), then heading = limit_period(h, 0.5, 2 pi).
 // The drawn values come back as a GlobalParams record that apply_global() replays exactly, so
 // the teacher view and every student candidate of one frame share one global transform
-// (METHOD.md §2 "synced global augmentation").
+// (docs/method.md).
 #pragma once
 #include <array>
 

@@ -1,4 +1,4 @@
-// GT sampling (OpenPCDet pcdet/datasets/augmentor/database_sampler.py; DETECTORS.md §10): a
+// GT sampling (OpenPCDet pcdet/datasets/augmentor/database_sampler.py; docs/detectors.md): a
 // database of every labelled object's points cut out of the training frames
 // (`lsf gt-database ROOT` writes ROOT/lsf_gt_database_<split>.bin), and the training-time paste
 // of sampled objects into a frame. A candidate is skipped when it collides with an existing or

@@ -1,4 +1,4 @@
-// Random object scaling, ROS (ST3D augmentor_utils.scale_pre_object; METHOD.md §10): each GT box
+// Random object scaling, ROS (ST3D augmentor_utils.scale_pre_object; docs/method.md): each GT box
 // and the points inside it are scaled by one factor s ~ U(lo, hi) about the box's bottom centre
 // (the object stays on the ground); of 50 draws the first that keeps the box free of every other
 // box (BEV IoU 0) is used, else the box is left alone. When s > 1, background points that end up

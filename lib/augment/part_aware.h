@@ -1,5 +1,5 @@
 // PA-AUG, part-aware augmentation (Choi, Song, Kwak, IROS 2021; sky77764/pa-aug.pytorch@078a294;
-// METHOD.md §10). Each GT box is split into parts in its own frame: Car 8 (2 x 2 x 2 octants at
+// docs/method.md). Each GT box is split into parts in its own frame: Car 8 (2 x 2 x 2 octants at
 // the edge midpoints), Pedestrian / Cyclist 4 (2 along the length x 2 in height; project
 // decision, the paper does not say which axes). Operators, in this order, skipped for boxes with
 // x > 100 m:

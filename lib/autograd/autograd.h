@@ -1,4 +1,4 @@
-// Reverse-mode autograd (STYLE.md rule 5, tinygrad's "record only if needed", micrograd's "+=").
+// Reverse-mode autograd (docs/DEVELOPING.md, tinygrad's "record only if needed", micrograd's "+=").
 // An op records a Node on its output only when grad mode is on and an input requires grad, so
 // inference (the default for the embedded user) builds no graph and allocates nothing for it.
 // Backward walks the nodes reachable from a scalar in reverse topological order, checks that every

@@ -1,4 +1,4 @@
-// Beam labelling and downsampling (beams.h; METHOD.md §3.2-§3.3).
+// Beam labelling and downsampling (beams.h; docs/method.md).
 #include "lib/beams/beams.h"
 
 #include <algorithm>
@@ -13,7 +13,7 @@ namespace lsf::beams {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
-// A key in [0, 4) that orders points exactly as the azimuth phi in [0, 2 pi) of METHOD.md §3.1
+// A key in [0, 4) that orders points exactly as the azimuth phi in [0, 2 pi) of docs/method.md
 // (counter-clockwise from +x), without trigonometry.
 inline float pseudo_azimuth(float x, float y) {
     float s = std::fabs(x) + std::fabs(y);

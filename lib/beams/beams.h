@@ -1,4 +1,4 @@
-// Beam labelling and beam-based downsampling (METHOD.md §3; LiDAR-Distillation
+// Beam labelling and beam-based downsampling (docs/method.md; LiDAR-Distillation
 // pcdet/utils/downsample_utils.py). Labels use the ring convention of the ring files: 0 = the
 // highest beam. Sources, in the order `Auto` tries them: the cloud's ring field, the scan order
 // of a raw spinning-LiDAR file (§3.2.1: a new beam starts where the azimuth steps from negative to

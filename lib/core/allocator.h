@@ -1,6 +1,6 @@
 // A caching allocator for tensor storage: 64-byte aligned blocks kept in per-size free lists
 // instead of being returned to the OS, so repeated forward/backward passes do not pay for fresh
-// mmap pages (PERF.md §5: 25-50 ms of page faults per 18 MB tensor with plain malloc).
+// mmap pages (docs/performance.md: 25-50 ms of page faults per 18 MB tensor with plain malloc).
 // Blocks >= 2 MiB are also advised as huge pages. Thread-safe; allocator_stats() feeds benchmarks.
 #pragma once
 #include <cstddef>

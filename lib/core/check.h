@@ -1,4 +1,4 @@
-// Always-on checks at API and shape boundaries (STYLE.md rule 9).
+// Always-on checks at API and shape boundaries (docs/DEVELOPING.md).
 // LSF_CHECK(cond, fmt, ...) throws lsf::Error carrying file:line and a printf-style message;
 // apps catch it and print it; tests use EXPECT_THROW(..., lsf::Error).
 // LSF_DCHECK is the debug-only variant for hot-loop invariants.

@@ -70,7 +70,7 @@ Clean clean_frame(const std::vector<KittiObject>& gt, const std::vector<KittiObj
     for (size_t j = 0; j < det.size(); ++j) {
         const KittiObject& d = det[j];
         const bool valid_class = iequals(d.type, cls.c_str());
-        // The devkit truncates the detection height to an int before comparing (issue 6, rule 2).
+        // The devkit truncates the detection height to an int before comparing (docs/eval.md, convention 2).
         const int height = static_cast<int>(std::fabs(d.bbox[1] - d.bbox[3]));
         int flag = -1;
         if (height < kMinHeight[diff]) flag = 1;

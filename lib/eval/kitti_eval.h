@@ -1,7 +1,7 @@
 // The official KITTI object evaluation (devkit cpp/evaluate_object.cpp, 2017 3-D/BEV version, and
 // OpenPCDet kitti_object_eval_python/eval.py): bbox / bev / 3d precision at 41 score thresholds,
 // AOS, AP_R11 and AP_R40 for Easy / Moderate / Hard, both OpenPCDet overlap sets.
-// Rules and the devkit conventions it reproduces: FORMATS_AND_EVAL.md §5 and issue 6; docs/eval.md.
+// Rules and the devkit conventions it reproduces: docs/eval.md.
 // Input: per frame, the label-file objects and the result-file detections in file order.
 #pragma once
 #include <array>

@@ -1,7 +1,7 @@
 // Anchor generation, OpenPCDet's ResidualCoder and direction-bin targets for anchor heads.
 // Follows pcdet/models/dense_heads/target_assigner/anchor_generator.py (AnchorGenerator),
 // pcdet/utils/box_coder_utils.py (ResidualCoder) and anchor_head_template.py
-// (get_direction_target, the heading decode of generate_predicted_boxes); DETECTORS.md §5.
+// (get_direction_target, the heading decode of generate_predicted_boxes); docs/detectors.md.
 // Boxes are (x, y, z, dx, dy, dz, heading, extra...) float rows.
 #pragma once
 #include <array>

@@ -1,5 +1,5 @@
 // 3D boxes and the KITTI calibration: the shared vocabulary of I/O, geometry, the simulator,
-// the evaluation and the detectors. Conventions follow OpenPCDet (FORMATS_AND_EVAL.md §1.5):
+// the evaluation and the detectors. Conventions follow OpenPCDet (docs/geometry.md):
 //   LiDAR box (x, y, z, l, w, h, yaw): centre in the LiDAR frame (x forward, y left, z up),
 //     l along the heading, yaw about +z, 0 = facing +x.
 //   Camera box (KITTI label): dimensions h, w, l; location = bottom centre in the rectified

@@ -2,7 +2,7 @@
 // axis-aligned "nearest BEV" IoU of OpenPCDet's target assigner, and batched IoU matrices.
 // Follows OpenPCDet pcdet/ops/iou3d_nms (boxes_iou_bev, boxes_iou3d: overlap / max(union, 1e-6))
 // and box_utils.boxes3d_nearest_bev_iou; the KITTI devkit's groundBoxOverlap / box3DOverlap
-// (FORMATS_AND_EVAL.md §5.3) use the same area, see lib/eval/kitti_eval.h for the camera frame.
+// (docs/eval.md) use the same area, see lib/eval/kitti_eval.h for the camera frame.
 // Everything is double; matrices are OpenMP-parallel over rows and thread-count independent.
 #pragma once
 #include <vector>

@@ -2,7 +2,7 @@
 // box conversions, box corners and points-in-box. Follows OpenPCDet pcdet/utils/box_utils.py
 // (boxes3d_kitti_camera_to_lidar, boxes3d_lidar_to_kitti_camera, boxes_to_corners_3d,
 // boxes3d_kitti_camera_to_imageboxes), pcdet/utils/calibration_kitti.py and
-// pcdet/ops/roiaware_pool3d (points_in_boxes_cpu). Conventions: FORMATS_AND_EVAL.md §1.4-§1.5.
+// pcdet/ops/roiaware_pool3d (points_in_boxes_cpu). Conventions: docs/geometry.md.
 // All functions are pure; the batched one is OpenMP-parallel and thread-count independent.
 #pragma once
 #include <array>

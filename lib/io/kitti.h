@@ -1,4 +1,4 @@
-// KITTI object-detection files (FORMATS_AND_EVAL.md §1): velodyne .bin, the ring side file
+// KITTI object-detection files (docs/io.md): velodyne .bin, the ring side file
 // (training/ring/NNNNNN.bin, one uint8 beam index per point), label_2 / result lines, calib and
 // ImageSets split files. Follows OpenPCDet pcdet/utils/object3d_kitti.py, calibration_kitti.py.
 // Readers throw lsf::Error naming the file and line (text) or byte offset (binary); writers are

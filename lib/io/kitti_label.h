@@ -1,4 +1,4 @@
-// One KITTI label / result line (FORMATS_AND_EVAL.md §1.3, §1.6): 15 fields, plus a score in
+// One KITTI label / result line (docs/io.md): 15 fields, plus a score in
 // result files. Fields are doubles because the evaluation compares e.g. truncation 0.15 exactly.
 // Readers and writers: lib/io/kitti.h.
 #pragma once

@@ -1,4 +1,4 @@
-// PCD v0.7 reader and writer (PCL's format, FORMATS_AND_EVAL.md §4): ASCII header, then DATA ascii
+// PCD v0.7 reader and writer (PCL's format, docs/io.md): ASCII header, then DATA ascii
 // (one point per line) or binary (packed array-of-structs right after the DATA line). Fields are
 // mapped by name (x y z, optional intensity and ring); SIZE/TYPE/COUNT are honoured, other fields
 // skipped. binary_compressed (LZF) is rejected with a clear message.

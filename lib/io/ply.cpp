@@ -1,4 +1,4 @@
-// PLY reader and writer (FORMATS_AND_EVAL.md §4): `format ascii 1.0` or `binary_little_endian 1.0`,
+// PLY reader and writer (docs/io.md): `format ascii 1.0` or `binary_little_endian 1.0`,
 // `element vertex N` first, with x y z and optional intensity / ring properties of any scalar type.
 // Elements after the vertices (edges, faces) are ignored by the reader. The writer emits points
 // and optional box edges (`element edge`) for MeshLab / CloudCompare.

@@ -1,7 +1,7 @@
 // Point clouds in memory and on disk: raw float32 .bin (KITTI N x 4, nuScenes N x 5 with the ring
 // as 5th column, Waymo-converted N x 6), PCD v0.7 (ascii / binary) and PLY (ascii / binary LE).
 // The point dimension comes from the format or the caller, never from the file size
-// (FORMATS_AND_EVAL.md §2, §4). Readers throw lsf::Error naming the file and the byte offset or
+// (docs/io.md). Readers throw lsf::Error naming the file and the byte offset or
 // line; writers go through a temporary file + rename (io_util.h).
 #pragma once
 #include <cstdint>

@@ -1,4 +1,4 @@
-// FMA peak calibration (PERF.md §6.1): every OpenMP thread runs 10 independent fused multiply-add
+// FMA peak calibration (docs/performance.md): every OpenMP thread runs 10 independent fused multiply-add
 // chains on full-width registers (zmm with AVX-512, ymm with AVX2/FMA, else scalar) for about
 // `seconds`, and the aggregate GFLOP/s is returned. Benchmarks report their throughput as a share
 // of this number measured in the same run.

@@ -1,4 +1,4 @@
-// First-hit ray casting from the sensor origin into a Scene (SIMULATOR.md "Geometry", "Speed").
+// First-hit ray casting from the sensor origin into a Scene (docs/simulator.md).
 // Every ray starts at (0, 0, 0), so solids are culled by azimuth sector (each sector lists the
 // solids whose angular footprint overlaps it, nearest first, so the search stops once the next
 // solid cannot be closer than the current hit) and by an elevation interval. Intersections are

@@ -1,4 +1,4 @@
-// Street-scene generation (SIMULATOR.md "Scene statistics", "Geometry"). The road runs along a
+// Street-scene generation (docs/simulator.md). The road runs along a
 // random direction psi through the sensor; road coordinates (u along, v across to the left) map
 // to the LiDAR frame by a rotation. Layout across the road, right to left: sidewalk, parked row,
 // same-direction lanes (the ego lane at v = 0), opposite lanes, parked row, sidewalk; buildings

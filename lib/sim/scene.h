@@ -1,4 +1,4 @@
-// Generated street scenes for the LiDAR simulator (SIMULATOR.md "Geometry"): a sloped ground
+// Generated street scenes for the LiDAR simulator (docs/simulator.md): a sloped ground
 // plane, a road with driving lanes, parked rows and sidewalks, buildings, walls, poles, trees,
 // and labelled objects built from several solids (car = body + cabin + wheels, pedestrian =
 // legs + torso + head, cyclist = bike + rider). Solids are yaw-rotated boxes and vertical

@@ -1,4 +1,4 @@
-// Defaults and validation of simulation profiles (SIMULATOR.md "Sensor profiles", "Profile file").
+// Defaults and validation of simulation profiles (docs/simulator.md).
 #include "lib/sim/sensor_profile.h"
 
 #include <algorithm>

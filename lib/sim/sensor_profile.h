@@ -1,5 +1,5 @@
 // A simulated world = a spinning LiDAR (SensorSpec) + street-scene statistics (SceneSpec), as the
-// profile YAML of SIMULATOR.md describes them. The YAML reader lives in apps/sensor_profile_yaml.*
+// profile YAML of docs/simulator.md describes them. The YAML reader lives in apps/sensor_profile_yaml.*
 // (lib/ does not use yaml-cpp); this file holds the typed profile, its documented defaults and
 // its validation. Shipped profiles: data/sensors/{waymo,kitti,nuscenes}-like.yaml (paper Table I).
 #pragma once
@@ -47,7 +47,7 @@ struct SimProfile {
     SceneSpec scene;
 };
 
-// The default class list (KITTI statistics, SIMULATOR.md) and one class's default sizes.
+// The default class list (KITTI statistics, docs/simulator.md) and one class's default sizes.
 std::vector<ClassSpec> default_classes();
 ClassSpec default_class(const std::string& name);  // throws for classes without a shape
 

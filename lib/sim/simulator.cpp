@@ -85,7 +85,7 @@ void cast_beam(const RayCaster& caster, const Scene& scene, const SensorSpec& s,
     }
 }
 
-// Truncation, 2-D box and camera visibility of a camera box (FORMATS_AND_EVAL.md §1.5).
+// Truncation, 2-D box and camera visibility of a camera box (docs/geometry.md).
 struct ImageFacts {
     std::array<double, 4> bbox{};
     double truncation = 0;

@@ -1,4 +1,4 @@
-// The multi-sensor LiDAR simulator (SIMULATOR.md): one frame = a generated scene seen by a
+// The multi-sensor LiDAR simulator (docs/simulator.md): one frame = a generated scene seen by a
 // spinning LiDAR, with KITTI labels (truncation, occlusion from visible rays, 2-D boxes) and a
 // KITTI calib. Deterministic: a frame depends only on (profile, seed, frame index), never on
 // the thread count (each ray draws from its own counter-based stream; rays are cast in

@@ -4,7 +4,7 @@
 // dW       dW[k]  += x[in]^T . dy[out]    (per offset, register-blocked over (C_in, C_out) tiles)
 // The fast path fuses gather and scatter into an AVX-512 register-blocked GEMM: rows are read
 // straight from x through the pair list and results are added straight into y, so gathered
-// panels never round-trip through memory (PERF.md §1.1 item 4). Offsets run one after another;
+// panels never round-trip through memory (docs/performance.md). Offsets run one after another;
 // within an offset the pairs' output rows are distinct, so threads split rows without atomics and
 // every output sees the same summation order for any thread count. Reference kernels are kept.
 // Weight layout: w (K, C_in, C_out) row-major, k = (kz*KH + ky)*KW + kx (docs/sparse.md).

@@ -1,4 +1,4 @@
-// Coordinate hashing for the sparse engine (PERF.md §1.1): an open-addressing, linear-probing table
+// Coordinate hashing for the sparse engine (docs/performance.md): an open-addressing, linear-probing table
 // on packed 64-bit keys, built in parallel with compare-and-swap on the key slots. Lookups return
 // the same value whatever the thread count (keys are unique; only slot positions may differ).
 // A coordinate (b, z, y, x) packs to the linear key ((b*D + z)*H + y)*W + x, which is also the

@@ -1,5 +1,5 @@
 // Kernels over the feature matrix of a sparse tensor (rows = active voxels): BatchNorm1d + ReLU as
-// in VoxelBackBone8x's post_act_block (eps 1e-3, momentum 0.01, DETECTORS.md §3), bias add and
+// in VoxelBackBone8x's post_act_block (eps 1e-3, momentum 0.01, docs/detectors.md), bias add and
 // column sums, and densification (spconv SparseConvTensor.dense(), OpenPCDet HeightCompression).
 // Reductions run over fixed 512-row chunks summed in chunk order, in double, so results do not
 // depend on the thread count. Templated on float / double (gradient checks run in double).

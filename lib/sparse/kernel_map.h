@@ -1,6 +1,6 @@
 // Kernel maps ("rulebooks", spconv's indice pairs): for each kernel offset k, the (input row,
 // output row) pairs with out[o] += in[i] . W[k]. Follows spconv v1.2.1 src/spconv/indice.cc, but
-// with sorted 64-bit keys (Minuet, PERF.md §1.1 item 5) instead of a serial robin map, SubM mirror
+// with sorted 64-bit keys (Minuet, docs/performance.md) instead of a serial robin map, SubM mirror
 // symmetry (pairs[K-1-k] = swapped pairs[k]) and the SubM centre stored as an identity (one GEMM).
 // Offset k = (kz*KH + ky)*KW + kx; strided conv reads input p = o*stride - pad + k per dimension
 // (spconv's convention), SubM reads p = o + k - K/2. Pairs are in spatial (b, z, y, x) order of the

@@ -1,4 +1,4 @@
-// Measurement support for `lsf bench sparse` (PERF.md §6): FMA calibration, oneDNN reference rates
+// Measurement support for `lsf bench sparse` (docs/performance.md): FMA calibration, oneDNN reference rates
 // at the sparse layers' per-offset GEMM shapes and for a dense 3x3 conv, peak memory, a small JSON
 // report writer, and the binary exchange file read by benchmarks/sparse_torch.py (the PyTorch peer).
 #pragma once

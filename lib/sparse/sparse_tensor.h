@@ -1,5 +1,5 @@
 // SparseTensor and the differentiable sparse ops on it (spconv's SparseConvTensor, SubMConv3d,
-// SparseConv3d, SparseInverseConv3d, .dense(); OpenPCDet's HeightCompression; DETECTORS.md §3-4).
+// SparseConv3d, SparseInverseConv3d, .dense(); OpenPCDet's HeightCompression; docs/detectors.md).
 // Features are an autograd Tensor, so gradients flow from the dense BEV part back through
 // HeightCompression and every sparse conv into the voxel features. Kernel maps are cached per
 // indice_key in a cache shared by all tensors derived from one input (one cache per batch), so the

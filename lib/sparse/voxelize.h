@@ -1,5 +1,5 @@
 // Voxelisation and MeanVFE (OpenPCDet datasets/processor/data_processor.py transform_points_to_voxels
-// with spconv's Point2VoxelCPU, and models/backbones_3d/vfe/mean_vfe.py; DETECTORS.md §2-3).
+// with spconv's Point2VoxelCPU, and models/backbones_3d/vfe/mean_vfe.py; docs/detectors.md).
 // Points are taken in their given order: voxel index = floor((p - min) / voxel_size), points outside
 // the grid are dropped, the first max_points_per_voxel points of a voxel are kept and voxels are
 // created first-come up to the cap (train and test caps differ). Shuffle the points with a seeded

@@ -1,4 +1,4 @@
-// Raw-pointer kernels of the optimizers (STYLE.md rule 4: pointers and sizes in, no tensors).
+// Raw-pointer kernels of the optimizers (docs/DEVELOPING.md: pointers and sizes in, no tensors).
 // Elementwise updates are parallel over elements (each written by one thread). The sum of squares
 // is computed in fixed 4096-element blocks in double and the blocks are added in order, so the
 // gradient norm, and hence clipping, does not depend on the thread count.

@@ -1,4 +1,4 @@
-// Beam labelling and downsampling tests (METHOD.md §3): scan-order labels on the real raw KITTI
+// Beam labelling and downsampling tests (docs/method.md): scan-order labels on the real raw KITTI
 // scans (exactly 64 beams), clear errors on cropped / shuffled files, K-means on a synthetic
 // sensor with known elevations, the nuScenes ring field (numbered from the bottom), and the
 // kept beams / point fractions of 32, 16, 32*, 16*. Prints the in-memory timing per scan.
@@ -208,7 +208,7 @@ TEST(Beams, HalvingMatchesTheAzimuthDefinitionOfTheReference) {
     PointCloud pc;
     if (!read_bin(kitti_scan(3), 4, &pc)) GTEST_SKIP() << "real data not found at " << kReal;
     BeamLabels l = label_beams(pc, BeamMethod::Scan);
-    // Reference (METHOD.md §3.1, §3.3): phi = acos(x / rho), 360 - phi when asin(y / rho) < 0;
+    // Reference (docs/method.md): phi = acos(x / rho), 360 - phi when asin(y / rho) < 0;
     // per kept beam, stable sort by phi and keep positions 0, 2, 4, ...
     std::vector<std::vector<std::pair<double, int64_t>>> per(64);
     for (int64_t i = 0; i < pc.size(); ++i) {

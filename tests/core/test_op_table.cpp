@@ -1,4 +1,4 @@
-// The op table test (STYLE.md rule 3, ggml's op-count check): every op listed in lib/ops/ops.def
+// The op table test (docs/DEVELOPING.md, ggml's op-count check): every op listed in lib/ops/ops.def
 // must have a float64 gradient check registered with GRADCHECK_TEST, and every registered check
 // must name a listed op.
 #include <set>

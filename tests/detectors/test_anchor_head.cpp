@@ -231,7 +231,7 @@ TEST(AnchorHead, ParameterCountsAndNames) {
     DetectorConfig c = load_config(kCfgs + "kitti_models/second.yaml");
     Rng rng(0);
     BaseBEVBackbone bev(c.model.backbone_2d, 256, rng);
-    EXPECT_EQ(bev.num_parameters(), 4576768);  // DETECTORS.md §11
+    EXPECT_EQ(bev.num_parameters(), 4576768);  // docs/detectors.md
     EXPECT_EQ(bev.num_bev_features(), 512);
     const auto sd = bev.state_dict();
     EXPECT_EQ(sd.front().name, "blocks.0.1.weight");  // ZeroPad2d is index 0

@@ -126,7 +126,7 @@ TEST(ProposalLayer, NmsPadsAndLabels) {
 }
 
 TEST(ProposalTargetLayer, SamplesFgHardEasyAndLabels) {
-    ProposalTargetConfig cfg;  // 128 ROIs, FG 0.5, thresholds of DETECTORS.md §6.2, roi_iou labels
+    ProposalTargetConfig cfg;  // 128 ROIs, FG 0.5, thresholds of docs/detectors.md, roi_iou labels
     ProposalTargetLayer layer(cfg);
     GtBoxes gt;
     gt.boxes = {10, 0, -1, 4, 2, 1.5f, 0.3f};
@@ -190,7 +190,7 @@ TEST(SecondHead, KittiParameterCountAndNames) {
     SecondHeadConfig cfg;  // second_iou.yaml values
     Rng rng(0);
     SECONDHead head(cfg, BevGrid{}, rng);
-    EXPECT_EQ(head.num_parameters(), 6621441);  // DETECTORS.md §6.3
+    EXPECT_EQ(head.num_parameters(), 6621441);  // docs/detectors.md
     std::vector<std::string> names;
     for (const auto& t : head.state_dict()) names.push_back(t.name);
     EXPECT_EQ(names.front(), "shared_fc_layer.0.weight");

@@ -81,7 +81,7 @@ TEST(SecondNet, PublishedConfigParameterCountsAndNames) {
     DetectorConfig c = load_config(kCfgs + "kitti_models/second.yaml");
     Rng rng(0);
     VoxelBackBone8x b(c.model.backbone_3d, 4, voxel_config(c).grid_size(), rng);
-    EXPECT_EQ(b.num_parameters(), 711872);  // DETECTORS.md §11, C_in = 4
+    EXPECT_EQ(b.num_parameters(), 711872);  // docs/detectors.md, C_in = 4
     EXPECT_EQ(b.sparse_shape(), (sparse::Int3{41, 1600, 1408}));
     std::vector<std::string> names;
     for (const auto& t : b.state_dict()) names.push_back(t.name);

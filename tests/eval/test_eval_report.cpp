@@ -171,7 +171,7 @@ TEST(EvalReport, RealLabelsAgainstThemselves) {
     for (const ClassResult& c : r.classes) {
         if (!c.evaluated) continue;
         for (int diff = 0; diff < 3; ++diff) {
-            int n = 0;  // counted here from the rules of FORMATS_AND_EVAL.md §5.2
+            int n = 0;  // counted here from the rules of docs/eval.md
             for (const auto& fr : g)
                 for (const auto& o : fr)
                     n += o.type == c.name && o.occluded <= kMaxO[diff] && o.truncated <= kMaxT[diff] &&

@@ -1,5 +1,5 @@
 // Tests of lib/eval/kitti_eval.h on hand-computed cases: every number below is worked out in the
-// comment next to it from the devkit rules (FORMATS_AND_EVAL.md §5, issue 6's ten conventions),
+// comment next to it from the devkit rules (the ten devkit conventions of docs/eval.md),
 // not from this implementation. Also edge cases (empty frames, no detections, yaw near +-pi,
 // IoU exactly at the threshold, duplicates, absent classes) and thread-count independence.
 #include <gtest/gtest.h>

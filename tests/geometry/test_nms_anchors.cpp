@@ -1,5 +1,5 @@
 // Tests of lib/geometry/nms.h (against a brute-force greedy reference written from the
-// definition) and lib/geometry/anchors.h (KITTI anchor grid of DETECTORS.md §5.1, ResidualCoder
+// definition) and lib/geometry/anchors.h (KITTI anchor grid of docs/detectors.md, ResidualCoder
 // hand values and round trips, direction bins).
 #include <gtest/gtest.h>
 

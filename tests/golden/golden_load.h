@@ -1,4 +1,4 @@
-// Golden-file helpers (STYLE.md §5.4): the PyTorch reference recorded by tools/record_golden.py is an
+// Golden-file helpers (docs/DEVELOPING.md): the PyTorch reference recorded by tools/record_golden.py is an
 // lsf3d checkpoint container (docs/checkpoint.md), read with nn::checkpoint_read; entries are looked
 // up by name, and all_close compares a result with its reference element by element
 // (|got - ref| <= atol + rtol |ref|, atol relative to the reference's largest magnitude), reporting

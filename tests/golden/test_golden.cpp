@@ -1,4 +1,4 @@
-// Golden test of SECOND's dense part against PyTorch (issue 7 "Correctness", STYLE.md §5.4):
+// Golden test of SECOND's dense part against PyTorch (docs/DEVELOPING.md, golden tests):
 // BaseBEVBackbone + AnchorHeadSingle on a reduced 16 x 16 BEV map with seeded weights, compared
 // with OpenPCDet's modules run in float64 by tools/record_golden.py (data/golden/bev_head.lsfckp):
 // state_dict names/shapes/order, train- and eval-mode forward, input and parameter gradients of a

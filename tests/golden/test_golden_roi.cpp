@@ -1,5 +1,5 @@
 // Golden test of SECONDHead (SECOND-IoU's IoU head, ST3D pcdet/models/roi_heads/second_head.py;
-// DETECTORS.md §6.3) against PyTorch (tools/record_golden.py, section "SECONDHead"): BEV ROI grid
+// docs/detectors.md) against PyTorch (tools/record_golden.py, section "SECONDHead"): BEV ROI grid
 // pooling (torch's affine_grid + grid_sample, align_corners True, zeros outside) of a 4-channel
 // 16 x 16 map, shared_fc_layer [16, 16] and iou_layers [8, 8] -> 1 with seeded weights, the
 // rcnn_loss_iou (BCE with logits, ignored labels -1), in train and eval mode: outputs, parameter

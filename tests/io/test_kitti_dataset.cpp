@@ -28,7 +28,7 @@ void link_frames(const std::string& root, const std::string& real_training, cons
     }
 }
 
-// FOV test written out from FORMATS_AND_EVAL.md §1.4: X = P2 · R0 · Tr · [x y z 1].
+// FOV test written out from docs/geometry.md: X = P2 · R0 · Tr · [x y z 1].
 bool in_fov(const Calib& c, const float* p, int w, int h) {
     double v[3], r[3], q[3];
     for (int i = 0; i < 3; ++i)

@@ -1,5 +1,5 @@
 // Module bookkeeping: OpenPCDet state_dict names from composition, parameter counts against
-// DETECTORS.md §4/§11, PyTorch-default initialisation bounds, train/eval behaviour of BatchNorm
+// docs/detectors.md, PyTorch-default initialisation bounds, train/eval behaviour of BatchNorm
 // and Dropout against hand-computed statistics, and the ParamStore arena/grad views.
 #include <gtest/gtest.h>
 
@@ -79,7 +79,7 @@ TEST(Module, OpenPCDetStateDictNamesAndCounts) {
             EXPECT_EQ(t.tensor.shape(), (Shape{256, 256, 2, 2}));
         }
     EXPECT_TRUE(found);
-    // DETECTORS.md §4: blocks 1,033,728 + 3,247,104, deblocks 33,280 + 262,656 = 4,576,768.
+    // docs/detectors.md: blocks 1,033,728 + 3,247,104, deblocks 33,280 + 262,656 = 4,576,768.
     EXPECT_EQ(det.backbone_2d->blocks->operator[](0).num_parameters(), 1033728);
     EXPECT_EQ(det.backbone_2d->deblocks->operator[](1).num_parameters(), 262656);
     EXPECT_EQ(det.num_parameters(), 4576768);

@@ -1,4 +1,4 @@
-// Simulator tests (SIMULATOR.md): determinism across runs and thread counts, the sensor model
+// Simulator tests (docs/simulator.md): determinism across runs and thread counts, the sensor model
 // (beam count, elevations, azimuth grid, points per beam, dropout), points inside their boxes,
 // label geometry (label FOV, dummy 2-D boxes, camera round trip) and the ray-caster analytics.
 #include <gtest/gtest.h>

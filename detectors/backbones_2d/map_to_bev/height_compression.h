@@ -1,4 +1,4 @@
-// HeightCompression (pcdet/models/backbones_2d/map_to_bev/height_compression.py; DETECTORS.md §4):
+// HeightCompression (pcdet/models/backbones_2d/map_to_bev/height_compression.py; docs/detectors.md):
 // the conv_out sparse tensor densified to (B, C, D, H, W) and reshaped to (B, C*D, H, W), BEV
 // channel = c * D + z. No parameters; the op is lib/sparse (height_compression).
 #pragma once

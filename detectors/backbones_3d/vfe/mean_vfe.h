@@ -1,4 +1,4 @@
-// MeanVFE (pcdet/models/backbones_3d/vfe/mean_vfe.py; DETECTORS.md §3): each voxel's feature is
+// MeanVFE (pcdet/models/backbones_3d/vfe/mean_vfe.py; docs/detectors.md): each voxel's feature is
 // the mean of its points (sum / max(count, 1)); the frames of a batch are stacked with their batch
 // index as coordinate 0. No parameters. The arithmetic is lib/sparse/voxelize.h (batch_voxels).
 #pragma once

@@ -1,4 +1,4 @@
-// DataProcessor (pcdet/datasets/processor/data_processor.py; DETECTORS.md §2) for one frame, in
+// DataProcessor (pcdet/datasets/processor/data_processor.py; docs/detectors.md) for one frame, in
 // the configured order: mask_boxes_outside_length (drop GT with dx outside LENGTH_RANGE, training),
 // mask_points_and_boxes_outside_range (points by x, y only; boxes kept when >= 1 corner is in
 // range, training), shuffle_points (seeded), transform_points_to_voxels (lib/sparse voxelize).

@@ -1,5 +1,5 @@
 // The anchors of an anchor head in prediction order (OpenPCDet AnchorHeadTemplate.generate_anchors
-// with AnchorGenerator, anchor_generator.py; DETECTORS.md §5.1): for every BEV location (y, x) the
+// with AnchorGenerator, anchor_generator.py; docs/detectors.md): for every BEV location (y, x) the
 // A = sum over classes of (#sizes x #rotations) anchors, class-major, then size, then rotation, so
 // anchor i = (y * W + x) * A + a lines up with the head's permuted (B, H, W, A * C) outputs.
 #pragma once

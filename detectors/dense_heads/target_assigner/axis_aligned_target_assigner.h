@@ -1,5 +1,5 @@
 // AxisAlignedTargetAssigner (pcdet/models/dense_heads/target_assigner/axis_aligned_target_assigner.py,
-// POS_FRACTION -1, MATCH_HEIGHT False; DETECTORS.md §5.2): per class, anchors vs that class's GT by
+// POS_FRACTION -1, MATCH_HEIGHT False; docs/detectors.md): per class, anchors vs that class's GT by
 // nearest-BEV IoU; >= matched -> positive, < unmatched -> background, the rest ignored (-1); each
 // GT's best anchors (every anchor equal to its max IoU, if > 0) are forced positive. Positives get
 // ResidualCoder targets against their highest-IoU GT and a regression weight of 1.

@@ -1,5 +1,5 @@
 // ProposalTargetLayer (pcdet/models/roi_heads/target_assigner/proposal_target_layer.py, ST3D's
-// raw_roi_iou; DETECTORS.md §6.2): per frame, 3-D IoU of every ROI (padding included, as OpenPCDet)
+// raw_roi_iou; docs/detectors.md): per frame, 3-D IoU of every ROI (padding included, as OpenPCDet)
 // with the same-class GT; ROI_PER_IMAGE ROIs sampled: fg (IoU >= min(REG_FG, CLS_FG)) without
 // replacement up to FG_RATIO, bg with replacement, HARD_BG_RATIO from [CLS_BG_THRESH_LO, REG_FG).
 // Labels: reg_valid = IoU > REG_FG_THRESH; cls label = IoU (raw_roi_iou) or the roi_iou ramp.
