@@ -4,7 +4,8 @@
 
 #include <cstring>
 #include <map>
-#include <set>
+
+#include "nn/state_dict.h"
 
 namespace lsf::nn {
 namespace {
@@ -20,33 +21,6 @@ std::vector<NamedTensor> section(const CheckpointData& data, const char* prefix)
     for (const NamedTensor& t : data.tensors)
         if (starts_with(t.name, prefix)) out.push_back({t.name.substr(std::strlen(prefix)), t.tensor});
     return out;
-}
-
-// Problems between what the file has and what the model expects (empty = identical layout).
-std::vector<std::string> compare(const std::vector<NamedTensor>& file, const std::vector<NamedTensor>& expected) {
-    std::map<std::string, const Tensor*> by_name;
-    for (const NamedTensor& t : file) by_name[t.name] = &t.tensor;
-    std::vector<std::string> problems;
-    std::set<std::string> seen;
-    for (const NamedTensor& e : expected) {
-        seen.insert(e.name);
-        auto it = by_name.find(e.name);
-        if (it == by_name.end())
-            problems.push_back("missing '" + e.name + "'");
-        else if (it->second->shape() != e.tensor.shape() || it->second->dtype() != e.tensor.dtype())
-            problems.push_back("'" + e.name + "' is " + it->second->str() + " in the file, " + e.tensor.str() +
-                               " in the model");
-    }
-    for (const NamedTensor& t : file)
-        if (!seen.count(t.name)) problems.push_back("unexpected '" + t.name + "'");
-    return problems;
-}
-
-std::string join_problems(const std::vector<std::string>& p) {
-    std::string msg;
-    for (size_t i = 0; i < p.size() && i < 8; ++i) msg += (i ? "; " : "") + p[i];
-    if (p.size() > 8) msg += strprintf("; ... (%zu problems in all)", p.size());
-    return msg;
 }
 
 int64_t scalar_i64(const CheckpointData& d, const std::string& name, const std::string& path) {
@@ -93,12 +67,12 @@ void save_checkpoint(const std::string& path, const Module& model, const Optimiz
 TrainState load_checkpoint(const std::string& path, Module& model, Optimizer* opt) {
     CheckpointData d = checkpoint_read(path);
     std::vector<NamedTensor> ms = section(d, kModel), os = section(d, kOptim);
-    std::vector<std::string> problems = compare(ms, model.state_dict());
+    std::vector<std::string> problems = state_mismatches(ms, model.state_dict(), "model");
     LSF_CHECK(problems.empty(), "checkpoint '%s': model_state does not match the model: %s", path.c_str(),
               join_problems(problems).c_str());
     if (opt) {
         LSF_CHECK(!os.empty(), "checkpoint '%s' has no optimizer_state (saved without an optimizer)", path.c_str());
-        std::vector<std::string> op = compare(os, opt->state());
+        std::vector<std::string> op = state_mismatches(os, opt->state(), "optimizer");
         LSF_CHECK(op.empty(), "checkpoint '%s': optimizer_state does not match the optimizer: %s", path.c_str(),
                   join_problems(op).c_str());
     }
@@ -125,7 +99,7 @@ TrainState load_checkpoint(const std::string& path, Module& model, Optimizer* op
 
 std::vector<std::string> load_state_dict(Module& model, const std::vector<NamedTensor>& state, bool strict,
                                          const std::string& what) {
-    std::vector<std::string> problems = compare(state, model.state_dict());
+    std::vector<std::string> problems = state_mismatches(state, model.state_dict(), "model");
     LSF_CHECK(!strict || problems.empty(), "%s: model_state does not match the model: %s", what.c_str(),
               join_problems(problems).c_str());
     copy_matching(model, state);

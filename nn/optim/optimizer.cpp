@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstring>
 #include <map>
-#include <set>
 
 #include "nn/optim/optim_kernels.h"
+#include "nn/state_dict.h"
 
 namespace lsf::nn {
 
@@ -21,26 +21,11 @@ std::vector<NamedTensor> Optimizer::state() const {
 
 void Optimizer::load_state(const std::vector<NamedTensor>& given, const std::string& what) {
     std::vector<NamedTensor> mine = state();
+    std::vector<std::string> problems = state_mismatches(given, mine, "optimizer");
+    LSF_CHECK(problems.empty(), "%s: optimizer state does not match the optimizer: %s", what.c_str(),
+              join_problems(problems).c_str());
     std::map<std::string, const Tensor*> by_name;
     for (const NamedTensor& g : given) by_name[g.name] = &g.tensor;
-    std::vector<std::string> problems;
-    std::set<std::string> expected;
-    for (const NamedTensor& m : mine) {
-        expected.insert(m.name);
-        auto it = by_name.find(m.name);
-        if (it == by_name.end())
-            problems.push_back("missing '" + m.name + "'");
-        else if (it->second->shape() != m.tensor.shape() || it->second->dtype() != m.tensor.dtype())
-            problems.push_back("'" + m.name + "' is " + it->second->str() + ", expected " + m.tensor.str());
-    }
-    for (const NamedTensor& g : given)
-        if (!expected.count(g.name)) problems.push_back("unexpected '" + g.name + "'");
-    if (!problems.empty()) {
-        std::string msg;
-        for (size_t i = 0; i < problems.size() && i < 8; ++i) msg += (i ? "; " : "") + problems[i];
-        if (problems.size() > 8) msg += strprintf("; ... (%zu problems)", problems.size());
-        LSF_FAIL("%s: optimizer state does not match the optimizer: %s", what.c_str(), msg.c_str());
-    }
     for (NamedTensor& m : mine) m.tensor.copy_from(*by_name[m.name]);
     step_ = step_tensor_.data<int64_t>()[0];
 }

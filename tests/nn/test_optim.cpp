@@ -14,6 +14,7 @@
 #include "nn/optim/build.h"
 #include "nn/optim/onecycle.h"
 #include "nn/optim/optimizer.h"
+#include "tests/test_util.h"
 
 using namespace lsf;
 using namespace lsf::nn;
@@ -217,7 +218,13 @@ TEST(Optim, StateRoundTripAndMismatch) {
     EXPECT_EQ(opt2.steps_taken(), 2);
     EXPECT_EQ(opt2.state()[3].tensor.to_vector<float>(), st[3].tensor.to_vector<float>());
     copy.pop_back();
-    EXPECT_THROW(opt2.load_state(copy, "test"), Error);
+    std::string msg = lsf::test::error_of([&] { opt2.load_state(copy, "test"); });
+    EXPECT_NE(msg.find("test: optimizer state does not match the optimizer: missing 'exp_avg_sq/b'"),
+              std::string::npos)
+        << msg;
+    copy.push_back({"exp_avg_sq/b", Tensor::zeros({2}, DType::f32)});  // b is one value, not two
+    msg = lsf::test::error_of([&] { opt2.load_state(copy, "test"); });
+    EXPECT_NE(msg.find("'exp_avg_sq/b' is f32(2) in the file, f32(1) in the optimizer"), std::string::npos) << msg;
     SGD sgd(store2, 0.1, 0.9);
     EXPECT_THROW(sgd.load_state(st, "test"), Error);  // Adam state into SGD: unexpected names
 }
