@@ -41,10 +41,11 @@ endif()
 if(LSF_WITH_ONEDNN)
   find_package(dnnl REQUIRED)
 endif()
+find_package(ZLIB REQUIRED)  # crc32 only: checkpoint records (nn) and PNG chunks (lib/sim)
 
 include(cmake/LsfModule.cmake)
 
-# ---- lib/: the engine (no yaml-cpp, no libpng) ----
+# ---- lib/: the engine (no yaml-cpp, no libpng; zlib for lib/sim's PNG chunk CRCs) ----
 lsf_add_module(lsf_core     lib/core lib/autograd lib/ops lib/kernels)
 target_link_libraries(lsf_core PUBLIC Eigen3::Eigen)
 if(LSF_WITH_OPENMP)
@@ -60,6 +61,7 @@ lsf_add_module(lsf_eval     lib/eval     DEPS lsf_core lsf_geometry lsf_io)
 lsf_add_module(lsf_sparse   lib/sparse   DEPS lsf_core)
 lsf_add_module(lsf_beams    lib/beams    DEPS lsf_core)
 lsf_add_module(lsf_sim      lib/sim      DEPS lsf_core lsf_geometry lsf_io lsf_beams)
+target_link_libraries(lsf_sim PRIVATE ZLIB::ZLIB)
 lsf_add_module(lsf_augment  lib/augment  DEPS lsf_core lsf_geometry lsf_io lsf_beams)
 add_library(lsf_lib INTERFACE)
 target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval lsf_sparse lsf_beams
@@ -68,6 +70,7 @@ target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval ls
 # ---- nn/ and detectors/ (detectors read OpenPCDet YAML configs: yaml-cpp from here up) ----
 find_package(yaml-cpp REQUIRED)
 lsf_add_module(lsf_nn        nn        DEPS lsf_core)
+target_link_libraries(lsf_nn PRIVATE ZLIB::ZLIB)
 lsf_add_module(lsf_detectors detectors DEPS lsf_nn lsf_lib yaml-cpp)
 
 # ---- apps/: the one `lsf` program ----

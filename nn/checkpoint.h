@@ -59,6 +59,7 @@ std::vector<std::string> load_model_state(const CheckpointData& data, const std:
 std::vector<std::string> load_state_dict(Module& model, const std::vector<NamedTensor>& state, bool strict,
                                          const std::string& what);
 
-uint32_t crc32_update(uint32_t crc, const void* data, size_t n);  // IEEE 802.3, reflected 0xEDB88320
+// CRC-32 (IEEE 802.3, reflected 0xEDB88320; zlib's crc32): crc32_update(0, ...) starts, chains.
+uint32_t crc32_update(uint32_t crc, const void* data, size_t n);
 
 }  // namespace lsf::nn

@@ -1,4 +1,4 @@
-// The checkpoint file format: CRC-32, writer and validating reader (layout in docs/checkpoint.md).
+// The checkpoint file format: CRC-32 (zlib's), writer and validating reader (layout in docs/checkpoint.md).
 // Little-endian only (x86-64, aarch64); the header carries the total size so truncation is caught
 // before any record is parsed, and each record carries its own CRC so corruption names the record.
 #include <unistd.h>
@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <cstring>
 #include <set>
+
+#include <zlib.h>
 
 #include "nn/checkpoint.h"
 
@@ -20,23 +22,6 @@ constexpr size_t kHeaderSize = 32;
 constexpr size_t kRecordHead = 16;  // kind u8, dtype u8, ndim u16, name_len u32, payload_len u64
 constexpr uint8_t kKindTensor = 1, kKindText = 2;
 constexpr int kMaxDims = 8;
-
-struct CrcTables {
-    uint32_t t[8][256];
-    CrcTables() {
-        for (uint32_t i = 0; i < 256; ++i) {
-            uint32_t c = i;
-            for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-            t[0][i] = c;
-        }
-        for (uint32_t i = 0; i < 256; ++i)
-            for (int s = 1; s < 8; ++s) t[s][i] = (t[s - 1][i] >> 8) ^ t[0][t[s - 1][i] & 0xFF];
-    }
-};
-const CrcTables& crc_tables() {
-    static const CrcTables tables;
-    return tables;
-}
 
 template <class T> void put(std::vector<uint8_t>& b, T v) {
     const uint8_t* p = reinterpret_cast<const uint8_t*>(&v);
@@ -67,18 +52,7 @@ std::vector<uint8_t> record_head(uint8_t kind, uint8_t dtype, const Shape& shape
 }  // namespace
 
 uint32_t crc32_update(uint32_t crc, const void* data, size_t n) {
-    const CrcTables& T = crc_tables();
-    const uint8_t* p = static_cast<const uint8_t*>(data);
-    uint32_t c = ~crc;
-    while (n >= 8) {  // slicing-by-8
-        uint32_t lo = get<uint32_t>(p) ^ c, hi = get<uint32_t>(p + 4);
-        c = T.t[7][lo & 0xFF] ^ T.t[6][(lo >> 8) & 0xFF] ^ T.t[5][(lo >> 16) & 0xFF] ^ T.t[4][lo >> 24] ^
-            T.t[3][hi & 0xFF] ^ T.t[2][(hi >> 8) & 0xFF] ^ T.t[1][(hi >> 16) & 0xFF] ^ T.t[0][hi >> 24];
-        p += 8;
-        n -= 8;
-    }
-    while (n--) c = T.t[0][(c ^ *p++) & 0xFF] ^ (c >> 8);
-    return ~c;
+    return uint32_t(crc32_z(crc, static_cast<const Bytef*>(data), n));  // zlib's CRC-32
 }
 
 const Tensor* CheckpointData::find_tensor(const std::string& name) const {

@@ -3,6 +3,8 @@
 // one literal 0 followed by <length, distance 1> matches with the fixed Huffman code.
 #include "lib/sim/blank_png.h"
 
+#include <zlib.h>
+
 #include <string>
 
 #include "lib/core/check.h"
@@ -10,14 +12,6 @@
 namespace lsf::sim {
 
 namespace {
-
-uint32_t crc32(const uint8_t* p, size_t n, uint32_t c = 0xFFFFFFFFu) {
-    for (size_t i = 0; i < n; ++i) {
-        c ^= p[i];
-        for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-    }
-    return c;
-}
 
 // Deflate bit writer: bits go LSB first; Huffman codes are written from their most significant bit.
 struct Bits {
@@ -54,7 +48,7 @@ void chunk(std::vector<uint8_t>* png, const char* type, const std::vector<uint8_
     std::vector<uint8_t> td(type, type + 4);
     td.insert(td.end(), data.begin(), data.end());
     png->insert(png->end(), td.begin(), td.end());
-    be32(png, crc32(td.data(), td.size()) ^ 0xFFFFFFFFu);
+    be32(png, uint32_t(crc32_z(0, td.data(), td.size())));  // zlib's CRC-32 (the PNG chunk CRC)
 }
 
 }  // namespace
