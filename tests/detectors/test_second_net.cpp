@@ -89,8 +89,11 @@ TEST(SecondNet, PublishedConfigParameterCountsAndNames) {
     for (const char* k : {"conv1.0.0.weight", "conv2.0.0.weight", "conv2.2.1.running_var", "conv4.1.0.weight",
                           "conv_out.0.weight", "conv_out.1.num_batches_tracked"})
         EXPECT_NE(std::find(names.begin(), names.end(), k), names.end()) << k;
-    // SECOND total: 3-D + 2-D + 3-class head = OpenPCDet's 5.33 M
-    EXPECT_EQ(711872 + 4576768 + 36936, 5325576);
+    // The whole SECOND of the published config: 3-D 711,872 + 2-D 4,576,768 + 3-class head 36,936
+    // (the parts are counted in this file and test_anchor_head.cpp); OpenPCDet's 5.33 M.
+    Rng rng_net(0);
+    SECONDNet net(c, rng_net);
+    EXPECT_EQ(net.num_parameters(), 5325576);
 }
 
 TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
