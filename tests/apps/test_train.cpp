@@ -209,7 +209,7 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
                 "Car 3D AP_R40 moderate %.2f (ranked ground truth %.2f)\n",
                 g, first, last, rpn_first, rpn_last, ap, oracle);
     EXPECT_NEAR(oracle, 100.0, 1e-3);  // G >= 41: the metric can reach 100
-    EXPECT_GE(ap, 90.0) << te.out;     // the issue-7 target (measured 100.00; 97.2-100 over seeds)
+    EXPECT_GE(ap, 90.0) << te.out;     // the overfit target (measured 100.00; 97.2-100 over seeds)
     EXPECT_TRUE(fs::exists(tmp_ + "/test/bev/000000.png"));
     for (int i = 0; i < 4; ++i) EXPECT_TRUE(fs::exists(tmp_ + "/test/final_result/data/" + frame_id(i) + ".txt"));
 
