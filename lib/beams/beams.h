@@ -1,8 +1,8 @@
 // Beam labelling and beam-based downsampling (docs/method.md; LiDAR-Distillation
 // pcdet/utils/downsample_utils.py). Labels use the ring convention of the ring files: 0 = the
 // highest beam. Sources, in the order `Auto` tries them: the cloud's ring field, the scan order
-// of a raw spinning-LiDAR file (§3.2.1: a new beam starts where the azimuth steps from negative to
-// non-negative after the +-180 deg wrap), deterministic 1-D K-means on elevation (§3.2.2).
+// of a raw spinning-LiDAR file (docs/method.md: a new beam starts where the azimuth steps from negative to
+// non-negative after the +-180 deg wrap), deterministic 1-D K-means on elevation (docs/method.md).
 // Downsampling keeps the beams whose ascending rank r = B-1-ring has r % beam_ratio == 0 (every
 // 2nd / 4th beam counted from the top, the lowest beam always kept), and with bin_ratio 2 every
 // 2nd point of each kept beam in azimuth order (the paper's 32* / 16*).
