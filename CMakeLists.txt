@@ -63,9 +63,12 @@ lsf_add_module(lsf_beams    lib/beams    DEPS lsf_core)
 lsf_add_module(lsf_sim      lib/sim      DEPS lsf_core lsf_geometry lsf_io lsf_beams)
 target_link_libraries(lsf_sim PRIVATE ZLIB::ZLIB)
 lsf_add_module(lsf_augment  lib/augment  DEPS lsf_core lsf_geometry lsf_io lsf_beams)
+lsf_add_module(lsf_point    lib/point    DEPS lsf_core)
+# Point ops: distance sums exactly as OpenPCDet writes them in the reference and the AVX path alike.
+target_compile_options(lsf_point PRIVATE -ffp-contract=off)
 add_library(lsf_lib INTERFACE)
 target_link_libraries(lsf_lib INTERFACE lsf_core lsf_geometry lsf_io lsf_eval lsf_sparse lsf_beams
-                                        lsf_sim lsf_augment)
+                                        lsf_sim lsf_augment lsf_point)
 
 # ---- nn/ and detectors/ (detectors read OpenPCDet YAML configs: yaml-cpp from here up) ----
 find_package(yaml-cpp REQUIRED)

@@ -94,4 +94,14 @@ Tensor cross_entropy(const Tensor& logits, const Tensor& target);
 // Binary cross-entropy with logits, elementwise (targets in [0, 1]).
 Tensor binary_cross_entropy_with_logits(const Tensor& logits, const Tensor& targets);
 
+// ---- point ops (ops_point.cpp; PointNet++ / OpenPCDet pointnet2_stack and PV-RCNN's BEV sampling) ----
+// Rows of x by index, -1 giving a zero row (grouping with an empty-ball mask): x (N, C), index i64 (K)
+// -> (K, C). Backward scatter-adds rows in index order per target row (deterministic, no atomics).
+Tensor group_gather(const Tensor& x, const Tensor& index);
+// OpenPCDet's bilinear_interpolate_torch at stacked points: map (B, C, H, W), xy (N, 2) in map pixels
+// (x along W, y along H), frame_cnt = points per frame (sums to N) -> (N, C). Corner indices are
+// clamped to the map after floor/+1 while the weights use the clamped corners, as upstream.
+// Differentiable in the map only.
+Tensor bilinear_sample(const Tensor& map, const Tensor& xy, const std::vector<int64_t>& frame_cnt);
+
 }  // namespace lsf
