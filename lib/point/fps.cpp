@@ -205,7 +205,9 @@ Tensor farthest_point_sample_reference(const Tensor& xyz, const std::vector<int6
     return out;
 }
 
-Tensor farthest_point_sample(const Tensor& xyz, const std::vector<int64_t>& cnt, int64_t npoint, FpsTie tie) {
+Tensor farthest_point_sample(const Tensor& xyz, const std::vector<int64_t>& cnt, int64_t npoint, FpsTie tie,
+                             int64_t min_points_per_thread) {
+    LSF_CHECK(min_points_per_thread > 0, "farthest_point_sample: min_points_per_thread must be positive");
     check_inputs(xyz, cnt, npoint);
     const int64_t B = int64_t(cnt.size());
     Tensor out = Tensor::empty({B * npoint}, DType::i64);
@@ -227,7 +229,7 @@ Tensor farthest_point_sample(const Tensor& xyz, const std::vector<int64_t>& cnt,
         for (int64_t b = 0; b < B; ++b) frame(b, 1);
     } else {
         for (int64_t b = 0; b < B; ++b)
-            frame(b, int(std::max<int64_t>(1, std::min<int64_t>(max_threads, cnt[size_t(b)] / 8192))));
+            frame(b, int(std::max<int64_t>(1, std::min<int64_t>(max_threads, cnt[size_t(b)] / min_points_per_thread))));
     }
     return out;
 }

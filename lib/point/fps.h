@@ -20,8 +20,11 @@ enum class FpsTie { openpcdet_cuda, lowest_index };
 
 // xyz (N, 3) f32 = frames stacked, frame_cnt[b] points each (all > 0) -> (B * npoint) i64
 // indices into the stacked xyz, frame b's at [b * npoint, (b + 1) * npoint).
+// Several frames run in parallel, one thread each. One frame is split over threads only with at least
+// `min_points_per_thread` points per thread: each pick then costs two barriers, which on a loaded
+// machine (threads descheduled) costs far more than it saves (docs/point.md, measured).
 Tensor farthest_point_sample(const Tensor& xyz, const std::vector<int64_t>& frame_cnt, int64_t npoint,
-                             FpsTie tie = FpsTie::openpcdet_cuda);
+                             FpsTie tie = FpsTie::openpcdet_cuda, int64_t min_points_per_thread = 262144);
 // The plain-loop reference (one frame at a time, one thread): same result bit for bit.
 Tensor farthest_point_sample_reference(const Tensor& xyz, const std::vector<int64_t>& frame_cnt, int64_t npoint,
                                        FpsTie tie = FpsTie::openpcdet_cuda);

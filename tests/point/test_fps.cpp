@@ -76,7 +76,8 @@ std::vector<int64_t> run_fast(const Tensor& xyz, const std::vector<int64_t>& cnt
     const int prev = omp_get_max_threads();
     omp_set_num_threads(threads);
 #endif
-    std::vector<int64_t> r = farthest_point_sample(xyz, cnt, m, tie).to_vector<int64_t>();
+    // 8192 points per thread: one frame of 20k points is split over 2 threads.
+    std::vector<int64_t> r = farthest_point_sample(xyz, cnt, m, tie, 8192).to_vector<int64_t>();
 #ifdef _OPENMP
     omp_set_num_threads(prev);
 #endif
