@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "detectors/config/lsf_schema.h"
 #include "nn/optim/build.h"
 
 namespace lsf::det {
@@ -411,6 +412,7 @@ struct DetectorConfig {
     DataConfig data_config;
     ModelConfig model;
     OptimizationConfig optimization;
+    std::optional<LsfConfig> lsf;  // LSF: present in LSF training configs (lsf_schema.h)
     // Not YAML keys: derived from the file path (pcdet/config.py, train.py).
     std::string tag;              // TAG: file stem ("second")
     std::string exp_group_path;   // EXP_GROUP_PATH: folder below cfgs/ ("kitti_models")
@@ -421,6 +423,7 @@ template <class V> void visit(DetectorConfig& c, V& v) {
     v("DATA_CONFIG", c.data_config);
     v("MODEL", c.model);
     v("OPTIMIZATION", c.optimization);
+    v("LSF", c.lsf);
 }
 
 }  // namespace lsf::det

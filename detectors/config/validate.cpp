@@ -162,6 +162,7 @@ void validate_config(const DetectorConfig& c) {
     check(o.lr > 0 && o.batch_size_per_gpu >= 1 && o.num_epochs >= 1, "OPTIMIZATION",
           "LR > 0, BATCH_SIZE_PER_GPU >= 1 and NUM_EPOCHS >= 1");
     check(o.moms.size() == 2, "OPTIMIZATION.MOMS", "needs 2 values");
+    if (c.lsf) validate_lsf_config(*c.lsf, c.source_file);
 }
 
 }  // namespace lsf::det
