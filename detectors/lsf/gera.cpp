@@ -28,7 +28,8 @@ void check_edges(const Tensor& a, const char* who) {
 
 // Per frame: P = p p^T, M = T L T^T (L = log(A_T + 1e-7)), c = sum A_T q q^T.
 void frame_constants(const double* at, const std::vector<double>& t, int64_t n, double* pp, double* mm, double* c) {
-    std::vector<double> p(size_t(n), 0.0), q(size_t(n), 0.0), tl(size_t(n * n), 0.0);
+    std::vector<double> p(size_t(n), 0.0), q(size_t(n), 0.0), tl(size_t(n * n), 0.0), logb(size_t(n * n));
+    for (int64_t i = 0; i < n * n; ++i) logb[size_t(i)] = std::log(at[i] + kLogEps);
     for (int64_t i = 0; i < n; ++i)
         for (int64_t j = 0; j < n; ++j) {
             p[size_t(i)] += t[size_t(i * n + j)];
@@ -37,9 +38,9 @@ void frame_constants(const double* at, const std::vector<double>& t, int64_t n, 
     for (int64_t i = 0; i < n; ++i)  // tl = T L
         for (int64_t j = 0; j < n; ++j) {
             const double tij = t[size_t(i * n + j)];
-            const double* lrow = at + j * n;
+            const double* lrow = logb.data() + j * n;
             double* out = tl.data() + i * n;
-            for (int64_t l = 0; l < n; ++l) out[l] += tij * std::log(lrow[l] + kLogEps);
+            for (int64_t l = 0; l < n; ++l) out[l] += tij * lrow[l];
         }
     for (int64_t i = 0; i < n; ++i)  // M = (T L) T^T: M_ik = sum_l tl_il T_kl
         for (int64_t k = 0; k < n; ++k) {
