@@ -1,4 +1,4 @@
-// The `LSF:` section of a training config (METHOD.md §8; the LSF paper's hyper-parameters with the
+// The `LSF:` section of a training config (docs/method.md, hyper-parameters; the LSF paper's hyper-parameters with the
 // 3DOD-LSF reference code's values): candidate densities, beam labelling, the selection rule, the
 // teacher, and the FCA / GERA loss weights and options. Same visit() pattern as schema.h, so
 // reading (strict keys), writing, --set and the printed config all cover every key.

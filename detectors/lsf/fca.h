@@ -1,4 +1,4 @@
-// FCA, feature content alignment (LSF paper, arXiv 2502.02322, Sec. 3.3; METHOD.md §6): the
+// FCA, feature content alignment (LSF paper, arXiv 2502.02322, Sec. IV-B; docs/method.md, FCA): the
 // distance between the teacher's and the student's BEV features inside the shared ROIs.
 //   roi_pooled (paper, project default): sum over ROIs of the Frobenius norm of the difference of
 //     the 7 x 7 ROI-pooled features, / (B * R) (R = 128 shared ROIs per frame).
@@ -6,6 +6,8 @@
 //     area-normalised axis-aligned footprints of the ROIs (SECONDHead.get_rois_masks), / (B * R).
 // Both are composites of lib/ops, so autograd gives the gradient; the teacher side is constant.
 #pragma once
+#include <vector>
+
 #include "detectors/roi_heads/roi_grid_pool.h"
 #include "lib/core/tensor.h"
 

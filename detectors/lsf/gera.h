@@ -1,4 +1,4 @@
-// GERA, graph-based embedding relationship alignment (LSF paper Sec. 3.4; METHOD.md §7): the
+// GERA, graph-based embedding relationship alignment (LSF paper Sec. IV-C; docs/method.md, GERA): the
 // generalised-KL Gromov-Wasserstein discrepancy between the cosine graphs of the student's and the
 // teacher's ROI embeddings, with the transport plan held fixed at T = R / sum(R), R = I + lambda D,
 // D_im = 1 / (Delta_im + eps), Delta = centre + size + heading distance of the shared ROIs

@@ -1,4 +1,4 @@
-// Confidence-based selection (LSF paper Sec. 3.2, CBS; METHOD.md §4; 3DOD-LSF
+// Confidence-based selection (LSF paper Sec. IV-A, CBS; docs/method.md; 3DOD-LSF
 // train_general_utils.py confident_selection): each iteration the student (eval mode, no grad,
 // full test post-processing) detects on every candidate density; the frame score is the mean
 // score of the predictions whose best 3-D IoU with a GT box is > IoU_th (strict), 0 when there is

@@ -1,4 +1,4 @@
-// The LSF teacher (LSF paper Sec. 3.1; METHOD.md §9): frozen by default (loaded from a checkpoint,
+// The LSF teacher (LSF paper Sec. IV-A; docs/method.md): frozen by default (loaded from a checkpoint,
 // eval mode, no gradient, never updated), or an exponential moving average of the student
 // (3DOD-LSF update_ema_model): theta_T <- m theta_T + (1 - m) theta_S over the parameters only,
 // BatchNorm running statistics and other buffers untouched.

@@ -1,4 +1,4 @@
-// The candidate views of one frame (LSF paper Sec. 3.2, BDS; METHOD.md §2, §3): the student
+// The candidate views of one frame (LSF paper Sec. IV-A, BDS; docs/method.md): the student
 // candidates are beam-downsampled copies of the full scan, named by their beam count with '^' for
 // "every 2nd point per kept beam" (the paper's 32* / 16*; stored as 32^ / 16^ by 3DOD-LSF):
 // Waymo-like ['64', '32', '16^'], KITTI-like ['64', '32', '32^', '16', '16^']. The downsampling

@@ -1,5 +1,5 @@
 // Tests of the LSF config section (detectors/config/lsf_schema.h, detectors/lsf/options.h): the
-// METHOD.md §8 defaults, reading every key, strict keys (unknown ones name the file, line and
+// docs/method.md defaults, reading every key, strict keys (unknown ones name the file, line and
 // path), validation of the enumerated values and the candidate list, --set, the YAML round trip,
 // and the typed options.
 #include <gtest/gtest.h>

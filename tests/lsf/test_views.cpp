@@ -1,5 +1,5 @@
 // Tests of the candidate views (detectors/lsf/views.h): candidate names parse or fail naming the
-// bad entry; the K views of a labelled 64-beam frame keep the beams and points METHOD.md §3.3
+// bad entry; the K views of a labelled 64-beam frame keep the beams and points docs/method.md
 // lists; and one global augmentation replayed on the teacher and every candidate puts each point
 // present in two views at bit-identical coordinates (boxes too).
 #include <gtest/gtest.h>
