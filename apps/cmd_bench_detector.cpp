@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "apps/bench/bench_util.h"
+#include "apps/bench/fma_peak.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "apps/trainer.h"
@@ -25,16 +27,15 @@
 #include "lib/autograd/autograd.h"
 #include "lib/core/allocator.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 #include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
-#include "lib/sparse/sparse_bench.h"
 #include "nn/param_store.h"
 
 namespace fs = std::filesystem;
 using namespace lsf;
-using sparse::median_of;
-using sparse::min_of;
-using sparse::now_s;
+using bench::median_of;
+using bench::min_of;
 
 namespace {
 
@@ -96,7 +97,7 @@ struct StageRow {
 // so that the ceiling sees the same machine load as the times it is compared with.
 struct RateSamples {
     std::vector<double> gflops;
-    void sample() { gflops.push_back(sparse::onednn_conv_gflops(1)); }
+    void sample() { gflops.push_back(bench::onednn_conv_gflops(1)); }
 };
 
 long minor_faults() {  // of this process so far (fresh pages touched: the cost PERF.md §5 warns about)
@@ -174,7 +175,7 @@ Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSample
         anchors += int64_t(g.anchor_sizes.size() * g.anchor_rotations.size() * g.anchor_bottom_heights.size());
     c.head_out = anchors * (int64_t(cfg.class_names.size()) + 7 + cfg.model.dense_head.num_dir_bins);
     c.macs = dense_2d_macs(cfg, c.H, c.W, c.head_out);
-    c.end_gflops = c.conv_gflops = sparse::onednn_conv_gflops(std::max(3, reps));
+    c.end_gflops = c.conv_gflops = bench::onednn_conv_gflops(std::max(3, reps));
     for (double g : rates.gflops) c.conv_gflops = std::max(c.conv_gflops, g);
     c.end_ms = c.end_gflops > 0 ? 1e3 * 2 * c.macs / (c.end_gflops * 1e9) : 0;
     c.ms = c.conv_gflops > 0 ? 1e3 * 2 * c.macs / (c.conv_gflops * 1e9) : 0;
@@ -228,10 +229,10 @@ int run_inference_child(const det::DetectorConfig& cfg, const std::string& root,
     LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", frame.c_str(), root.c_str());
     det::Batch batch;
     batch.frames.push_back(test_set.get_item(idx, 0, 0));
-    const double before = sparse::status_mb("VmRSS:");
+    const double before = bench::status_mb("VmRSS:");
     allocator_reset_peak();
     for (int r = 0; r < reps + 1; ++r) model->predict(batch);
-    std::printf("LSF_INFERENCE_CHILD %.1f %.1f %.1f\n", sparse::peak_rss_mb(),
+    std::printf("LSF_INFERENCE_CHILD %.1f %.1f %.1f\n", bench::peak_rss_mb(),
                 double(allocator_stats().peak_in_use) / 1048576.0, before);
     return 0;
 }
@@ -271,7 +272,7 @@ int run_bench_detector(int argc, char** argv) {
     const std::string root = input_root(a, &what);
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
     const std::vector<double> child_mem = inference_memory_child(a, root, reps);
-    const double fma0 = sparse::fma_peak_gflops(0.5);
+    const double fma0 = bench::fma_peak_gflops(0.5);
 
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
@@ -298,7 +299,7 @@ int run_bench_detector(int argc, char** argv) {
     RateSamples fwd_rates, train_rates;
     std::vector<double> fwd_faults, train_faults;
     const std::vector<StageRow> fwd = time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
-    const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = sparse::peak_rss_mb();
+    const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = bench::peak_rss_mb();
     std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes; %.0f minor page faults per repetition, "
                 "median)   min ms   median ms\n", load_ms, boxes, median_of(fwd_faults));
     for (const StageRow& r : fwd) std::printf("  %-34s %8.1f %10.1f\n", r.name.c_str(), r.t.min_ms(), r.t.med_ms());
@@ -334,7 +335,7 @@ int run_bench_detector(int argc, char** argv) {
         }
         std::printf(", other %.1f\n", 1e3 * (all - shown) / reps);
         std::printf("peak memory of training: tensors %.0f MB, process RSS %.0f MB\n",
-                    double(allocator_stats().peak_in_use) / 1048576.0, sparse::peak_rss_mb());
+                    double(allocator_stats().peak_in_use) / 1048576.0, bench::peak_rss_mb());
     }
 
     RateSamples all = fwd_rates;
@@ -369,12 +370,12 @@ int run_bench_detector(int argc, char** argv) {
     if (!torch.empty())
         std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (PyTorch / ours = %.2f), "
                     "forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
-    const double fma1 = sparse::fma_peak_gflops(0.5);
+    const double fma1 = bench::fma_peak_gflops(0.5);
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
 
     if (a.has("--json")) {
-        sparse::Report rep;
+        bench::Report rep;
         rep.begin();
         rep.kv("config", a.str("--cfg"));
         rep.kv("input", what);
@@ -388,7 +389,7 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("inference_peak_rss_mb_in_process", infer_rss);
         if (child_mem.size() == 3)
             rep.kv("inference_peak_tensor_mb_child", child_mem[1]), rep.kv("inference_peak_rss_mb", child_mem[0]);
-        rep.kv("peak_rss_mb", sparse::peak_rss_mb());
+        rep.kv("peak_rss_mb", bench::peak_rss_mb());
         rep.kv("dense_gmac", c.macs / 1e9);
         rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
         rep.kv("dense_ceiling_ms", c.ms);

@@ -18,10 +18,10 @@
 #include <omp.h>
 #endif
 
+#include "apps/bench/fma_peak.h"
 #include "apps/cli.h"
 #include "lib/kernels/conv2d_onednn.h"
 #include "lib/kernels/conv2d_ref.h"
-#include "lib/kernels/fma_peak.h"
 #include "lib/ops/ops.h"
 
 namespace {
@@ -247,15 +247,15 @@ int run_bench_ops(int argc, char** argv) {
     app::set_threads(int(a.integer("--threads", 0)));
     Report rep;
     print_context(rep);
-    const double peak0 = kernels::fma_peak_gflops(1.0);
+    const double peak0 = bench::fma_peak_gflops(1.0);
     rep.peak = peak0;
-    std::printf("FMA calibration (%s, all threads): %.1f GFLOP/s at start\n", kernels::fma_peak_isa(), peak0);
+    std::printf("FMA calibration (%s, all threads): %.1f GFLOP/s at start\n", bench::fma_peak_isa(), peak0);
     bench_conv(rep, repeats);
     bench_bev_layers(rep, repeats);
     bench_bn(rep, repeats);
     bench_matmul(rep, repeats);
     bench_autograd(rep, repeats);
-    const double peak1 = kernels::fma_peak_gflops(1.0);
+    const double peak1 = bench::fma_peak_gflops(1.0);
     const double drift = std::abs(peak1 - peak0) / peak0;
     std::printf("\nFMA calibration at end: %.1f GFLOP/s (drift %.1f%%%s)\n", peak1, 100 * drift,
                 drift > 0.10 ? ": > 10%, discard this run" : "");

@@ -21,9 +21,12 @@
 #include <string>
 #include <vector>
 
+#include "apps/bench/bench_util.h"
+#include "apps/bench/fma_peak.h"
+#include "apps/bench/sparse_bench.h"
 #include "apps/cli.h"
-#include "lib/sparse/sparse_bench.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 #include "lib/sparse/conv_kernels.h"
 #include "lib/sparse/feature_kernels.h"
 #include "lib/sparse/kernel_map.h"
@@ -31,6 +34,8 @@
 
 namespace {
 using namespace lsf::sparse;
+using namespace lsf::bench;
+using lsf::now_s;
 
 
 // One conv layer of VoxelBackBone8x: the map it uses, channels and its indice_key.

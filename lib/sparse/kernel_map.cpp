@@ -3,20 +3,16 @@
 // and the result does not depend on the thread count.
 #include "lib/sparse/kernel_map.h"
 
-#include <chrono>
 #include <algorithm>
 #include <map>
 
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 
 namespace lsf::sparse {
 namespace {
 
 constexpr int64_t kChunk = 1024;  // rows per counting chunk (fixed: independent of threads)
-
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 // Kernel offset k -> (kz, ky, kx).
 Int3 offset_of(int k, const Int3& ks) { return {k / (ks[1] * ks[2]), (k / ks[2]) % ks[1], k % ks[2]}; }

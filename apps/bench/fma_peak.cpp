@@ -1,6 +1,6 @@
 // The FMA micro-kernel behind fma_peak.h. Ten accumulators hide the 4-cycle FMA latency on two
 // FMA ports; the multiplier is just below 1 so the values stay finite and never denormal.
-#include "lib/kernels/fma_peak.h"
+#include "apps/bench/fma_peak.h"
 
 #include <chrono>
 #include <cstdint>
@@ -12,7 +12,7 @@
 #include <omp.h>
 #endif
 
-namespace lsf::kernels {
+namespace lsf::bench {
 namespace {
 
 thread_local volatile float g_sink = 0;  // keeps the chains observable (one per thread: no race)
@@ -84,4 +84,4 @@ const char* fma_peak_isa() {
 #endif
 }
 
-}  // namespace lsf::kernels
+}  // namespace lsf::bench

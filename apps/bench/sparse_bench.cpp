@@ -1,62 +1,24 @@
 // Measurement support for the sparse benchmark (see sparse_bench.h).
-#include "lib/sparse/sparse_bench.h"
-
-#include <unistd.h>
+#include "apps/bench/sparse_bench.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <random>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#pragma GCC diagnostic ignored "-Wuninitialized"  // GCC 12 false positive in avx512fintrin.h
-#endif
 #ifdef LSF_WITH_ONEDNN
 #include <dnnl.hpp>
 #endif
 
+#include "apps/bench/bench_util.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 
-namespace lsf::sparse {
+namespace lsf::bench {
 
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-double min_of(std::vector<double> v) { return v.empty() ? 0 : *std::min_element(v.begin(), v.end()); }
-double median_of(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-}
-
-double fma_peak_gflops(double seconds) {
-#if defined(__AVX512F__)
-    double total = 0;
-    double t0 = now_s();
-#pragma omp parallel reduction(+ : total)
-    {
-        __m512 a[10];
-        const __m512 b = _mm512_set1_ps(0.999999f), c = _mm512_set1_ps(1e-7f);
-        for (int i = 0; i < 10; ++i) a[i] = _mm512_set1_ps(float(i));
-        int64_t iters = 0;
-        while (now_s() - t0 < seconds) {
-            for (int r = 0; r < 10000; ++r)
-                for (int i = 0; i < 10; ++i) a[i] = _mm512_fmadd_ps(a[i], b, c);
-            iters += 10000;
-        }
-        float sink = 0;
-        for (int i = 0; i < 10; ++i) sink += _mm512_reduce_add_ps(a[i]);
-        total += double(iters) * 10 * 32 + (sink == 12345.f ? 1 : 0);
-    }
-    return total / (now_s() - t0) * 1e-9;
-#else
-    return 0;
-#endif
-}
+using sparse::KernelMap;
 
 #ifdef LSF_WITH_ONEDNN
 using namespace dnnl;
@@ -89,42 +51,9 @@ double onednn_offset_gemm_seconds(const KernelMap& m, int cin, int cout, int rep
     }
     return total;
 }
-
-double onednn_conv_gflops(int reps) {
-    engine eng(engine::kind::cpu, 0);
-    stream st(eng);
-    const int64_t C = 128, H = 200, W = 176;
-    memory::desc src_any({1, C, H, W}, memory::data_type::f32, memory::format_tag::any);
-    memory::desc w_any({C, C, 3, 3}, memory::data_type::f32, memory::format_tag::any);
-    memory::desc dst_any({1, C, H, W}, memory::data_type::f32, memory::format_tag::any);
-    convolution_forward::desc d(prop_kind::forward_inference, algorithm::convolution_direct, src_any, w_any, dst_any,
-                                {1, 1}, {1, 1}, {1, 1});
-    convolution_forward::primitive_desc pd(d, eng);
-    convolution_forward conv(pd);
-    memory src(pd.src_desc(), eng), wts(pd.weights_desc(), eng), dst(pd.dst_desc(), eng);
-    std::fill_n(static_cast<float*>(src.get_data_handle()), pd.src_desc().get_size() / 4, 0.5f);
-    std::fill_n(static_cast<float*>(wts.get_data_handle()), pd.weights_desc().get_size() / 4, 0.01f);
-    std::vector<double> t;
-    for (int it = 0; it < reps + 2; ++it) {
-        double t0 = now_s();
-        conv.execute(st, {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, wts}, {DNNL_ARG_DST, dst}});
-        st.wait();
-        if (it >= 2) t.push_back(now_s() - t0);
-    }
-    return 2.0 * C * C * 9 * H * W / min_of(t) * 1e-9;
-}
 #else
 double onednn_offset_gemm_seconds(const KernelMap&, int, int, int) { return 0; }
-double onednn_conv_gflops(int) { return 0; }
 #endif
-
-double status_mb(const char* field) {
-    std::ifstream f("/proc/self/status");
-    std::string line;
-    while (std::getline(f, line))
-        if (line.rfind(field, 0) == 0) return std::atof(line.c_str() + std::strlen(field)) / 1024.0;
-    return 0;
-}
 
 std::vector<float> random_weights(int K, int cin, int cout, uint32_t seed) {
     std::mt19937 rng(seed);
@@ -201,44 +130,4 @@ bool read_peer_results(const std::string& path, const std::vector<LayerData>& da
     return f.good();
 }
 
-void Report::sep() {
-    if (!first_) s_ += ", ";
-    first_ = false;
-}
-void Report::kv(const std::string& k, double v) {
-    sep();
-    char b[64];
-    std::snprintf(b, sizeof b, "%.6g", std::isfinite(v) ? v : 0.0);
-    s_ += "\"" + k + "\": " + b;
-}
-void Report::kv(const std::string& k, const std::string& v) {
-    sep();
-    s_ += "\"" + k + "\": \"" + v + "\"";
-}
-void Report::begin_array(const std::string& k) {
-    sep();
-    s_ += "\"" + k + "\": [";
-    first_item_ = true;
-}
-void Report::item(const std::vector<std::pair<std::string, double>>& fields) {
-    s_ += first_item_ ? "{" : ", {";
-    first_item_ = false;
-    for (size_t i = 0; i < fields.size(); ++i) {
-        char b[64];
-        std::snprintf(b, sizeof b, "%.6g", std::isfinite(fields[i].second) ? fields[i].second : 0.0);
-        s_ += (i ? ", \"" : "\"") + fields[i].first + "\": " + b;
-    }
-    s_ += "}";
-}
-void Report::end_array() { s_ += "]"; }
-void Report::write(const std::string& path) const {
-    const std::string tmp = path + ".tmp." + std::to_string(getpid());
-    {
-        std::ofstream f(tmp);
-        LSF_CHECK(f.good(), "cannot write %s", tmp.c_str());
-        f << s_ << "}\n";
-    }
-    LSF_CHECK(std::rename(tmp.c_str(), path.c_str()) == 0, "cannot rename %s to %s", tmp.c_str(), path.c_str());
-}
-
-}  // namespace lsf::sparse
+}  // namespace lsf::bench

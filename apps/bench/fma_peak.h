@@ -1,0 +1,13 @@
+// FMA peak calibration of every `lsf bench` command (bench ops, sparse, detector): every OpenMP
+// thread runs 10 independent fused multiply-add chains on full-width registers (zmm with AVX-512,
+// ymm with AVX2/FMA, else scalar) for about `seconds`, and the aggregate GFLOP/s is returned.
+// Benchmarks measure it at the start and the end of a run (a drift says the machine's load
+// changed) and report throughput as a share of it.
+#pragma once
+
+namespace lsf::bench {
+
+double fma_peak_gflops(double seconds);
+const char* fma_peak_isa();  // "avx512f zmm", "avx2 ymm" or "scalar"
+
+}  // namespace lsf::bench
