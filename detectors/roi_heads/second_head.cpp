@@ -37,17 +37,23 @@ SECONDHead::SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rn
         }
 }
 
-RoiHeadOutput SECONDHead::forward(const Tensor& features, const Rois& rois) {
-    const int G = cfg_.roi_grid_pool.grid_size;
+Tensor SECONDHead::pool(const Tensor& features, const Rois& rois) const {
     LSF_CHECK(features.dim() == 4 && features.size(1) == cfg_.roi_grid_pool.in_channel,
               "SECONDHead: expected spatial_features_2d (B, %d, H, W), got %s", cfg_.roi_grid_pool.in_channel,
               features.str().c_str());
+    return bev_roi_grid_pool(features, rois, grid_, cfg_.roi_grid_pool.grid_size);
+}
+
+Tensor SECONDHead::embed(const Tensor& pooled_flat) { return forward_fused(*shared_fc_layer_, pooled_flat); }
+
+Tensor SECONDHead::score(const Tensor& embeddings) { return forward_fused(*iou_layers_, embeddings); }
+
+RoiHeadOutput SECONDHead::forward(const Tensor& features, const Rois& rois) {
     RoiHeadOutput o;
     o.rois = rois;
-    o.pooled_features = bev_roi_grid_pool(features, rois, grid_, G);
-    const int64_t n = o.pooled_features.size(0);
-    o.shared_features = forward_fused(*shared_fc_layer_, reshape(o.pooled_features, {n, -1}));
-    o.rcnn_iou = forward_fused(*iou_layers_, o.shared_features);
+    o.pooled_features = pool(features.detach(), rois);  // ST3D roi_grid_pool: spatial_features_2d.detach()
+    o.shared_features = embed(reshape(o.pooled_features, {o.pooled_features.size(0), -1}));
+    o.rcnn_iou = score(o.shared_features);
     return o;
 }
 

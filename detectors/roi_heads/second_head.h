@@ -27,8 +27,14 @@ struct RoiHeadOutput {
 class SECONDHead : public nn::Module {
 public:
     SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rng);
-    // Pools `rois` from spatial_features_2d (B, IN_CHANNEL, H, W) and scores them.
+    // Pools `rois` from the detached spatial_features_2d (B, IN_CHANNEL, H, W) and scores them:
+    // score(embed(pool(detached map))).
     RoiHeadOutput forward(const Tensor& spatial_features_2d, const Rois& rois);
+    // The three steps: grid pooling (B * R, C, G, G), differentiable into `features` when it
+    // requires grad; shared_fc_layer on (B * R, C * G * G) -> (B * R, SHARED_FC[-1]); iou_layers -> (B * R, 1).
+    Tensor pool(const Tensor& features, const Rois& rois) const;
+    Tensor embed(const Tensor& pooled_flat);
+    Tensor score(const Tensor& embeddings);
     Tensor loss(const RoiHeadOutput& out, const RoiTargets& targets) const;  // rcnn_loss_iou, shape ()
     const ProposalTargetLayer& target_layer() const { return target_layer_; }
     const SecondHeadConfig& config() const { return cfg_; }

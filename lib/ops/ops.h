@@ -85,6 +85,14 @@ Tensor dropout(const Tensor& x, double p, bool training, uint64_t seed);
 Tensor softmax(const Tensor& x, int64_t axis);
 Tensor log_softmax(const Tensor& x, int64_t axis);
 
+// ---- sampling (ops_sample.cpp) ----
+// Bilinear sampling at pixel positions (torch grid_sample: bilinear, zeros padding, pixel units):
+// x (B, C, H, W); row n samples the P = px.size() / frame.size() points [n P, (n+1) P) of frame
+// frame[n] at (px, py) (x along W, y along H) -> (N, C, P). Taps outside the map count 0.
+// Gradient to x only (the positions are constants).
+Tensor bilinear_sample(const Tensor& x, const std::vector<int64_t>& frame, const std::vector<double>& px,
+                       const std::vector<double>& py);
+
 // ---- losses (ops_loss.cpp; elementwise unless noted; reduce with sum/mean) ----
 Tensor smooth_l1(const Tensor& pred, const Tensor& target, double beta);  // OpenPCDet WeightedSmoothL1Loss core
 // Sigmoid focal loss per element (OpenPCDet SigmoidFocalClassificationLoss): logits and 0/1 targets.
