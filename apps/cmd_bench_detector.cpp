@@ -20,7 +20,6 @@
 #include "apps/bench/fma_peak.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
-#include "apps/trainer.h"
 #include "detectors/config/config.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/detector.h"
@@ -106,25 +105,24 @@ long minor_faults() {  // of this process so far (fresh pages touched: the cost 
     return u.ru_minflt;
 }
 
-// Eval-mode forward stage by stage (apps/trainer.h predict_timed), one warm-up + reps runs.
+// Eval-mode Detector3D::predict timed stage by stage (det::StageTimer), one warm-up + reps runs.
 std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& batch, int reps, size_t* boxes,
                                    RateSamples* rates, std::vector<double>* faults) {
     model.module().eval();
     std::vector<StageRow> rows;
     for (int r = 0; r < reps + 1; ++r) {
-        app::StageTimes t;
+        det::StageTimer t;
         const long f0 = minor_faults();
-        *boxes = app::predict_timed(model, batch, &t)[0].boxes.size();
+        *boxes = model.predict(batch, &t)[0].boxes.size();
         if (r == 0) continue;  // warm-up
         faults->push_back(double(minor_faults() - f0));
-        double total = 0;
-        for (size_t k = 0; k < t.stages.size(); ++k) {
-            if (rows.size() <= k) rows.push_back({t.stages[k].first, {}});
-            rows[k].t.s.push_back(t.stages[k].second);
-            total += t.stages[k].second;
+        const auto& stages = t.stages();
+        for (size_t k = 0; k < stages.size(); ++k) {
+            if (rows.size() <= k) rows.push_back({stages[k].first, {}});
+            rows[k].t.s.push_back(stages[k].second);
         }
-        if (rows.size() <= t.stages.size()) rows.push_back({"total", {}});
-        rows.back().t.s.push_back(total);
+        if (rows.size() <= stages.size()) rows.push_back({"total", {}});
+        rows.back().t.s.push_back(t.total());
         rates->sample();
     }
     return rows;

@@ -15,8 +15,6 @@
 #include "detectors/config/config.h"
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "detectors/datasets/dataset.h"
-#include "detectors/second_net_iou.h"
-#include "lib/autograd/autograd.h"
 #include "lib/core/check.h"
 #include "lib/eval/eval_report.h"
 #include "lib/geometry/transforms.h"
@@ -66,58 +64,6 @@ Calib nominal_calib() {
 }
 
 // ---------------- inference + evaluation ----------------
-void StageTimes::add(const std::string& stage, double seconds) {
-    for (auto& [name, v] : stages)
-        if (name == stage) {
-            v += seconds;
-            return;
-        }
-    stages.push_back({stage, seconds});
-}
-
-std::vector<det::Detections> predict_timed(det::Detector3D& model, const det::Batch& batch, StageTimes* t) {
-    auto* net = dynamic_cast<det::SECONDNet*>(&model.module());
-    if (net == nullptr || model.module().is_training()) {
-        const auto t0 = std::chrono::steady_clock::now();
-        std::vector<det::Detections> d = model.predict(batch);
-        t->add("predict", seconds_since(t0));
-        return d;
-    }
-    NoGradGuard ng;
-    auto clock = std::chrono::steady_clock::now();
-    auto lap = [&](const char* stage) {
-        t->add(stage, seconds_since(clock));
-        clock = std::chrono::steady_clock::now();
-    };
-    det::SecondNetOutput o;
-    o.voxels = dynamic_cast<det::MeanVFE&>(net->child("vfe")).forward(batch.voxels());
-    lap("vfe");
-    o.backbone_3d = dynamic_cast<det::VoxelBackBone8x&>(net->child("backbone_3d")).forward(o.voxels);
-    lap("backbone_3d");
-    o.spatial_features = dynamic_cast<det::HeightCompression&>(net->child("map_to_bev_module")).forward(o.backbone_3d.out);
-    lap("map_to_bev");
-    o.backbone_2d = net->backbone_2d().forward(o.spatial_features);
-    lap("backbone_2d");
-    o.rpn = net->dense_head().forward(o.backbone_2d.spatial_features_2d);
-    lap("dense_head");
-    auto* iou = dynamic_cast<det::SECONDNetIoU*>(net);
-    if (iou == nullptr) {
-        std::vector<det::Detections> d = net->post_processing(o);
-        lap("post_processing");
-        return d;
-    }
-    det::SecondNetIouOutput io;
-    const det::PredictedBoxes boxes = net->dense_head().predict_boxes(o.rpn);
-    io.proposals = det::proposal_layer(boxes, iou->roi_head().config().nms_config.test);
-    lap("proposal_layer");
-    io.roi = iou->roi_head().forward(o.backbone_2d.spatial_features_2d, io.proposals);
-    io.rpn = std::move(o);
-    lap("roi_head");
-    std::vector<det::Detections> d = iou->post_processing(io);
-    lap("post_processing");
-    return d;
-}
-
 InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
                               const std::string& split, const std::string& result_dir, bool progress,
                               const FrameCallback& on_frame) {
@@ -126,6 +72,7 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
     if (!result_dir.empty()) fs::create_directories(result_dir);
     model.module().eval();
     InferenceOutput out;
+    det::StageTimer timer;  // per-stage times of predict, summed over the frames
     Progress bar("test", data.size());
     for (int64_t i = 0; i < data.size(); ++i) {
         const std::string& id = data.frame_id(i);
@@ -134,7 +81,7 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
         batch.frames.push_back(data.get_item(i, 0, 0));
         out.times.load += seconds_since(t0);
         t0 = std::chrono::steady_clock::now();
-        std::vector<det::Detections> d = predict_timed(model, batch, &out.times);
+        std::vector<det::Detections> d = model.predict(batch, &timer);
         out.times.forward += seconds_since(t0);
         LSF_CHECK(d.size() == 1, "predict returned %zu frames for 1", d.size());
         t0 = std::chrono::steady_clock::now();
@@ -153,6 +100,7 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
         if (progress) bar.update(i + 1, strprintf("%zu boxes", out.detections.back().boxes.size()));
     }
     if (progress) bar.finish();
+    out.times.stages = timer.stages();
     return out;
 }
 

@@ -39,19 +39,11 @@ Calib nominal_calib();
 // Wall time per stage of inference, summed over frames (seconds).
 struct StageTimes {
     double load = 0;      // read + crop + voxelise (DetectionDataset::get_item)
-    double forward = 0;   // network forward + post-processing (all of `stages`)
+    double forward = 0;   // Detector3D::predict: network forward + post-processing (all of `stages`)
     double write = 0;     // result files
     int64_t frames = 0;
-    std::vector<std::pair<std::string, double>> stages;  // per network stage, in order
-    void add(const std::string& stage, double seconds);
+    std::vector<std::pair<std::string, double>> stages;  // per network stage, in order (det::StageTimer)
 };
-
-// Eval-mode Detector3D::predict of SECONDNet / SECONDNetIoU run stage by stage through their
-// public modules (the composition of second_net*.cpp: vfe, backbone_3d, map_to_bev, backbone_2d,
-// dense_head, [proposal layer, roi_head], post-processing), adding each stage's wall time to t.
-// Same detections as predict (checked by the tests: `lsf detect` uses predict). Other detectors:
-// predict as one stage.
-std::vector<det::Detections> predict_timed(det::Detector3D& model, const det::Batch& batch, StageTimes* t);
 
 // Inference over a split, one frame at a time: one KITTI result file per frame in result_dir
 // (atomic; "" = none); detections and result objects per frame in split order. on_frame (optional)

@@ -16,20 +16,32 @@ void add_rpn_terms(const RpnLoss& l, LossTerms* t) {
     t->terms.push_back({"rpn_loss", l.total.item()});
 }
 
+// Post-processing as the last stage of predict.
+template <class Net, class Out> std::vector<Detections> post_process_stage(const Net& net, const Out& o,
+                                                                           StageObserver* obs) {
+    begin_stage(obs, "post_processing");
+    std::vector<Detections> d = net.post_processing(o);
+    end_stage(obs, "post_processing");
+    return d;
+}
+
 class SecondAdapter : public Detector3D {
 public:
     SecondAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
     nn::Module& module() override { return net_; }
-    LossTerms training_loss(const Batch& b) override {
-        const RpnLoss l = net_.loss(net_.forward(b.voxels()), b.gt());
+    LossTerms training_loss(const Batch& b, StageObserver* obs) override {
+        const SecondNetOutput o = net_.forward(b.voxels(), obs);
+        begin_stage(obs, "loss");
+        const RpnLoss l = net_.loss(o, b.gt());
         LossTerms t{l.total, {}};
         add_rpn_terms(l, &t);
+        end_stage(obs, "loss", {{"loss", &t.total}});
         return t;
     }
-    std::vector<Detections> predict(const Batch& b) override {
+    std::vector<Detections> predict(const Batch& b, StageObserver* obs) override {
         LSF_CHECK(!net_.is_training(), "SECONDNet predict: call module().eval() first");
         NoGradGuard ng;
-        return net_.post_processing(net_.forward(b.voxels()));
+        return post_process_stage(net_, net_.forward(b.voxels(), obs), obs);
     }
 
 private:
@@ -40,21 +52,25 @@ class SecondIouAdapter : public Detector3D {
 public:
     SecondIouAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
     nn::Module& module() override { return net_; }
-    LossTerms training_loss(const Batch& b) override {
+    LossTerms training_loss(const Batch& b, StageObserver* obs) override {
         const std::vector<GtBoxes> gt = b.gt();
-        const SecondNetIouLoss l = net_.loss(net_.forward_iou(b.voxels(), &gt), gt);
+        const SecondNetIouOutput o = net_.forward_iou(b.voxels(), &gt, obs);
+        begin_stage(obs, "loss");
+        const SecondNetIouLoss l = net_.loss(o, gt);
         LossTerms t{l.total, {}};
         add_rpn_terms(l.rpn, &t);
         t.terms.push_back({"rcnn_loss_iou", l.rcnn_iou.item()});
         t.terms.push_back({"loss", l.total.item()});
+        end_stage(obs, "loss", {{"loss", &t.total}});
         return t;
     }
-    std::vector<Detections> predict(const Batch& b) override {
+    std::vector<Detections> predict(const Batch& b, StageObserver* obs) override {
         LSF_CHECK(!net_.is_training(), "SECONDNetIoU predict: call module().eval() first");
         NoGradGuard ng;
-        return net_.post_processing(net_.forward_iou(b.voxels(), nullptr));
+        return post_process_stage(net_, net_.forward_iou(b.voxels(), nullptr, obs), obs);
     }
-    std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.sampler_rng()}}; }
+    std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.roi_sampler_rng()}}; }
+    TwoStageDetector* two_stage() override { return &net_; }
 
 private:
     SECONDNetIoU net_;

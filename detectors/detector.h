@@ -1,6 +1,9 @@
 // The detector interface the commands and trainers use (OpenPCDet's Detector3DTemplate seen from
 // tools/: build_network by MODEL.NAME, a training loss with named terms, predictions after
 // post-processing). SECONDNet and SECONDNetIoU are the two variants (detectors/second_net*.h).
+// Both entry points take an optional StageObserver (detectors/stage_observer.h: per-stage timings
+// and taps of the intermediate tensors); two-stage detectors expose their stages through
+// two_stage() (detectors/two_stage.h).
 #pragma once
 #include <memory>
 #include <string>
@@ -10,10 +13,13 @@
 #include "detectors/config/schema.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/model_utils/post_processing.h"
+#include "detectors/stage_observer.h"
 #include "lib/core/rng.h"
 #include "nn/module.h"
 
 namespace lsf::det {
+
+class TwoStageDetector;
 
 struct LossTerms {
     Tensor total;                                       // scalar, differentiable
@@ -25,12 +31,14 @@ public:
     virtual ~Detector3D() = default;
     virtual nn::Module& module() = 0;
     // Training-mode forward + loss of a batch (the module must be in train mode).
-    virtual LossTerms training_loss(const Batch& batch) = 0;
+    virtual LossTerms training_loss(const Batch& batch, StageObserver* observer = nullptr) = 0;
     // Eval-mode forward (no gradient recorded) + post-processing, one Detections per frame; the
     // module must be in eval mode (checked).
-    virtual std::vector<Detections> predict(const Batch& batch) = 0;
+    virtual std::vector<Detections> predict(const Batch& batch, StageObserver* observer = nullptr) = 0;
     // Named RNG streams the model owns (saved in checkpoints for exact resumption).
     virtual std::vector<std::pair<std::string, Rng*>> rngs() { return {}; }
+    // The two-stage API (trunk, proposals, ROI sampling, ROI features), nullptr for one-stage detectors.
+    virtual TwoStageDetector* two_stage() { return nullptr; }
 };
 
 // MODEL.NAME: SECONDNet or SECONDNetIoU. Weights are initialised from rng.

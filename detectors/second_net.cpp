@@ -25,17 +25,33 @@ SECONDNet::SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name)
                                                          voxel_processor(cfg).voxel_size, rng));
 }
 
-SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames) {
+SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
     SecondNetOutput o;
+    begin_stage(obs, "vfe");
     o.voxels = vfe_->forward(frames);
+    end_stage(obs, "vfe", {{"voxel_features", &o.voxels.features}, {"voxel_coords", &o.voxels.coords}});
+    begin_stage(obs, "backbone_3d");
     o.backbone_3d = backbone_3d_->forward(o.voxels);
+    const Backbone3dOutput& b3 = o.backbone_3d;
+    end_stage(obs, "backbone_3d", {{"x_conv1", &b3.x_conv1.features}, {"x_conv2", &b3.x_conv2.features},
+                                   {"x_conv3", &b3.x_conv3.features}, {"x_conv4", &b3.x_conv4.features},
+                                   {"encoded_spconv_tensor", &b3.out.features}});
+    begin_stage(obs, "map_to_bev");
     o.spatial_features = map_to_bev_->forward(o.backbone_3d.out);
+    end_stage(obs, "map_to_bev", {{"spatial_features", &o.spatial_features}});
+    begin_stage(obs, "backbone_2d");
     o.backbone_2d = backbone_2d_->forward(o.spatial_features);
+    end_stage(obs, "backbone_2d", {{"spatial_features_2d", &o.backbone_2d.spatial_features_2d}});
+    begin_stage(obs, "dense_head");
     o.rpn = dense_head_->forward(o.backbone_2d.spatial_features_2d);
+    end_stage(obs, "dense_head", {{"cls_preds", &o.rpn.cls_preds}, {"box_preds", &o.rpn.box_preds},
+                                  {"dir_cls_preds", &o.rpn.dir_cls_preds}});
     return o;
 }
 
-SecondNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames) { return forward_rpn(frames); }
+SecondNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
+    return forward_rpn(frames, obs);
+}
 
 RpnLoss SECONDNet::loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const {
     return dense_head_->loss(out.rpn, dense_head_->assign_targets(gt));

@@ -1,7 +1,8 @@
 // SECONDNet (pcdet/models/detectors/second_net.py; DETECTORS.md §1): MeanVFE -> VoxelBackBone8x ->
 // HeightCompression -> BaseBEVBackbone -> AnchorHeadSingle, training loss = the RPN loss, inference
 // = decoded anchors + post-processing. Children carry OpenPCDet's names (vfe, backbone_3d,
-// map_to_bev_module, backbone_2d, dense_head), so state_dict keys match pcdet checkpoints.
+// map_to_bev_module, backbone_2d, dense_head), so state_dict keys match pcdet checkpoints. The
+// forward reports each stage to an optional StageObserver (detectors/stage_observer.h).
 #pragma once
 #include <memory>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "detectors/config/schema.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/model_utils/post_processing.h"
+#include "detectors/stage_observer.h"
 
 namespace lsf::det {
 
@@ -28,7 +30,7 @@ class SECONDNet : public nn::Module {
 public:
     SECONDNet(const DetectorConfig& cfg, Rng& rng);
     // frames: voxelised with voxel_config(cfg) (datasets/processor/data_processor.h).
-    SecondNetOutput forward(const std::vector<const sparse::Voxels*>& frames);
+    SecondNetOutput forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer = nullptr);
     RpnLoss loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const;  // get_training_loss
     std::vector<Detections> post_processing(const SecondNetOutput& out) const;
 
@@ -38,7 +40,8 @@ public:
 
 protected:
     SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name);  // for SECONDNetIoU
-    SecondNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames);  // shared with SECONDNetIoU
+    // vfe .. dense_head, shared with SECONDNetIoU (its trunk).
+    SecondNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer);
 
     DetectorConfig cfg_;
     std::shared_ptr<MeanVFE> vfe_;

@@ -2,6 +2,7 @@
 #include "detectors/second_net_iou.h"
 
 #include "detectors/config/config.h"
+#include "detectors/datasets/dataset.h"
 #include "lib/ops/ops.h"
 
 namespace lsf::det {
@@ -18,28 +19,51 @@ SECONDNetIoU::SECONDNetIoU(const DetectorConfig& cfg, Rng& rng)
     roi_head_ = register_module("roi_head", std::make_shared<SECONDHead>(*cfg.model.roi_head, grid, rng));
 }
 
+// The composition: trunk -> proposals -> [roi_sampling] -> roi_head, each stage reported to obs.
 SecondNetIouOutput SECONDNetIoU::forward_iou(const std::vector<const sparse::Voxels*>& frames,
-                                             const std::vector<GtBoxes>* gt) {
+                                             const std::vector<GtBoxes>* gt, StageObserver* obs) {
     SecondNetIouOutput o;
-    o.rpn = forward_rpn(frames);
-    const PredictedBoxes boxes = dense_head_->predict_boxes(o.rpn.rpn);
-    const ProposalNmsConfig& nms = roi_head_->config().nms_config;
-    o.proposals = proposal_layer(boxes, is_training() ? nms.train : nms.test);
-    const Tensor& bev = o.rpn.backbone_2d.spatial_features_2d;
+    o.trunk.rpn = forward_rpn(frames, obs);
+    begin_stage(obs, "proposal_layer");
+    o.proposals = proposals(o.trunk, is_training() ? ProposalMode::train : ProposalMode::test);
+    end_stage(obs, "proposal_layer", {}, &o.proposals);
+    const Rois* rois = &o.proposals;
     if (is_training()) {
         LSF_CHECK(gt != nullptr, "SECONDNetIoU: training forward needs the ground truth (ROI sampling)");
-        o.targets = roi_head_->target_layer().forward(o.proposals, *gt, sampler_);
-        o.roi = roi_head_->forward(bev, o.targets->rois);
-    } else {
-        o.roi = roi_head_->forward(bev, o.proposals);
+        begin_stage(obs, "roi_sampling");
+        o.targets = sample_rois(o.proposals, *gt, sampler_);
+        end_stage(obs, "roi_sampling", {}, &o.targets->rois);
+        rois = &o.targets->rois;
     }
+    begin_stage(obs, "roi_head");
+    o.roi = roi_head_->forward(o.trunk.bev(), *rois);
+    end_stage(obs, "roi_head", {{"pooled_features", &o.roi.pooled_features}, {"shared_features", &o.roi.shared_features},
+                                {"rcnn_iou", &o.roi.rcnn_iou}}, &o.roi.rois);
     return o;
 }
+
+TrunkOutput SECONDNetIoU::trunk(const Batch& batch, StageObserver* obs) { return {forward_rpn(batch.voxels(), obs)}; }
+
+Rois SECONDNetIoU::proposals(const TrunkOutput& t, ProposalMode mode) const {
+    const ProposalNmsConfig& nms = roi_head_->config().nms_config;
+    return proposal_layer(dense_head_->predict_boxes(t.rpn.rpn), mode == ProposalMode::train ? nms.train : nms.test);
+}
+
+RoiTargets SECONDNetIoU::sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const {
+    return roi_head_->target_layer().forward(proposals, gt, rng);
+}
+
+Tensor SECONDNetIoU::pool_roi_features(const TrunkOutput& t, const Rois& rois, bool detach_bev) const {
+    const Tensor pooled = roi_head_->pool(detach_bev ? t.bev().detach() : t.bev(), rois);  // (B * R, C, G, G)
+    return reshape(pooled, {pooled.size(0), -1});
+}
+
+Tensor SECONDNetIoU::roi_embeddings(const Tensor& pooled) { return roi_head_->embed(pooled); }
 
 SecondNetIouLoss SECONDNetIoU::loss(const SecondNetIouOutput& out, const std::vector<GtBoxes>& gt) const {
     LSF_CHECK(out.targets.has_value(), "SECONDNetIoU loss: the forward pass ran in eval mode (no ROI targets)");
     SecondNetIouLoss l;
-    l.rpn = SECONDNet::loss(out.rpn, gt);
+    l.rpn = SECONDNet::loss(out.trunk.rpn, gt);
     l.rcnn_iou = roi_head_->loss(out.roi, *out.targets);
     l.total = l.rpn.total + l.rcnn_iou;
     return l;

@@ -1,0 +1,45 @@
+// The typed API of two-stage detectors (SECOND-IoU; PV-RCNN implements the same), for callers that
+// compose the stages themselves, as the LSF teacher-student trainer does: the teacher's TRAIN
+// proposals and ROI sampling on its own RNG stream, the student's BEV features pooled on those
+// ROIs (differentiably, from the non-detached map) and the ROI head's embeddings of them:
+//   trunk -> proposals -> sample_rois -> pool_roi_features -> roi_embeddings.
+// Composed as SECONDNetIoU::forward_iou composes them they give its outputs bit for bit
+// (tests/detectors/test_two_stage.cpp). Reached from a Detector3D through two_stage().
+#pragma once
+#include <vector>
+
+#include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
+#include "detectors/second_net.h"
+#include "detectors/stage_observer.h"
+
+namespace lsf::det {
+
+struct Batch;
+
+enum class ProposalMode { train, test };  // MODEL.ROI_HEAD.NMS_CONFIG.TRAIN or .TEST
+
+struct TrunkOutput {     // the first stage: everything up to the RPN maps
+    SecondNetOutput rpn;  // vfe, backbone_3d, map_to_bev, backbone_2d, dense_head outputs
+    const Tensor& bev() const { return rpn.backbone_2d.spatial_features_2d; }  // (B, C, H, W)
+};
+
+class TwoStageDetector {
+public:
+    virtual ~TwoStageDetector() = default;
+    // The first stage, in the module's current mode (train: gradients recorded, BN batch statistics).
+    virtual TrunkOutput trunk(const Batch& batch, StageObserver* observer = nullptr) = 0;
+    // The proposal layer on the RPN's decoded boxes, no gradient: (B, NMS_POST_MAXSIZE) padded ROIs.
+    virtual Rois proposals(const TrunkOutput& trunk, ProposalMode mode) const = 0;
+    // ProposalTargetLayer: ROI_PER_IMAGE (128) ROIs per frame drawn from `rng`, with their labels.
+    virtual RoiTargets sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const = 0;
+    // GRID_SIZE x GRID_SIZE bilinear ROI grid pooling of trunk.bev(): (B * R, C * G * G), frame-major.
+    // detach_bev true: what the ROI head sees (no gradient to the map); false: differentiable into it.
+    virtual Tensor pool_roi_features(const TrunkOutput& trunk, const Rois& rois, bool detach_bev) const = 0;
+    // The ROI head's shared layers (shared_fc_layer) on pooled features: (B * R, SHARED_FC[-1]).
+    // Train mode: BatchNorm batch statistics and dropout, as in the ROI head's own forward.
+    virtual Tensor roi_embeddings(const Tensor& pooled) = 0;
+    // The stream training_loss samples ROIs from (saved in checkpoints); a teacher passes its own.
+    virtual Rng& roi_sampler_rng() = 0;
+};
+
+}  // namespace lsf::det
