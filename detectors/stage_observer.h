@@ -20,7 +20,8 @@ struct Rois;
 // What a stage produced, valid during on_stage_end only (pointers into the detector's output
 // structs; copy a Tensor handle to keep it: it shares storage and keeps its autograd graph).
 struct StageTap {
-    std::vector<std::pair<const char*, const Tensor*>> tensors;  // in the stage's order
+    std::vector<std::pair<const char*, const Tensor*>> tensors;  // in the stage's order; a tensor the
+                                                                 // model lacks is undefined (dir_cls_preds)
     const Rois* rois = nullptr;  // the ROIs of proposal_layer, roi_sampling and roi_head
     const Tensor* find(const std::string& name) const;  // nullptr when the stage has no such tap
 };
