@@ -1,5 +1,5 @@
 // Point ops that record a backward: group_gather (the grouping_operation of OpenPCDet's
-// pointnet2_stack, with the empty-ball mask folded in as index -1) and bilinear_sample (PV-RCNN's
+// pointnet2_stack, with the empty-ball mask folded in as index -1) and bilinear_interpolate (PV-RCNN's
 // bilinear_interpolate_torch of a BEV map at keypoints). Plain loops; forward parallel over output
 // rows, backward parallel over owned targets (rows of dx / channels of the map) so every sum runs
 // in a fixed order whatever the thread count: no atomics.
@@ -68,15 +68,15 @@ template <class T> Corners<T> corners_of(T x, T y, int64_t H, int64_t W) {
 
 // Frame of every point from per-frame counts.
 std::vector<int64_t> frame_of_points(const std::vector<int64_t>& cnt, int64_t N, int64_t B) {
-    LSF_CHECK(int64_t(cnt.size()) == B, "bilinear_sample: %zu frame counts for a map of %lld frames", cnt.size(),
+    LSF_CHECK(int64_t(cnt.size()) == B, "bilinear_interpolate: %zu frame counts for a map of %lld frames", cnt.size(),
               (long long)B);
     std::vector<int64_t> f;
     f.reserve(size_t(N));
     for (int64_t b = 0; b < B; ++b) {
-        LSF_CHECK(cnt[size_t(b)] >= 0, "bilinear_sample: negative count for frame %lld", (long long)b);
+        LSF_CHECK(cnt[size_t(b)] >= 0, "bilinear_interpolate: negative count for frame %lld", (long long)b);
         f.insert(f.end(), size_t(cnt[size_t(b)]), b);
     }
-    LSF_CHECK(int64_t(f.size()) == N, "bilinear_sample: frame counts sum to %zu, points are %lld", f.size(),
+    LSF_CHECK(int64_t(f.size()) == N, "bilinear_interpolate: frame counts sum to %zu, points are %lld", f.size(),
               (long long)N);
     return f;
 }
@@ -144,12 +144,12 @@ Tensor group_gather(const Tensor& x, const Tensor& index) {
     return out;
 }
 
-Tensor bilinear_sample(const Tensor& map, const Tensor& xy_in, const std::vector<int64_t>& frame_cnt) {
-    LSF_CHECK(map.dim() == 4, "bilinear_sample: map must be (B, C, H, W), got %s", map.str().c_str());
-    LSF_CHECK(xy_in.dim() == 2 && xy_in.size(1) == 2, "bilinear_sample: xy must be (N, 2), got %s",
+Tensor bilinear_interpolate(const Tensor& map, const Tensor& xy_in, const std::vector<int64_t>& frame_cnt) {
+    LSF_CHECK(map.dim() == 4, "bilinear_interpolate: map must be (B, C, H, W), got %s", map.str().c_str());
+    LSF_CHECK(xy_in.dim() == 2 && xy_in.size(1) == 2, "bilinear_interpolate: xy must be (N, 2), got %s",
               xy_in.str().c_str());
     const int64_t B = map.size(0), C = map.size(1), H = map.size(2), W = map.size(3), N = xy_in.size(0);
-    LSF_CHECK(H > 0 && W > 0, "bilinear_sample: empty map %s", map.str().c_str());
+    LSF_CHECK(H > 0 && W > 0, "bilinear_interpolate: empty map %s", map.str().c_str());
     const Tensor xy = xy_in.dtype() == map.dtype() ? xy_in.clone() : xy_in.to(map.dtype());
     const std::vector<int64_t> frame = frame_of_points(frame_cnt, N, B);
     Tensor out = Tensor::empty({N, C}, map.dtype());
@@ -157,7 +157,7 @@ Tensor bilinear_sample(const Tensor& map, const Tensor& xy_in, const std::vector
         bilinear_forward<T>(map.data<T>(), xy.data<T>(), frame.data(), N, C, H, W, out.data<T>());
     });
     if (needs_grad(map))
-        record(out, "bilinear_sample", {map}, [xy, frame, shape = map.shape()](const Tensor& g) -> Grads {
+        record(out, "bilinear_interpolate", {map}, [xy, frame, shape = map.shape()](const Tensor& g) -> Grads {
             Tensor dmap = Tensor::empty(shape, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 bilinear_backward<T>(g.data<T>(), xy.data<T>(), frame.data(), int64_t(frame.size()), shape[0],

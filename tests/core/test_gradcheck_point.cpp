@@ -1,4 +1,4 @@
-// Float64 central-difference gradient checks of the point ops (group_gather, bilinear_sample), their
+// Float64 central-difference gradient checks of the point ops (group_gather, bilinear_interpolate), their
 // forward values against hand computations (zero rows for index -1; OpenPCDet's border clamping),
 // and the backward's independence of the thread count.
 #include "tests/test_util.h"
@@ -34,23 +34,23 @@ TEST(GroupGather, ForwardZeroRowsAndAdjoint) {
     EXPECT_NE(test::error_of([&] { group_gather(x, bad); }).find("out of range"), std::string::npos);
 }
 
-GRADCHECK_TEST(bilinear_sample) {
+GRADCHECK_TEST(bilinear_interpolate) {
     // Two frames; points inside, on a pixel, and outside each border (clamped corners).
     Tensor map = randn({2, 3, 4, 5}, 5);
     Tensor xy = Tensor::from_vector<double>({1.3, 2.6, 0.0, 0.0, 3.7, 2.2, -0.6, 1.4, 4.5, 3.5, 2.25, -1.2, 6.0, 1.0},
                                             {7, 2});
     std::vector<int64_t> cnt = {3, 4};
-    gradcheck("bilinear_sample", [xy, cnt](const V& v) { return bilinear_sample(v[0], xy, cnt); }, {map});
+    gradcheck("bilinear_interpolate", [xy, cnt](const V& v) { return bilinear_interpolate(v[0], xy, cnt); }, {map});
 }
 
-TEST(BilinearSample, InteriorIsBilinearAndBordersFollowUpstreamClamping) {
+TEST(BilinearInterpolate, InteriorIsBilinearAndBordersFollowUpstreamClamping) {
     const int64_t H = 3, W = 4;
     Tensor map = randn({1, 2, H, W}, 7);
     auto at = [&](int64_t c, int64_t y, int64_t x) { return map.data<double>()[(c * H + y) * W + x]; };
     // interior (1.25, 0.5), a pixel (0, 0), the last column (x = W - 1), beyond it, before the first
     // column, and below the last row.
     Tensor xy = Tensor::from_vector<double>({1.25, 0.5, 0.0, 0.0, 3.0, 1.0, 3.5, 1.0, -0.5, 1.0, 2.0, 2.5}, {6, 2});
-    Tensor out = bilinear_sample(map, xy, {6});
+    Tensor out = bilinear_interpolate(map, xy, {6});
     auto o = [&](int64_t n, int64_t c) { return out.data<double>()[n * 2 + c]; };
     for (int64_t c = 0; c < 2; ++c) {
         const double interior = 0.75 * 0.5 * at(c, 0, 1) + 0.75 * 0.5 * at(c, 1, 1) + 0.25 * 0.5 * at(c, 0, 2) +
@@ -65,7 +65,7 @@ TEST(BilinearSample, InteriorIsBilinearAndBordersFollowUpstreamClamping) {
         EXPECT_NEAR(o(5, c), 0.0, 1e-12);
     }
     EXPECT_NE(std::abs(at(0, 1, 3)), 0.0);
-    EXPECT_NE(test::error_of([&] { bilinear_sample(map, xy, {5}); }), "");
+    EXPECT_NE(test::error_of([&] { bilinear_interpolate(map, xy, {5}); }), "");
 }
 
 #ifdef _OPENMP
@@ -80,7 +80,7 @@ TEST(PointOps, BackwardIndependentOfThreads) {
         map.set_requires_grad(true);
         Tensor xy = randn({400, 2}, 12, DType::f32, 6.0);
         for (int64_t i = 0; i < xy.numel(); ++i) xy.data<float>()[i] += 10.f;
-        backward(sum(mul(bilinear_sample(map, xy, {400}), randn({400, 300}, 13, DType::f32))));
+        backward(sum(mul(bilinear_interpolate(map, xy, {400}), randn({400, 300}, 13, DType::f32))));
         return std::vector<Tensor>{x.grad(), map.grad()};
     };
     auto r = test::on_default_and_one_thread(run);

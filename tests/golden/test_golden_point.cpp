@@ -102,7 +102,7 @@ TEST(GoldenPoint, BevBilinearSampling) {
     const golden::GoldenFile& g = point_file();
     Tensor map = g.get("bev/map").clone();
     map.set_requires_grad(true);
-    Tensor out = bilinear_sample(map, g.get("bev/xy"), counts("bev/cnt"));
+    Tensor out = bilinear_interpolate(map, g.get("bev/xy"), counts("bev/cnt"));
     EXPECT_TRUE(all_close("bev out", out, g.get("bev/out"), 1e-12, 1e-14));
     backward(sum(mul(out, g.get("bev/probe"))));
     EXPECT_TRUE(all_close("bev grad", map.grad(), g.get("bev/grad"), 1e-12, 1e-14));
