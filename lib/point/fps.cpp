@@ -1,6 +1,7 @@
 // Farthest point sampling: the plain reference (OpenPCDet's CUDA kernel written as one loop, its
-// tie rule made explicit) and the fast kernel (SoA copy, AVX distance update + running max, a second
-// pass over the running minima for the tied maxima, OpenMP over frames or over chunks of one frame).
+// tie rule made explicit) and the fast kernel (SoA copy; an AVX2 pass updates the running minima and
+// tracks per lane their maximum and its first index; a second pass only when equal maxima make the
+// tie rule matter; OpenMP over frames, or over chunks of one very large frame).
 // Both give the same indices bit for bit: the distance expression is the same and the winner is
 // defined by a total order (value, tie key), so neither chunking nor the thread count matters.
 #include "lib/point/fps.h"
@@ -93,14 +94,27 @@ void fps_frame_reference(const float* p, int64_t n, int64_t m, const TieKey& key
     repeat_tail(out, n, m);
 }
 
-// temp[k] = min(temp[k], |p_k - c|^2) over [lo, hi); returns the largest updated value (-1 if empty).
-float update_chunk(const float* X, const float* Y, const float* Z, float* temp, int64_t lo, int64_t hi, float x1,
-                   float y1, float z1) {
+// The largest running minimum of a chunk, the lowest k holding it, and whether no other k holds it.
+struct ChunkMax {
+    float value = -1.f;
+    int64_t first = -1;
+    bool unique = false;
+};
+
+// temp[k] = min(temp[k], |p_k - c|^2) over [lo, hi), tracking per AVX lane the maximum, its first k
+// and whether it was met twice (the lane's k ascend, so "first" is the lane's lowest).
+ChunkMax update_chunk(const float* X, const float* Y, const float* Z, float* temp, int64_t lo, int64_t hi, float x1,
+                      float y1, float z1) {
     float best = -1.f;
+    int64_t first = -1;
+    int count = 0;  // elements equal to best, saturating at 2
     int64_t k = lo;
-#if defined(__AVX__)
+#if defined(__AVX2__)
     const __m256 vx = _mm256_set1_ps(x1), vy = _mm256_set1_ps(y1), vz = _mm256_set1_ps(z1);
-    __m256 vmax = _mm256_set1_ps(-1.f);
+    __m256 vmax = _mm256_set1_ps(-1.f), vtie = _mm256_setzero_ps();
+    __m256i vidx = _mm256_set1_epi32(-1), kv = _mm256_add_epi32(_mm256_set1_epi32(int32_t(lo)),
+                                                                _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    const __m256i eight = _mm256_set1_epi32(8);
     for (; k + 8 <= hi; k += 8) {
         const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(X + k), vx);
         const __m256 dy = _mm256_sub_ps(_mm256_loadu_ps(Y + k), vy);
@@ -108,18 +122,42 @@ float update_chunk(const float* X, const float* Y, const float* Z, float* temp, 
         const __m256 d = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
         const __m256 t = _mm256_min_ps(d, _mm256_loadu_ps(temp + k));
         _mm256_storeu_ps(temp + k, t);
-        vmax = _mm256_max_ps(vmax, t);
+        const __m256 gt = _mm256_cmp_ps(t, vmax, _CMP_GT_OQ), eq = _mm256_cmp_ps(t, vmax, _CMP_EQ_OQ);
+        vmax = _mm256_blendv_ps(vmax, t, gt);
+        vidx = _mm256_castps_si256(_mm256_blendv_ps(_mm256_castsi256_ps(vidx), _mm256_castsi256_ps(kv), gt));
+        vtie = _mm256_or_ps(_mm256_andnot_ps(gt, vtie), eq);
+        kv = _mm256_add_epi32(kv, eight);
     }
-    alignas(32) float lanes[8];
-    _mm256_store_ps(lanes, vmax);
-    for (float v : lanes) best = std::max(best, v);
+    alignas(32) float lv[8];
+    alignas(32) int32_t li[8];
+    _mm256_store_ps(lv, vmax);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(li), vidx);
+    const int tie_bits = _mm256_movemask_ps(vtie);
+    for (int l = 0; l < 8; ++l) {
+        if (li[l] < 0) continue;  // lane saw no element
+        const int c = (tie_bits >> l) & 1 ? 2 : 1;
+        if (lv[l] > best) {
+            best = lv[l];
+            first = li[l];
+            count = c;
+        } else if (lv[l] == best) {
+            first = std::min<int64_t>(first, li[l]);
+            count = 2;
+        }
+    }
 #endif
     for (; k < hi; ++k) {
         const float t = std::min(dist2(x1, y1, z1, X[k], Y[k], Z[k]), temp[k]);
         temp[k] = t;
-        best = std::max(best, t);
+        if (t > best) {
+            best = t;
+            first = k;
+            count = 1;
+        } else if (t == best) {
+            count = 2;
+        }
     }
-    return best;
+    return {best, first, count == 1};
 }
 
 // The smallest tie key among k in [lo, hi) with temp[k] == M (UINT64_MAX if none).
@@ -155,7 +193,7 @@ void fps_frame_fast(const float* p, int64_t n, int64_t m, const TieKey& key, int
     }
     const int64_t picks = std::min(n, m);
     out[0] = 0;
-    std::vector<float> tmax(static_cast<size_t>(threads));
+    std::vector<ChunkMax> tmax(static_cast<size_t>(threads));
     std::vector<uint64_t> tkey(static_cast<size_t>(threads));
 #pragma omp parallel num_threads(threads) if (threads > 1)
     {
@@ -168,12 +206,16 @@ void fps_frame_fast(const float* p, int64_t n, int64_t m, const TieKey& key, int
         const int64_t lo = std::min(n, t * per), hi = std::min(n, lo + per);
         int64_t old = 0;
         for (int64_t j = 1; j < picks; ++j) {
-            tmax[size_t(t)] = update_chunk(X.data(), Y.data(), Z.data(), temp.data(), lo, hi, X[size_t(old)],
-                                           Y[size_t(old)], Z[size_t(old)]);
+            const ChunkMax cm = update_chunk(X.data(), Y.data(), Z.data(), temp.data(), lo, hi, X[size_t(old)],
+                                             Y[size_t(old)], Z[size_t(old)]);
+            tmax[size_t(t)] = cm;
 #pragma omp barrier
             float M = -1.f;
-            for (int i = 0; i < nt; ++i) M = std::max(M, tmax[size_t(i)]);
-            tkey[size_t(t)] = best_key_in_chunk(temp.data(), lo, hi, M, key);
+            for (int i = 0; i < nt; ++i) M = std::max(M, tmax[size_t(i)].value);
+            // The chunk's own answer when it is decisive (lowest index, or a unique maximum); else scan it.
+            if (cm.value != M || cm.first < 0) tkey[size_t(t)] = std::numeric_limits<uint64_t>::max();
+            else if (!key.cuda || cm.unique) tkey[size_t(t)] = key(cm.first);
+            else tkey[size_t(t)] = best_key_in_chunk(temp.data(), lo, hi, M, key);
 #pragma omp barrier
             uint64_t kb = std::numeric_limits<uint64_t>::max();
             for (int i = 0; i < nt; ++i) kb = std::min(kb, tkey[size_t(i)]);

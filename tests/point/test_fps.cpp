@@ -124,13 +124,13 @@ TEST(Fps, ReferenceMatchesTheCudaBlockEmulationOnTies) {
 
 TEST(Fps, FastIsBitIdenticalToReferenceAtOneAndTwoThreads) {
     // One big frame (chunked over threads), and three stacked frames (parallel over frames).
-    Tensor big = lattice(20000, 7);
+    Tensor big = lattice(20003, 7);  // not a multiple of 8: scalar tails in both chunks
     Tensor stacked = concat({lattice(3000, 8), gaussian_cloud(17000, 9), lattice(50, 10)}, 0);
     const std::vector<int64_t> cnt = {3000, 17000, 50};
     for (FpsTie tie : {FpsTie::openpcdet_cuda, FpsTie::lowest_index}) {
-        const std::vector<int64_t> ref = farthest_point_sample_reference(big, {20000}, 300, tie).to_vector<int64_t>();
-        EXPECT_EQ(run_fast(big, {20000}, 300, tie, 1), ref);
-        EXPECT_EQ(run_fast(big, {20000}, 300, tie, 2), ref);
+        const std::vector<int64_t> ref = farthest_point_sample_reference(big, {20003}, 300, tie).to_vector<int64_t>();
+        EXPECT_EQ(run_fast(big, {20003}, 300, tie, 1), ref);
+        EXPECT_EQ(run_fast(big, {20003}, 300, tie, 2), ref);
         const std::vector<int64_t> sref = farthest_point_sample_reference(stacked, cnt, 120, tie).to_vector<int64_t>();
         EXPECT_EQ(run_fast(stacked, cnt, 120, tie, 1), sref);
         EXPECT_EQ(run_fast(stacked, cnt, 120, tie, 2), sref);
