@@ -17,6 +17,7 @@
 #include <omp.h>
 #endif
 
+#include "apps/bench/bench_util.h"
 #include "apps/cli.h"
 #include "lib/core/check.h"
 #include "lib/core/rng.h"
@@ -34,13 +35,13 @@ double seconds_of(const std::function<void()>& f) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Median and range over `repeats` runs after one warm-up.
+// Median (the upper one for an even count) and range over `repeats` runs after one warm-up.
 void timed(const std::string& what, int repeats, const std::function<void()>& f) {
     f();
     std::vector<double> t;
     for (int r = 0; r < repeats; ++r) t.push_back(seconds_of(f));
     std::sort(t.begin(), t.end());
-    const double med = t.size() % 2 ? t[t.size() / 2] : 0.5 * (t[t.size() / 2 - 1] + t[t.size() / 2]);
+    const double med = bench::median_of(t);
     std::printf("  %-58s median %9.2f ms  range %8.2f .. %8.2f ms\n", what.c_str(), med * 1e3, t.front() * 1e3,
                 t.back() * 1e3);
 }
