@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <memory>
 #include <random>
 #include <set>
 #include <string>
@@ -42,17 +43,90 @@ inline double max_abs_diff(const Tensor& a, const Tensor& b) {
 
 #define EXPECT_TENSOR_NEAR(a, b, tol) EXPECT_LE(::lsf::test::max_abs_diff((a), (b)), (tol))
 
-// Names of ops that have a gradient check (tests/core/test_op_table.cpp compares with ops.def).
-// Registered at static-initialisation time, so the table test sees every case even when ctest runs
-// each test in its own process.
-inline std::set<std::string>& gradchecked_ops() {
-    static std::set<std::string> s;
+// ---- the gradient-check rule (lib/ops/ops.def) ----
+// GRADCHECK_TEST(op) { ... } declares the test Gradcheck.op for an op listed in ops.def with
+// check `gradcheck` (a compile error otherwise). The test fails unless a gradcheck() in its body
+// passed on a float64 graph that records `op`, so the name cannot promise a check it does not run.
+// GRADCHECK_BY_EQUIVALENCE_TEST(op) declares GradcheckByEquivalence.op for an op listed with
+// `equivalence`; it fails unless a backward through `op` ran in its body (on this thread).
+// tests/op_table/test_op_table.cpp lists these tests in every test binary and compares with ops.def.
+
+// The ops recorded in the graph that produced t (t itself included).
+inline std::set<Op> ops_in_graph(const Tensor& t) {
+    std::set<Op> ops;
+    std::set<const Node*> seen;
+    std::vector<const Node*> todo;
+    if (t.defined() && t.impl().grad_fn) todo.push_back(t.impl().grad_fn.get());
+    while (!todo.empty()) {
+        const Node* n = todo.back();
+        todo.pop_back();
+        if (!seen.insert(n).second) continue;
+        ops.insert(n->op);
+        for (const auto& in : n->inputs)
+            if (in && in->grad_fn) todo.push_back(in->grad_fn.get());
+    }
+    return ops;
+}
+
+// The ops of the float64 graphs whose gradcheck() passed in the running test.
+inline std::set<Op>& gradchecked_in_this_test() {
+    static std::set<Op> s;
     return s;
 }
-// GRADCHECK_TEST(op) { ... } declares TEST(Gradcheck, op) and registers `op` as covered.
-#define GRADCHECK_TEST(op)                                                                   \
-    static const bool lsf_gradcheck_registered_##op = (::lsf::test::gradchecked_ops().insert(#op), true); \
-    TEST(Gradcheck, op)
+
+// The Op named by the running test (Gradcheck.<op>), or a test failure.
+inline bool op_of_running_test(Op* op) {
+    const char* name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    if (op_by_name(name, op)) return true;
+    ADD_FAILURE() << "'" << name << "' is not an op of lib/ops/ops.def";
+    return false;
+}
+
+class GradcheckFixture : public ::testing::Test {
+protected:
+    void SetUp() override { gradchecked_in_this_test().clear(); }
+    void TearDown() override {
+        Op op;
+        if (!op_of_running_test(&op)) return;
+        if (IsSkipped()) ADD_FAILURE() << "a float64 gradient check is never skipped (" << op_name(op) << ")";
+        if (HasFailure()) return;
+        EXPECT_TRUE(gradchecked_in_this_test().count(op))
+            << "GRADCHECK_TEST(" << op_name(op) << ") passed no float64 gradcheck() of a graph recording "
+            << op_name(op);
+    }
+};
+
+class GradcheckByEquivalenceFixture : public ::testing::Test {
+protected:
+    void SetUp() override { profile_ = std::make_unique<BackwardProfile>(); }
+    void TearDown() override {
+        Op op;
+        const bool named = op_of_running_test(&op);
+        const int64_t calls = named ? profile_->of(op).calls : 0;
+        profile_.reset();
+        if (!named || IsSkipped() || HasFailure()) return;  // skipped: the fused path is not built
+        EXPECT_GT(calls, 0) << "GRADCHECK_BY_EQUIVALENCE_TEST(" << op_name(op) << ") ran no backward of "
+                            << op_name(op);
+    }
+private:
+    std::unique_ptr<BackwardProfile> profile_;
+};
+
+}  // namespace lsf::test
+
+// The suite names of the two kinds of checks (TEST_F looks the fixture up where the macro is used).
+using Gradcheck = ::lsf::test::GradcheckFixture;
+using GradcheckByEquivalence = ::lsf::test::GradcheckByEquivalenceFixture;
+#define GRADCHECK_TEST(op)                                                                          \
+    static_assert(::lsf::op_check(::lsf::Op::op) == ::lsf::OpCheck::gradcheck,                      \
+                  "GRADCHECK_TEST(" #op "): ops.def lists " #op " as checked by equivalence");     \
+    TEST_F(Gradcheck, op)
+#define GRADCHECK_BY_EQUIVALENCE_TEST(op)                                                           \
+    static_assert(::lsf::op_check(::lsf::Op::op) == ::lsf::OpCheck::equivalence,                    \
+                  "GRADCHECK_BY_EQUIVALENCE_TEST(" #op "): ops.def lists " #op " as gradchecked"); \
+    TEST_F(GradcheckByEquivalence, op)
+
+namespace lsf::test {
 
 // Check d(sum(probe * f(inputs)))/d(input) by central differences in float64. `inputs` must be f64
 // leaves; each is given requires_grad. Returns true when all gradients match within tol
@@ -63,9 +137,10 @@ inline void gradcheck(const std::string& op, const std::function<Tensor(const st
     for (auto& t : inputs) t.set_requires_grad(true);
     Tensor y = f(inputs);
     ASSERT_EQ(y.dtype(), DType::f64) << op;
+    const std::set<Op> recorded = ops_in_graph(y);
     Tensor probe = randn(y.shape(), 12345);
     Tensor loss = sum(mul(y, probe));
-    loss.backward();
+    backward(loss);
     NoGradGuard ng;
     for (size_t k = 0; k < inputs.size(); ++k) {
         if (!check.empty() && !check[k]) continue;
@@ -84,6 +159,7 @@ inline void gradcheck(const std::string& op, const std::function<Tensor(const st
             ASSERT_NEAR(g[i], num, tol * (1 + std::abs(num))) << op << ": input " << k << " element " << i;
         }
     }
+    gradchecked_in_this_test().insert(recorded.begin(), recorded.end());
 }
 
 // The real-data folder (../shared/data/real), or "" when absent.

@@ -81,7 +81,7 @@ bool block_forward_fused_train(nn::Sequential& seq, const Tensor& x, Tensor* y) 
     if (!any) return true;
     std::vector<Tensor> params;
     for (const Tensor& t : p.params) params.push_back(t.detach());
-    record(*y, "conv_bn_relu_chain", inputs,
+    record(*y, Op::conv_bn_relu_chain, inputs,
            [saved = r.saved, layers = p.layers, params, xs = x.shape(), gx = x.requires_grad()](const Tensor& g) -> Grads {
                Grads out;
                out.push_back(gx ? Tensor::empty(xs, DType::f32) : Tensor());

@@ -68,7 +68,7 @@ RpnLoss AnchorHeadSingle::loss(const DenseHeadOutput& out, const std::vector<Anc
     Tensor cw = constant(cw6, {1, 6}, dt);
     Tensor loc_xyz = smooth_l1(slice(box, 1, 0, 6) * cw, slice(tgt, 1, 0, 6) * cw, 1.0 / 9.0);  // (P, 6)
     // add_sin_difference: sin(p)cos(t) - cos(p)sin(t) = sin(p - t)
-    Tensor d_head = sin_op(slice(box, 1, 6, 7) - slice(tgt, 1, 6, 7)) * lw.code_weights[6];
+    Tensor d_head = sin_difference(slice(box, 1, 6, 7), slice(tgt, 1, 6, 7)) * lw.code_weights[6];
     Tensor loc_head = smooth_l1(d_head, Tensor::zeros({P, 1}, dt), 1.0 / 9.0);  // (P, 1)
     loss.loc = (sum(loc_xyz * w) + sum(loc_head * w)) * (lw.loc_weight / double(B));
     if (with_dir) {

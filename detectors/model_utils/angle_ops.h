@@ -1,12 +1,12 @@
-// sin of a tensor with its gradient, for OpenPCDet's add_sin_difference (the heading term of the
-// box loss: sin(p)cos(t) - cos(p)sin(t) = sin(p - t)). A stand-in until lib/ops has sin/cos as
-// listed primitives (ops.def); forward and backward side by side, float64-gradchecked in
-// tests/detectors/test_anchor_head.cpp.
+// Angle helpers of the box losses, built on the listed ops lsf::sin / lsf::cos (lib/ops, each
+// float64-gradchecked). sin_difference is OpenPCDet's add_sin_difference (the heading term of the
+// box regression loss, second's "sin error" encoding): sin(a)cos(b) - cos(a)sin(b) = sin(a - b).
 #pragma once
 #include "lib/core/tensor.h"
 
 namespace lsf::det {
 
-Tensor sin_op(const Tensor& x);  // elementwise, f32 or f64; d/dx = cos(x)
+// sin(a - b) elementwise, a and b of one shape, f32 or f64, with gradients to both.
+Tensor sin_difference(const Tensor& a, const Tensor& b);
 
 }  // namespace lsf::det

@@ -6,24 +6,45 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "lib/ops/ops.h"
+#include "lib/kernels/elementwise.h"
 
 namespace lsf {
 namespace {
 thread_local bool g_grad_enabled = true;
 thread_local BackwardProfile* g_profile = nullptr;
+
+// a + b into out (which may be a) for tensors of one shape and floating dtype: the elementwise sum
+// of add / add_ without broadcasting, so that autograd needs nothing from lib/ops.
+void sum_into(const Tensor& a, const Tensor& b, Tensor& out, const char* what) {
+    LSF_CHECK(a.dtype() == b.dtype() && a.shape() == b.shape(), "%s: gradient %s does not match %s", what,
+              b.str().c_str(), a.str().c_str());
+    if (a.dtype() == DType::f64)
+        kernels::binary_map(a.data<double>(), b.data<double>(), out.data<double>(), a.numel(),
+                            [](double x, double y) { return x + y; });
+    else {
+        LSF_CHECK(a.dtype() == DType::f32, "%s: expected an f32 or f64 gradient, got %s", what, a.str().c_str());
+        kernels::binary_map(a.data<float>(), b.data<float>(), out.data<float>(), a.numel(),
+                            [](float x, float y) { return x + y; });
+    }
+}
 }
 
 BackwardProfile::BackwardProfile() : prev_(g_profile) { g_profile = this; }
 BackwardProfile::~BackwardProfile() { g_profile = prev_; }
 
-void BackwardProfile::add(const char* name, double seconds) {
+void BackwardProfile::add(Op op, double seconds) {
     for (OpTime& o : ops_)
-        if (o.name == name) {
+        if (o.op == op) {
             ++o.calls, o.seconds += seconds;
             return;
         }
-    ops_.push_back({name, 1, seconds});
+    ops_.push_back({op, op_name(op), 1, seconds});
+}
+
+OpTime BackwardProfile::of(Op op) const {
+    for (const OpTime& o : ops_)
+        if (o.op == op) return o;
+    return {op, op_name(op), 0, 0};
 }
 
 std::vector<OpTime> BackwardProfile::by_time() const {
@@ -43,9 +64,9 @@ bool needs_grad(std::initializer_list<const Tensor*> inputs) {
     return false;
 }
 
-void record(Tensor& out, const char* name, const std::vector<Tensor>& inputs, BackwardFn backward) {
+void record(Tensor& out, Op op, const std::vector<Tensor>& inputs, BackwardFn backward) {
     auto node = std::make_shared<Node>();
-    node->name = name;
+    node->op = op;
     node->backward = std::move(backward);
     node->inputs.reserve(inputs.size());
     for (const Tensor& t : inputs)
@@ -90,11 +111,18 @@ void backward(const Tensor& root, const Tensor& grad_root) {
         if (!slot) slot = g.clone().impl_ptr();
         else {
             Tensor acc(slot);
-            add_(acc, g);
+            sum_into(acc, g, acc, "backward");
         }
     };
     auto accumulate_node = [](std::shared_ptr<TensorImpl>& slot, const Tensor& g) {
-        slot = slot ? add(Tensor(slot), g).impl_ptr() : g.impl_ptr();
+        if (!slot) {
+            slot = g.impl_ptr();
+            return;
+        }
+        const Tensor prev(slot);
+        Tensor s = Tensor::empty(prev.shape(), prev.dtype());
+        sum_into(prev, g, s, "backward");
+        slot = s.impl_ptr();
     };
     NoGradGuard no_grad;
     std::unordered_map<Node*, std::shared_ptr<TensorImpl>> grads;  // gradient of each node's output
@@ -112,15 +140,15 @@ void backward(const Tensor& root, const Tensor& grad_root) {
         const auto t0 = std::chrono::steady_clock::now();
         Grads in_grads = n->backward(g);
         if (g_profile)
-            g_profile->add(n->name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            g_profile->add(n->op, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         LSF_CHECK(in_grads.size() == n->inputs.size(), "op %s: backward returned %zu gradients for %zu inputs",
-                  n->name, in_grads.size(), n->inputs.size());
+                  op_name(n->op), in_grads.size(), n->inputs.size());
         for (size_t i = 0; i < n->inputs.size(); ++i) {
             TensorImpl* in = n->inputs[i].get();
             if (!in || !in_grads[i].defined()) continue;
             const Tensor& gi = in_grads[i];
             LSF_CHECK(gi.shape() == in->shape && gi.dtype() == in->dtype,
-                      "op %s: gradient %zu is %s but the input is %s(%s)", n->name, i, gi.str().c_str(),
+                      "op %s: gradient %zu is %s but the input is %s(%s)", op_name(n->op), i, gi.str().c_str(),
                       dtype_name(in->dtype), shape_str(in->shape).c_str());
             if (in->grad_fn) accumulate_node(grads[in->grad_fn.get()], gi);
             else accumulate_leaf(in->grad, gi);

@@ -1,4 +1,6 @@
 // Reverse-mode autograd (STYLE.md rule 5, tinygrad's "record only if needed", micrograd's "+=").
+// Layering: lib/core (Tensor) <- lib/autograd (this) <- lib/ops; autograd needs from below only the
+// tensor, the op table (lib/ops/op_table.h, generated from ops.def) and an elementwise kernel.
 // An op records a Node on its output only when grad mode is on and an input requires grad, so
 // inference (the default for the embedded user) builds no graph and allocates nothing for it.
 // Backward walks the nodes reachable from a scalar in reverse topological order, checks that every
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "lib/core/tensor.h"
+#include "lib/ops/op_table.h"
 
 namespace lsf {
 
@@ -19,7 +22,7 @@ using Grads = std::vector<Tensor>;  // one entry per recorded input; undefined =
 using BackwardFn = std::function<Grads(const Tensor& grad_out)>;
 
 struct Node {
-    const char* name = "";                              // op name, as in lib/ops/ops.def
+    Op op = Op::add;                                    // the recorded op (lib/ops/ops.def)
     std::vector<std::shared_ptr<TensorImpl>> inputs;    // nullptr where the input needs no grad
     BackwardFn backward;
 };
@@ -43,13 +46,14 @@ inline bool needs_grad(const Tensor& a, const Tensor& b) { return needs_grad({&a
 inline bool needs_grad(const Tensor& a, const Tensor& b, const Tensor& c) { return needs_grad({&a, &b, &c}); }
 
 // Attach the op's node to `out` (which becomes a non-leaf requiring grad).
-void record(Tensor& out, const char* name, const std::vector<Tensor>& inputs, BackwardFn backward);
+void record(Tensor& out, Op op, const std::vector<Tensor>& inputs, BackwardFn backward);
 
 // Per-op time of backward passes: while a BackwardProfile lives on a thread, every backward() on
-// that thread adds each node's backward call (wall time, its name from ops.def) to it. Used by
+// that thread adds each node's backward call (wall time, by Op) to it. Used by
 // `lsf bench detector` to show where a training step's backward goes.
 struct OpTime {
-    std::string name;
+    Op op;
+    std::string name;  // op_name(op)
     int64_t calls = 0;
     double seconds = 0;
 };
@@ -59,14 +63,17 @@ public:
     ~BackwardProfile();
     BackwardProfile(const BackwardProfile&) = delete;
     BackwardProfile& operator=(const BackwardProfile&) = delete;
-    void add(const char* name, double seconds);
+    void add(Op op, double seconds);
+    // The entry of `op` (calls 0 when none of its backwards ran under this profile).
+    OpTime of(Op op) const;
     std::vector<OpTime> by_time() const;  // descending total time
 private:
     BackwardProfile* prev_;
     std::vector<OpTime> ops_;
 };
 
-// Run backward from `root` (one element) with d root = 1, or from any root with a given gradient.
+// Run backward from `root` (one element) with d root = 1, or from any root with a given gradient:
+// `backward(loss)` (there is no Tensor::backward, so that lib/core does not depend on autograd).
 void backward(const Tensor& root);
 void backward(const Tensor& root, const Tensor& grad_root);
 

@@ -1,6 +1,7 @@
 // The primitive ops: every function here records its backward when needed (lib/autograd) and has
 // a plain reference kernel (lib/kernels/) and a float64 gradient check (tests/core/).
-// The list is also lib/ops/ops.def; a test fails when an op there has no gradient check.
+// Every recorded op is a line of lib/ops/ops.def (record() takes its Op); test_op_table fails when a
+// listed op has no gradient check in any test binary.
 // Conventions: f32 or f64 inputs (same dtype), index tensors i64 (or i32 where noted), shapes
 // written as (B, C, H, W) etc. Broadcasting follows NumPy rules.
 #pragma once
@@ -40,6 +41,8 @@ Tensor log(const Tensor& x);
 Tensor sqrt(const Tensor& x);
 Tensor abs(const Tensor& x);
 Tensor clamp(const Tensor& x, double lo, double hi);  // gradient 0 outside [lo, hi]
+Tensor sin(const Tensor& x);
+Tensor cos(const Tensor& x);
 
 // ---- reductions (ops_reduce.cpp; max/argmax: ops_reduce_max.cpp); axes may be negative; keepdim keeps
 // size-1 axes ----

@@ -101,7 +101,7 @@ Tensor conv2d(const Tensor& x, const Tensor& w, const Tensor& b, int stride, int
     });
     if (recording) {
         const bool gx = x.requires_grad(), gw = w.requires_grad(), gb = b.defined() && b.requires_grad();
-        record(y, "conv2d", {x, w, b}, [s, xs = x.detach(), ws = w.detach(), gx, gw, gb, kept](const Tensor& g) -> Grads {
+        record(y, Op::conv2d, {x, w, b}, [s, xs = x.detach(), ws = w.detach(), gx, gw, gb, kept](const Tensor& g) -> Grads {
             Tensor dx = gx ? Tensor::empty(xs.shape(), g.dtype()) : Tensor();
             Tensor dw = gw ? Tensor::empty(ws.shape(), g.dtype()) : Tensor();
             Tensor db = gb ? Tensor::empty({s.Co}, g.dtype()) : Tensor();
@@ -133,7 +133,7 @@ Tensor conv_transpose2d(const Tensor& x, const Tensor& w, const Tensor& b, int s
     });
     if (needs_grad(x, w, b)) {
         const bool gx = x.requires_grad(), gw = w.requires_grad(), gb = b.defined() && b.requires_grad();
-        record(y, "conv_transpose2d", {x, w, b},
+        record(y, Op::conv_transpose2d, {x, w, b},
                [s, xs = x.detach(), ws = w.detach(), gx, gw, gb](const Tensor& g) -> Grads {
                    Tensor dx = gx ? Tensor::empty(xs.shape(), g.dtype()) : Tensor();
                    Tensor dw = gw ? Tensor::empty(ws.shape(), g.dtype()) : Tensor();

@@ -33,7 +33,7 @@ Tensor binary_forward(BinOp op, const Tensor& a, const Tensor& b) {
 Tensor add(const Tensor& a, const Tensor& b) {
     Tensor out = binary_forward(BinOp::add, a, b);
     if (needs_grad(a, b))
-        record(out, "add", {a, b}, [sa = a.shape(), sb = b.shape()](const Tensor& g) -> Grads {
+        record(out, Op::add, {a, b}, [sa = a.shape(), sb = b.shape()](const Tensor& g) -> Grads {
             return {sum_to(g, sa), sum_to(g, sb)};
         });
     return out;
@@ -42,7 +42,7 @@ Tensor add(const Tensor& a, const Tensor& b) {
 Tensor sub(const Tensor& a, const Tensor& b) {
     Tensor out = binary_forward(BinOp::sub, a, b);
     if (needs_grad(a, b))
-        record(out, "sub", {a, b}, [sa = a.shape(), sb = b.shape()](const Tensor& g) -> Grads {
+        record(out, Op::sub, {a, b}, [sa = a.shape(), sb = b.shape()](const Tensor& g) -> Grads {
             return {sum_to(g, sa), sum_to(neg(g), sb)};
         });
     return out;
@@ -51,7 +51,7 @@ Tensor sub(const Tensor& a, const Tensor& b) {
 Tensor mul(const Tensor& a, const Tensor& b) {
     Tensor out = binary_forward(BinOp::mul, a, b);
     if (needs_grad(a, b))
-        record(out, "mul", {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
+        record(out, Op::mul, {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
             return {sum_to(mul(g, b), a.shape()), sum_to(mul(g, a), b.shape())};
         });
     return out;
@@ -60,7 +60,7 @@ Tensor mul(const Tensor& a, const Tensor& b) {
 Tensor div(const Tensor& a, const Tensor& b) {
     Tensor out = binary_forward(BinOp::div, a, b);
     if (needs_grad(a, b))
-        record(out, "div", {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
+        record(out, Op::div, {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
             Tensor ga = div(g, b);                  // d(a/b)/da = 1/b
             Tensor gb = neg(div(mul(ga, a), b));    // d(a/b)/db = -a/b^2
             return {sum_to(ga, a.shape()), sum_to(gb, b.shape())};
@@ -73,7 +73,7 @@ Tensor add_scalar(const Tensor& a, double s) {
     LSF_DISPATCH_FLOAT(a.dtype(), T, {
         kernels::unary_map(a.data<T>(), out.data<T>(), a.numel(), [s](T x) { return x + T(s); });
     });
-    if (needs_grad(a)) record(out, "add_scalar", {a}, [](const Tensor& g) -> Grads { return {g}; });
+    if (needs_grad(a)) record(out, Op::add_scalar, {a}, [](const Tensor& g) -> Grads { return {g}; });
     return out;
 }
 
@@ -83,7 +83,7 @@ Tensor mul_scalar(const Tensor& a, double s) {
         kernels::unary_map(a.data<T>(), out.data<T>(), a.numel(), [s](T x) { return x * T(s); });
     });
     if (needs_grad(a))
-        record(out, "mul_scalar", {a}, [s](const Tensor& g) -> Grads { return {mul_scalar(g, s)}; });
+        record(out, Op::mul_scalar, {a}, [s](const Tensor& g) -> Grads { return {mul_scalar(g, s)}; });
     return out;
 }
 

@@ -93,7 +93,7 @@ Tensor smooth_l1(const Tensor& pred, const Tensor& target, double beta) {
     };
     Tensor out = map2(pred, target, f);
     if (needs_grad(pred, target))
-        record(out, "smooth_l1", {pred, target}, [p = pred.detach(), t = target.detach(), beta](const Tensor& g) -> Grads {
+        record(out, Op::smooth_l1, {pred, target}, [p = pred.detach(), t = target.detach(), beta](const Tensor& g) -> Grads {
             auto d = [beta](double x, double y) {
                 if (std::isnan(y)) return 0.0;
                 double e = x - y, s = e > 0 ? 1.0 : (e < 0 ? -1.0 : 0.0);
@@ -114,7 +114,7 @@ Tensor sigmoid_focal_loss(const Tensor& logits, const Tensor& targets, double al
         return f.aw * pw.pow(f.pt) * f.bce;
     });
     if (needs_grad(logits, targets))
-        record(out, "sigmoid_focal_loss", {logits, targets},
+        record(out, Op::sigmoid_focal_loss, {logits, targets},
                [x = logits.detach(), t = targets.detach(), gx = logits.requires_grad(),
                 gt = targets.requires_grad(), alpha, gamma, pw](const Tensor& g) -> Grads {
                    Tensor dx, dt;  // undefined = no gradient
@@ -140,7 +140,7 @@ Tensor binary_cross_entropy_with_logits(const Tensor& logits, const Tensor& targ
     check_loss_pair(logits, targets, "binary_cross_entropy_with_logits");
     Tensor out = map2(logits, targets, bce_logits);
     if (needs_grad(logits, targets))
-        record(out, "binary_cross_entropy_with_logits", {logits, targets},
+        record(out, Op::binary_cross_entropy_with_logits, {logits, targets},
                [x = logits.detach(), t = targets.detach()](const Tensor& g) -> Grads {
                    return {chain2(g, x, t, [](double xv, double tv) { return sigmoid_d(xv) - tv; }),
                            chain2(g, x, t, [](double xv, double) { return -xv; })};
@@ -164,7 +164,7 @@ Tensor cross_entropy(const Tensor& logits, const Tensor& target) {
         kernels::cross_entropy_rows(logits.data<T>(), t.data<int64_t>(), loss.data<T>(), prob.data<T>(), N, K);
     });
     if (needs_grad(logits))
-        record(loss, "cross_entropy", {logits}, [prob, t, N, K](const Tensor& g) -> Grads {
+        record(loss, Op::cross_entropy, {logits}, [prob, t, N, K](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty({N, K}, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 kernels::cross_entropy_backward(g.data<T>(), prob.data<T>(), t.data<int64_t>(), dx.data<T>(), N, K);

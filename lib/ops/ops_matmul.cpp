@@ -32,7 +32,7 @@ Tensor matmul(const Tensor& a, const Tensor& b) {
               b.str().c_str());
     Tensor out = matmul_raw(a, false, b, false);
     if (needs_grad(a, b))
-        record(out, "matmul", {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
+        record(out, Op::matmul, {a, b}, [a = a.detach(), b = b.detach()](const Tensor& g) -> Grads {
             return {matmul_raw(g, false, b, true), matmul_raw(a, true, g, false)};
         });
     return out;
@@ -54,7 +54,7 @@ Tensor linear(const Tensor& x, const Tensor& w, const Tensor& bias) {
         add_(y, bias);
     }
     if (needs_grad(x, w, bias))
-        record(y, "linear", {x, w, bias}, [x = x.detach(), w = w.detach(), has_b = bias.defined()](const Tensor& g) -> Grads {
+        record(y, Op::linear, {x, w, bias}, [x = x.detach(), w = w.detach(), has_b = bias.defined()](const Tensor& g) -> Grads {
             Tensor gb = has_b ? sum(g, {0}) : Tensor();
             return {matmul_raw(g, false, w, false), matmul_raw(g, true, x, false), gb};
         });

@@ -34,7 +34,7 @@ Tensor softmax_any(const Tensor& x, int64_t axis, bool log_out) {
         if (v.n > 0) kernels::softmax_mid(x.data<T>(), y.data<T>(), v.outer, v.n, v.inner, log_out);
     });
     if (needs_grad(x))
-        record(y, name, {x}, [v, ys = y.detach(), log_out](const Tensor& g) -> Grads {
+        record(y, log_out ? Op::log_softmax : Op::softmax, {x}, [v, ys = y.detach(), log_out](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(g.shape(), g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 if (v.n > 0)
@@ -59,7 +59,7 @@ Tensor dropout(const Tensor& x, double p, bool training, uint64_t seed) {
         kernels::dropout_forward(x.data<T>(), y.data<T>(), keep.data<uint8_t>(), x.numel(), p, seed);
     });
     if (needs_grad(x))
-        record(y, "dropout", {x}, [keep, p](const Tensor& g) -> Grads {
+        record(y, Op::dropout, {x}, [keep, p](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(g.shape(), g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 kernels::dropout_backward(g.data<T>(), keep.data<uint8_t>(), dx.data<T>(), g.numel(), p);

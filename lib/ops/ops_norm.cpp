@@ -75,7 +75,7 @@ Tensor batch_norm_any(const Tensor& x, const Tensor& gamma, const Tensor& beta, 
         kernels::bn_apply(x.data<T>(), y.data<T>(), st->outer, st->C, st->inner, scale.data(), shift.data(), relu);
     });
     if (needs_grad(x, gamma, beta))
-        record(y, relu ? "batch_norm_relu" : "batch_norm", {x, gamma, beta},
+        record(y, relu ? Op::batch_norm_relu : Op::batch_norm, {x, gamma, beta},
                [st, xs = x.detach(), ys = y.detach(), relu](const Tensor& g_in) -> Grads {
                    Tensor g = g_in;
                    if (relu) {  // through the ReLU first: pass g where the output is positive

@@ -61,7 +61,7 @@ Tensor sum(const Tensor& x, const std::vector<int64_t>& axes_in, bool keepdim) {
     Tensor out = keepdim ? kept : reshape(kept.detach(), drop_axes(x.shape(), axes)).detach();
     if (needs_grad(x)) {
         Shape kept_shape = kept.shape(), in_shape = x.shape();
-        record(out, "sum", {x}, [kept_shape, in_shape](const Tensor& g) -> Grads {
+        record(out, Op::sum, {x}, [kept_shape, in_shape](const Tensor& g) -> Grads {
             // Broadcast the gradient back over the summed axes.
             return {add(Tensor::zeros(in_shape, g.dtype()), reshape(g, kept_shape))};
         });

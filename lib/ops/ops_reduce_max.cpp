@@ -50,7 +50,7 @@ Tensor max(const Tensor& x, int64_t axis, bool keepdim) {
     max_raw(x, v, values, arg);
     values.impl().shape = reduced_shape(x, v.axis, keepdim);
     if (needs_grad(x))
-        record(values, "max", {x}, [v, arg, in_shape = x.shape()](const Tensor& g) -> Grads {
+        record(values, Op::max, {x}, [v, arg, in_shape = x.shape()](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(in_shape, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 kernels::max_mid_backward(g.data<T>(), arg.data<int64_t>(), dx.data<T>(), v.outer, v.red, v.inner);

@@ -119,7 +119,7 @@ Tensor concat(const std::vector<Tensor>& xs, int64_t axis_in) {
     if (any) {
         std::vector<int64_t> sizes;
         for (const Tensor& t : xs) sizes.push_back(t.size(axis));
-        record(out, "concat", xs, [axis, starts, sizes](const Tensor& g) -> Grads {
+        record(out, Op::concat, xs, [axis, starts, sizes](const Tensor& g) -> Grads {
             Grads gs;
             for (size_t i = 0; i < sizes.size(); ++i) gs.push_back(slice_raw(g, axis, starts[i], starts[i] + sizes[i]));
             return gs;
@@ -137,7 +137,7 @@ Tensor slice(const Tensor& x, int64_t axis_in, int64_t start, int64_t end) {
               (long long)start, (long long)end, (long long)axis, x.str().c_str());
     Tensor out = slice_raw(x, axis, start, end);
     if (needs_grad(x))
-        record(out, "slice", {x}, [axis, start, shape = x.shape()](const Tensor& g) -> Grads {
+        record(out, Op::slice, {x}, [axis, start, shape = x.shape()](const Tensor& g) -> Grads {
             return {slice_backward(g, shape, axis, start)};
         });
     return out;
@@ -149,7 +149,7 @@ Tensor index_select(const Tensor& x, int64_t axis_in, const Tensor& index) {
     Tensor idx = checked_index(index, x.size(axis), "index_select");
     Tensor out = index_select_raw(x, axis, idx);
     if (needs_grad(x))
-        record(out, "index_select", {x}, [axis, idx, n = x.size(axis)](const Tensor& g) -> Grads {
+        record(out, Op::index_select, {x}, [axis, idx, n = x.size(axis)](const Tensor& g) -> Grads {
             return {scatter_add_raw(g, axis, idx, n)};
         });
     return out;
@@ -164,7 +164,7 @@ Tensor scatter_add(const Tensor& src, int64_t axis_in, const Tensor& index, int6
     Tensor idx = checked_index(index, dim_size, "scatter_add");
     Tensor out = scatter_add_raw(src, axis, idx, dim_size);
     if (needs_grad(src))
-        record(out, "scatter_add", {src}, [axis, idx](const Tensor& g) -> Grads {
+        record(out, Op::scatter_add, {src}, [axis, idx](const Tensor& g) -> Grads {
             return {index_select_raw(g, axis, idx)};
         });
     return out;
@@ -185,7 +185,7 @@ Tensor gather(const Tensor& x, int64_t axis_in, const Tensor& index) {
         kernels::gather_mid(x.data<T>(), idx.data<int64_t>(), out.data<T>(), outer, n, m, inner);
     });
     if (needs_grad(x))
-        record(out, "gather", {x}, [idx, shape = x.shape(), outer, n, m, inner](const Tensor& g) -> Grads {
+        record(out, Op::gather, {x}, [idx, shape = x.shape(), outer, n, m, inner](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(shape, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 kernels::gather_mid_backward(g.data<T>(), idx.data<int64_t>(), dx.data<T>(), outer, n, m, inner);

@@ -29,9 +29,9 @@ template <class D> Tensor chain(const Tensor& g, const Tensor& x, const Tensor& 
 }
 
 // Record a unary op whose derivative is d(x, y).
-template <class D> void record_unary(Tensor& y, const Tensor& x, const char* name, D d) {
+template <class D> void record_unary(Tensor& y, const Tensor& x, Op op, D d) {
     if (!needs_grad(x)) return;
-    record(y, name, {x}, [xs = x.detach(), ys = y.detach(), d](const Tensor& g) -> Grads {
+    record(y, op, {x}, [xs = x.detach(), ys = y.detach(), d](const Tensor& g) -> Grads {
         return {chain(g, xs, ys, d)};
     });
 }
@@ -40,13 +40,13 @@ template <class D> void record_unary(Tensor& y, const Tensor& x, const char* nam
 
 Tensor neg(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return -v; });
-    if (needs_grad(x)) record(y, "neg", {x}, [](const Tensor& g) -> Grads { return {neg(g)}; });
+    if (needs_grad(x)) record(y, Op::neg, {x}, [](const Tensor& g) -> Grads { return {neg(g)}; });
     return y;
 }
 
 Tensor relu(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return v > 0 ? v : decltype(v)(0); });
-    record_unary(y, x, "relu", [](auto xv, auto) { return xv > 0 ? 1.0 : 0.0; });
+    record_unary(y, x, Op::relu, [](auto xv, auto) { return xv > 0 ? 1.0 : 0.0; });
     return y;
 }
 
@@ -55,14 +55,14 @@ Tensor sigmoid(const Tensor& x) {
         using T = decltype(v);
         return v >= 0 ? T(1) / (T(1) + std::exp(-v)) : std::exp(v) / (T(1) + std::exp(v));
     });
-    record_unary(y, x, "sigmoid", [](auto, auto yv) { return yv * (1 - yv); });
+    record_unary(y, x, Op::sigmoid, [](auto, auto yv) { return yv * (1 - yv); });
     return y;
 }
 
 Tensor softplus(const Tensor& x) {
     // log(1 + e^x) = max(x, 0) + log1p(e^-|x|)
     Tensor y = map_unary(x, [](auto v) { return std::max(v, decltype(v)(0)) + std::log1p(std::exp(-std::abs(v))); });
-    record_unary(y, x, "softplus", [](auto xv, auto) {
+    record_unary(y, x, Op::softplus, [](auto xv, auto) {
         return xv >= 0 ? 1.0 / (1.0 + std::exp(-double(xv))) : std::exp(double(xv)) / (1.0 + std::exp(double(xv)));
     });
     return y;
@@ -70,25 +70,25 @@ Tensor softplus(const Tensor& x) {
 
 Tensor exp(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return std::exp(v); });
-    record_unary(y, x, "exp", [](auto, auto yv) { return yv; });
+    record_unary(y, x, Op::exp, [](auto, auto yv) { return yv; });
     return y;
 }
 
 Tensor log(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return std::log(v); });
-    record_unary(y, x, "log", [](auto xv, auto) { return 1.0 / double(xv); });
+    record_unary(y, x, Op::log, [](auto xv, auto) { return 1.0 / double(xv); });
     return y;
 }
 
 Tensor sqrt(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return std::sqrt(v); });
-    record_unary(y, x, "sqrt", [](auto, auto yv) { return 0.5 / double(yv); });
+    record_unary(y, x, Op::sqrt, [](auto, auto yv) { return 0.5 / double(yv); });
     return y;
 }
 
 Tensor abs(const Tensor& x) {
     Tensor y = map_unary(x, [](auto v) { return std::abs(v); });
-    record_unary(y, x, "abs", [](auto xv, auto) { return xv > 0 ? 1.0 : (xv < 0 ? -1.0 : 0.0); });
+    record_unary(y, x, Op::abs, [](auto xv, auto) { return xv > 0 ? 1.0 : (xv < 0 ? -1.0 : 0.0); });
     return y;
 }
 
@@ -98,7 +98,21 @@ Tensor clamp(const Tensor& x, double lo, double hi) {
         using T = decltype(v);
         return std::min(std::max(v, T(lo)), T(hi));
     });
-    record_unary(y, x, "clamp", [lo, hi](auto xv, auto) { return (xv >= lo && xv <= hi) ? 1.0 : 0.0; });
+    record_unary(y, x, Op::clamp, [lo, hi](auto xv, auto) { return (xv >= lo && xv <= hi) ? 1.0 : 0.0; });
+    return y;
+}
+
+// sin and cos (OpenPCDet's add_sin_difference, box corners from headings). The derivative is
+// evaluated in the tensor's dtype, as std::sin / std::cos of the float or double element.
+Tensor sin(const Tensor& x) {
+    Tensor y = map_unary(x, [](auto v) { return std::sin(v); });
+    record_unary(y, x, Op::sin, [](auto xv, auto) { return std::cos(xv); });
+    return y;
+}
+
+Tensor cos(const Tensor& x) {
+    Tensor y = map_unary(x, [](auto v) { return std::cos(v); });
+    record_unary(y, x, Op::cos, [](auto xv, auto) { return -std::sin(xv); });
     return y;
 }
 

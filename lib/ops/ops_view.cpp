@@ -24,7 +24,7 @@ Tensor reshape(const Tensor& x, const Shape& shape_in) {
     Tensor out = x.detach();
     out.impl().shape = shape;
     if (needs_grad(x))
-        record(out, "reshape", {x}, [in = x.shape()](const Tensor& g) -> Grads { return {reshape(g, in)}; });
+        record(out, Op::reshape, {x}, [in = x.shape()](const Tensor& g) -> Grads { return {reshape(g, in)}; });
     return out;
 }
 
@@ -80,7 +80,7 @@ Tensor permute(const Tensor& x, const std::vector<int64_t>& perm_in) {
         }
     }
     if (needs_grad(x))
-        record(out, "permute", {x}, [inverse](const Tensor& g) -> Grads { return {permute(g, inverse)}; });
+        record(out, Op::permute, {x}, [inverse](const Tensor& g) -> Grads { return {permute(g, inverse)}; });
     return out;
 }
 

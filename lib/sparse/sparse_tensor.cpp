@@ -48,7 +48,8 @@ template <class T> void backward_t(const Tensor& x, const Tensor& w, const Tenso
 
 // y = conv(x) over the map (transposed for the inverse conv) + bias; records dX, dW, db.
 Tensor conv_features(const Tensor& x, const Tensor& w, const Tensor& b, std::shared_ptr<const KernelMap> map,
-                     bool transposed, const char* name) {
+                     bool transposed, Op op) {
+    const char* name = op_name(op);
     const PairView v = pair_view(*map, transposed);
     LSF_CHECK(x.size(0) == v.n_in, "%s: %lld feature rows but the kernel map expects %lld", name,
               (long long)x.size(0), (long long)v.n_in);
@@ -60,7 +61,7 @@ Tensor conv_features(const Tensor& x, const Tensor& w, const Tensor& b, std::sha
     if (needs_grad(x, w, b)) {
         const bool need_x = x.requires_grad(), need_w = w.requires_grad(), need_b = b.defined() && b.requires_grad();
         const bool has_b = b.defined();
-        record(y, name, {x, w, b}, [xc, wc, map, transposed, need_x, need_w, need_b, has_b](const Tensor& gy) {
+        record(y, op, {x, w, b}, [xc, wc, map, transposed, need_x, need_w, need_b, has_b](const Tensor& gy) {
             const PairView v = pair_view(*map, transposed);
             const Tensor g = gy.detach();
             Tensor dx, dw, db;
@@ -138,7 +139,7 @@ SparseTensor subm_conv3d(const SparseTensor& x, const Tensor& weight, const Tens
     LSF_CHECK(e.subm && e.geom.ksize == ksize && e.map->n_in == x.num_active() &&
                   e.in_indices.impl_ptr() == x.indices.impl_ptr(),
               "subm_conv3d: indice_key '%s' belongs to another level or kernel size", key.c_str());
-    Tensor y = conv_features(x.features, weight, bias, e.map, false, "subm_conv3d");
+    Tensor y = conv_features(x.features, weight, bias, e.map, false, Op::subm_conv3d);
     return with_features(x, y, x.indices, x.grid());
 }
 
@@ -162,7 +163,7 @@ SparseTensor sparse_conv3d(const SparseTensor& x, const Tensor& weight, const Te
     LSF_CHECK(!e.subm && e.geom.ksize == g.ksize && e.geom.stride == g.stride && e.geom.pad == g.pad &&
                   e.in_indices.impl_ptr() == x.indices.impl_ptr(),
               "sparse_conv3d: indice_key '%s' was built for another input or geometry", key.c_str());
-    Tensor y = conv_features(x.features, weight, bias, e.map, false, "sparse_conv3d");
+    Tensor y = conv_features(x.features, weight, bias, e.map, false, Op::sparse_conv3d);
     return with_features(x, y, e.out_indices, e.out_shape);
 }
 
@@ -176,7 +177,7 @@ SparseTensor sparse_inverse_conv3d(const SparseTensor& x, const Tensor& weight, 
     check_weight(x, weight, bias, e.geom.volume(), "sparse_inverse_conv3d");
     LSF_CHECK(x.num_active() == e.map->n_out, "sparse_inverse_conv3d: %lld rows, but '%s' produced %lld",
               (long long)x.num_active(), key.c_str(), (long long)e.map->n_out);
-    Tensor y = conv_features(x.features, weight, bias, e.map, true, "sparse_inverse_conv3d");
+    Tensor y = conv_features(x.features, weight, bias, e.map, true, Op::sparse_inverse_conv3d);
     return with_features(x, y, e.in_indices, e.in_shape);
 }
 
@@ -195,7 +196,7 @@ Tensor sparse_to_dense(const SparseTensor& x) {
         scatter_to_dense(f.data<float>(), idx.data<int32_t>(), n, int(c), s.batch, s.d, s.h, s.w, d.data<float>());
     else scatter_to_dense(f.data<double>(), idx.data<int32_t>(), n, int(c), s.batch, s.d, s.h, s.w, d.data<double>());
     if (needs_grad(x.features))
-        record(d, "sparse_to_dense", {x.features}, [idx, s, n, c](const Tensor& g) {
+        record(d, Op::sparse_to_dense, {x.features}, [idx, s, n, c](const Tensor& g) {
             Tensor gf = Tensor::empty({n, c}, g.dtype());
             if (g.dtype() == DType::f32)
                 gather_from_dense(g.data<float>(), idx.data<int32_t>(), n, int(c), s.batch, s.d, s.h, s.w,

@@ -33,6 +33,9 @@ GRADCHECK_TEST(clamp) {
     Tensor x = Tensor::from_vector<double>({-2.0, -0.7, -0.2, 0.3, 0.9, 1.7}, {6});
     gradcheck("clamp", [](const V& v) { return clamp(v[0], -1.0, 1.0); }, {x});
 }
+// Inputs over several periods, so every sign of sin and cos is met.
+GRADCHECK_TEST(sin) { gradcheck("sin", [](const V& v) { return sin(v[0]); }, {randn({3, 4}, 10, DType::f64, 3.0)}); }
+GRADCHECK_TEST(cos) { gradcheck("cos", [](const V& v) { return cos(v[0]); }, {randn({3, 4}, 11, DType::f64, 3.0)}); }
 GRADCHECK_TEST(sum) {
     gradcheck("sum", [](const V& v) { return sum(v[0], {0, 2}); }, {randn({2, 3, 4}, 1)});
     gradcheck("sum", [](const V& v) { return sum(v[0], {-1}, true); }, {randn({2, 3, 4}, 2)});

@@ -1,8 +1,8 @@
 // Tests of the dense part: anchor count and layout (KITTI configs), AxisAlignedTargetAssigner on
 // hand-made cases (positives, ignores, forced ties, classes), the RPN loss against values computed
-// by hand from OpenPCDet's formulas, float64 gradient checks of sin_op and of the whole loss,
-// parameter counts and state_dict names of BaseBEVBackbone / AnchorHeadSingle, box decoding, and a
-// small forward/backward that must lower the loss.
+// by hand from OpenPCDet's formulas, sin_difference against add_sin_difference, a float64 gradient
+// check of the whole loss, parameter counts and state_dict names of BaseBEVBackbone /
+// AnchorHeadSingle, box decoding, and a small forward/backward that must lower the loss.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -208,9 +208,13 @@ TEST(AnchorHeadLoss, NoPositivesNormalisesByOne) {
     EXPECT_EQ(l.dir.item(), 0.0);
 }
 
-GRADCHECK_TEST(sin) {
-    test::gradcheck("sin", [](const std::vector<Tensor>& v) { return sin_op(v[0]); },
-                    {test::randn({3, 4}, 7, DType::f64, 2.0)});
+TEST(AngleOps, SinDifferenceIsAddSinDifference) {
+    const Tensor a = test::randn({3, 4}, 7, DType::f64, 2.0), b = test::randn({3, 4}, 8, DType::f64, 2.0);
+    const Tensor d = sin_difference(a, b);
+    for (int64_t i = 0; i < a.numel(); ++i) {
+        const double p = a.data<double>()[i], t = b.data<double>()[i];
+        EXPECT_NEAR(d.data<double>()[i], std::sin(p) * std::cos(t) - std::cos(p) * std::sin(t), 1e-14) << i;
+    }
 }
 
 TEST(AnchorHeadLoss, GradientMatchesFiniteDifferences) {
@@ -330,7 +334,7 @@ TEST(AnchorHead, TinyForwardBackwardLowersTheLoss) {
         RpnLoss l = head.loss(o, t);
         losses.push_back(l.total.item());
         ASSERT_TRUE(std::isfinite(losses.back()));
-        l.total.backward();
+        backward(l.total);
         for (nn::Module* m : {(nn::Module*)&bev, (nn::Module*)&head})
             for (auto& p : m->named_parameters()) {
                 ASSERT_TRUE(p.tensor.grad().defined()) << p.name;

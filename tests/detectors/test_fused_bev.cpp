@@ -121,7 +121,9 @@ double min_abs_pre_relu(nn::Sequential& seq, Tensor* x) {
 // and that do not (20). A ReLU input within f32 rounding of 0 may fall on either side in the two
 // paths and legitimately change every gradient below it (by ~1e-2 relative, seen with 20 x 22
 // maps): the inputs are small enough for none to be that close, which the test checks first.
-TEST(FusedBev, TrainingPathEqualsUnfusedValuesStatisticsAndGradients) {
+// This is the check of the op conv_bn_relu_chain (ops.def: by equivalence with the layer-by-layer
+// conv2d and batch-norm + ReLU ops, each float64-gradchecked).
+GRADCHECK_BY_EQUIVALENCE_TEST(conv_bn_relu_chain) {
 #ifndef LSF_WITH_ONEDNN
     GTEST_SKIP() << "built without oneDNN: there is no fused training path";
 #else
@@ -146,8 +148,8 @@ TEST(FusedBev, TrainingPathEqualsUnfusedValuesStatisticsAndGradients) {
         const Backbone2dOutput of = fused.forward(xf), orf = ref.forward(xr);
         EXPECT_GT(kernels::conv_bn_relu_chain_plan_count(), plans0) << "the fused path did not run";
         const Tensor probe = test::randn(orf.spatial_features_2d.shape(), 32, DType::f32);
-        sum(mul(of.spatial_features_2d, probe)).backward();
-        sum(mul(orf.spatial_features_2d, probe)).backward();
+        backward(sum(mul(of.spatial_features_2d, probe)));
+        backward(sum(mul(orf.spatial_features_2d, probe)));
         // Tolerance: oneDNN sums the statistics and the convolutions in other orders in f32 (the ops
         // keep BN statistics in double); through 7 normalised layers that stays near 1e-6 of the
         // largest value (measured below). A wrong statistic, mask or gradient term is O(0.1).
@@ -212,7 +214,7 @@ TEST(FusedBev, TrainingOrRecordingUsesTheAutogradPath) {
     // Grad mode on and parameters requiring grad: a backward must be recorded, so no fusion.
     Backbone2dOutput o = bev.forward(x);
     EXPECT_TRUE(o.spatial_features_2d.requires_grad());
-    sum(o.spatial_features_2d).backward();
+    backward(sum(o.spatial_features_2d));
     EXPECT_TRUE(bev.named_parameters()[0].tensor.grad().defined());
     bev.train();
     NoGradGuard ng;
@@ -271,8 +273,8 @@ TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
     // Gradients of one probe loss through both.
     const Tensor pc = test::randn(rc.shape(), 14, DType::f32), pb = test::randn(rb.shape(), 15, DType::f32),
                  pd = test::randn(rd.shape(), 16, DType::f32);
-    (sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd))).backward();
-    (sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd))).backward();
+    backward(sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd)));
+    backward(sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd)));
     ASSERT_TRUE(x.grad().defined());
     EXPECT_LE(test::max_abs_diff(x.grad(), xr.grad()), 1e-5 * max_abs(xr.grad()));
     for (const nn::NamedTensor& p : head.named_parameters()) {

@@ -27,7 +27,7 @@ struct Small {
     Int3 shape{5, 6, 5};
 };
 
-TEST(SparseOpsGradcheck, SubmConv3d) {
+GRADCHECK_TEST(subm_conv3d) {
     Small s;
     gradcheck("subm_conv3d", [&](const V& v) {
         SparseTensor x = sparse_tensor(v[0], s.idx, s.shape, 2);
@@ -35,13 +35,17 @@ TEST(SparseOpsGradcheck, SubmConv3d) {
     }, {randn({s.si.n, 2}, 1), randn({27, 2, 3}, 2), randn({3}, 3)});
 }
 
-TEST(SparseOpsGradcheck, SparseConv3dAndInverse) {
+GRADCHECK_TEST(sparse_conv3d) {
     Small s;
     const ConvGeometry g{{3, 3, 3}, {2, 2, 2}, {1, 1, 1}};
     gradcheck("sparse_conv3d", [&](const V& v) {
         SparseTensor x = sparse_tensor(v[0], s.idx, s.shape, 2);
         return sparse_conv3d(x, v[1], v[2], g, "sp2").features;
     }, {randn({s.si.n, 3}, 4), randn({27, 3, 2}, 5), randn({2}, 6)});
+}
+
+GRADCHECK_TEST(sparse_inverse_conv3d) {
+    Small s;
     gradcheck("sparse_inverse_conv3d", [&](const V& v) {
         SparseTensor x = sparse_tensor(v[0], s.idx, s.shape, 2);
         SparseTensor y = sparse_conv3d(x, v[1], Tensor(), {{3, 1, 1}, {2, 1, 1}, {0, 0, 0}}, "down");
@@ -49,7 +53,8 @@ TEST(SparseOpsGradcheck, SparseConv3dAndInverse) {
     }, {randn({s.si.n, 2}, 7), randn({3, 2, 3}, 8), randn({3, 3, 2}, 9), randn({2}, 10)});
 }
 
-TEST(SparseOpsGradcheck, HeightCompression) {
+// height_compression = sparse_to_dense, then a reshape.
+GRADCHECK_TEST(sparse_to_dense) {
     Small s;
     gradcheck("height_compression", [&](const V& v) {
         return height_compression(sparse_tensor(v[0], s.idx, s.shape, 2));
@@ -92,7 +97,7 @@ TEST(SparseOps, ChainReusesMapsAndBackpropagates) {
     EXPECT_EQ(x.cache->entries.size(), 3u);
     Tensor bev = height_compression(x);
     ASSERT_EQ(bev.shape(), (Shape{1, 16, 8, 8}));
-    sum(mul(bev, bev)).backward();
+    backward(sum(mul(bev, bev)));
     for (Tensor* t : {&f, &w1, &w2, &w3, &w4}) {
         ASSERT_TRUE(t->grad().defined());
         double s = 0;
@@ -149,7 +154,7 @@ TEST(SparseOpsEdge, ZeroVoxels) {
     EXPECT_EQ(z.num_active(), 0);
     Tensor bev = height_compression(z);
     EXPECT_EQ(bev.shape(), (Shape{1, 8 * 3, 3, 4}));
-    sum(bev).backward();
+    backward(sum(bev));
     ASSERT_TRUE(w.grad().defined());
     for (float g : w.grad().to_vector<float>()) EXPECT_EQ(g, 0.f);
 }
