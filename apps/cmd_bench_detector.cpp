@@ -144,10 +144,10 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
         const double t1 = now_s();
         if (r == 0) {
             BackwardProfile warm_up;  // kept out of `prof`
-            l.total.backward();
+            backward(l.total);
             continue;
         }
-        l.total.backward();
+        backward(l.total);
         const double t2 = now_s();
         t[0].s.push_back(t1 - t0), t[1].s.push_back(t2 - t1), t[2].s.push_back(t2 - t0);
         faults->push_back(double(minor_faults() - f0));

@@ -109,7 +109,7 @@ double train_range(Run& r, int64_t from, int64_t to, int64_t steps, int64_t B, d
         r.net.train();
         r.store.zero_grad();
         Tensor loss = mean(cross_entropy(r.net.forward(x), y));
-        loss.backward();
+        backward(loss);
         const double gnorm = clip_grad_norm(r.store, clip);
         r.opt->step();
         const double l = loss.item();

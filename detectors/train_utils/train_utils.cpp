@@ -10,6 +10,7 @@
 
 #include "detectors/config/config.h"
 #include "detectors/detector.h"
+#include "lib/autograd/autograd.h"
 #include "lib/io/io_util.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
@@ -138,7 +139,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                 throw Error(strprintf("training stopped: the loss is %s at epoch %d iteration %lld; the last good "
                                       "checkpoint is %s", std::isnan(loss) ? "NaN" : "Inf", epoch + 1, (long long)it,
                                       res.last_checkpoint.empty() ? "(none)" : res.last_checkpoint.c_str()));
-            l.total.backward();
+            backward(l.total);
             const double gn = nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
             opt->step();
             IterReport r{epoch, E, k, per_epoch, it, opt->lr(), gn,

@@ -3,7 +3,6 @@
 
 #include <cstring>
 
-#include "lib/autograd/autograd.h"
 #include "lib/core/allocator.h"
 
 namespace lsf {
@@ -167,7 +166,6 @@ Tensor& Tensor::set_requires_grad(bool on) {
 
 Tensor Tensor::grad() const { return impl().grad ? Tensor(impl().grad) : Tensor(); }
 void Tensor::zero_grad() { impl().grad.reset(); }
-void Tensor::backward() const { lsf::backward(*this); }
 
 void check_shape(const Tensor& t, const Shape& expected, const char* what) {
     bool ok = t.defined() && t.dim() == int64_t(expected.size());

@@ -2,7 +2,8 @@
 // Dtypes: f32 for work, f64 for gradient checks, i32/i64 for indices, u8 for masks and beam ids.
 // A Tensor is a cheap handle (shared_ptr to TensorImpl): copies share storage, like PyTorch.
 // Gradients: set_requires_grad(true) on leaves; ops record a Node (lib/autograd/autograd.h) only when
-// grad mode is on and an input requires grad; backward() from a scalar fills leaf .grad().
+// grad mode is on and an input requires grad; lsf::backward(loss) (autograd.h) fills leaf .grad().
+// lib/core includes neither lib/autograd nor lib/ops: the dependency runs core <- autograd <- ops.
 #pragma once
 #include <cstdint>
 #include <initializer_list>
@@ -89,7 +90,6 @@ public:
     Tensor grad() const;    // undefined Tensor when no gradient has been accumulated
     void zero_grad();       // drops the accumulated gradient
     bool is_leaf() const { return impl().grad_fn == nullptr; }
-    void backward() const;  // this must be a one-element tensor; accumulates into leaves' grad()
 
     TensorImpl& impl() const {
         LSF_CHECK(impl_ != nullptr, "use of an undefined Tensor");

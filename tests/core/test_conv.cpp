@@ -127,9 +127,9 @@ TEST(Conv2d, Float32OpMatchesFloat64Reference) {
         Tensor bf = b.to(DType::f32).set_requires_grad();
         x.set_requires_grad(), w.set_requires_grad(), b.set_requires_grad();
         Tensor probe = randn({2, co, s == 1 ? 9 : 5, s == 1 ? 7 : 4}, 4);
-        sum(mul(conv2d(x, w, b, s, 1), probe)).backward();
+        backward(sum(mul(conv2d(x, w, b, s, 1), probe)));
         Tensor yf = conv2d(xf, wf, bf, s, 1);
-        sum(mul(yf, probe.to(DType::f32))).backward();
+        backward(sum(mul(yf, probe.to(DType::f32))));
         EXPECT_TENSOR_NEAR(yf, conv2d(x.detach(), w.detach(), b.detach(), s, 1), 1e-4);
         EXPECT_TENSOR_NEAR(xf.grad(), x.grad(), 1e-4);
         EXPECT_TENSOR_NEAR(wf.grad(), w.grad(), 1e-3);

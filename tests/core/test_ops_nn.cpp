@@ -129,7 +129,7 @@ TEST(SmoothL1, ValuesAndNanTargets) {
     EXPECT_NEAR(l[2], 2.0 - 0.5 / 9, 1e-12);
     EXPECT_EQ(l[3], 0.0);  // OpenPCDet: target = where(isnan(target), input, target)
     Tensor pg = p.clone().set_requires_grad();
-    sum(smooth_l1(pg, t, 1.0 / 9.0)).backward();
+    backward(sum(smooth_l1(pg, t, 1.0 / 9.0)));
     EXPECT_EQ(pg.grad().to_vector<double>()[3], 0.0);
 }
 

@@ -23,7 +23,7 @@ TEST(Max, ValuesArgmaxAndFirstTie) {
     EXPECT_EQ(max(x, 0, true).shape(), (Shape{1, 4}));
     // The gradient goes to the first maximum only.
     Tensor xd = x.to(DType::f64).set_requires_grad();
-    sum(max(xd, 1)).backward();
+    backward(sum(max(xd, 1)));
     EXPECT_EQ(xd.grad().to_vector<double>(), (std::vector<double>{0, 1, 0, 0, 0, 0, 1, 0}));
     EXPECT_THROW(max(x, 2), Error);
     EXPECT_THROW(max(Tensor::zeros({2, 0}), 1), Error);

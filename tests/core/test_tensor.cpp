@@ -43,20 +43,20 @@ TEST(Autograd, AccumulatesAndReusesInputs) {
     Tensor x = Tensor::full({2}, 3.0, DType::f64).set_requires_grad();
     // y = x*x + x  -> dy/dx = 2x + 1 = 7 per element, summed over two uses of x
     Tensor y = sum(add(mul(x, x), x));
-    y.backward();
+    backward(y);
     EXPECT_DOUBLE_EQ(x.grad().data<double>()[0], 7.0);
     // a second backward accumulates (+=)
-    sum(x).backward();
+    backward(sum(x));
     EXPECT_DOUBLE_EQ(x.grad().data<double>()[1], 8.0);
     x.zero_grad();
     EXPECT_FALSE(x.grad().defined());
-    EXPECT_THROW(add(x, x).backward(), Error);  // not a scalar
+    EXPECT_THROW(backward(add(x, x)), Error);  // not a scalar
 }
 
 TEST(Autograd, BroadcastGradientsSumBack) {
     Tensor a = test::randn({4, 3}, 1).set_requires_grad();
     Tensor b = test::randn({3}, 2).set_requires_grad();
-    sum(add(a, b)).backward();
+    backward(sum(add(a, b)));
     for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(b.grad().data<double>()[i], 4.0);
     for (int i = 0; i < 12; ++i) EXPECT_DOUBLE_EQ(a.grad().data<double>()[i], 1.0);
 }

@@ -13,6 +13,7 @@
 #include "detectors/datasets/dataset.h"
 #include "detectors/second_net.h"
 #include "lib/augment/gt_sampling.h"
+#include "lib/autograd/autograd.h"
 #include "lib/geometry/iou.h"
 #include "lib/geometry/transforms.h"
 #include "tests/detectors/sim_fixture.h"
@@ -140,7 +141,7 @@ TEST(Dataset, TwoClassHeadTrainsOnCarsAndPedestrians) {
     EXPECT_GE(ped_pos, 1);  // pedestrians match pedestrian anchors
     RpnLoss l = net.dense_head().loss(net.forward(b.voxels()).rpn, t);
     EXPECT_TRUE(std::isfinite(l.total.item()));
-    l.total.backward();
+    backward(l.total);
     std::filesystem::remove_all(root);
 }
 

@@ -45,7 +45,7 @@ HeadRun run_head(int threads) {
             rois.boxes.push_back(float(v));
     const RoiHeadOutput o = head.forward(features, rois);
     const Tensor w = test::randn({128}, 5, DType::f32);
-    sum(reshape(o.rcnn_iou, {128}) * w).backward();
+    backward(sum(reshape(o.rcnn_iou, {128}) * w));
     HeadRun run{o.pooled_features.to_vector<float>(), o.rcnn_iou.to_vector<float>(), {}, {}};
     for (const auto& p : head.named_parameters()) {
         if (p.name == "shared_fc_layer.0.weight") run.grad_fc0 = p.tensor.grad().to_vector<float>();

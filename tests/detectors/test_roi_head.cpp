@@ -249,7 +249,7 @@ TEST(SecondNetIoU, TinyTrainingRunsAndScoresRois) {
         ASSERT_TRUE(std::isfinite(l.total.item()));
         EXPECT_NEAR(l.total.item(), l.rpn.total.item() + l.rcnn_iou.item(), 1e-5);
         rcnn.push_back(l.rcnn_iou.item());
-        l.total.backward();
+        backward(l.total);
         adam.step();
     }
     EXPECT_GT(rcnn.front(), 0.0);

@@ -121,7 +121,7 @@ TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
         losses.push_back(l.total.item());
         ASSERT_TRUE(std::isfinite(losses.back()));
         EXPECT_GT(l.loc.item(), 0.0);
-        l.total.backward();
+        backward(l.total);
         if (step == 0) {  // the gradient reaches the first sparse conv
             double g = 0;
             for (float v : net.named_parameters().front().tensor.grad().to_vector<float>()) g += std::abs(v);

@@ -79,7 +79,7 @@ void check_mode(const std::string& mode, bool train) {
     std::map<std::string, Tensor> out = forward(m, x);
     Tensor loss = Tensor::zeros({});
     for (const auto& p : g.with_prefix("probe/")) loss = loss + sum(mul(out.at(p.name), as_shape_of(p.tensor, out.at(p.name))));
-    loss.backward();
+    backward(loss);
     const double ref_loss = g.get(mode + "/probe_loss").item();
     EXPECT_NEAR(loss.item(), ref_loss, 1e-4 * std::abs(ref_loss) + 1e-3) << mode << " probe loss";
     double worst_out = 0, worst_grad = 0;
@@ -270,7 +270,7 @@ TEST(Golden, AdamOneCycleLossTrajectory) {
         opt->zero_grad();
         DenseHeadOutput out = m.head->forward(m.bev->forward(x).spatial_features_2d);
         RpnLoss l = m.head->loss(out, targets);
-        l.total.backward();
+        backward(l.total);
         const double gn = nn::clip_grad_norm(store, oc.grad_norm_clip);
         opt->step();
         const double* r = ref.data() + it * 7;

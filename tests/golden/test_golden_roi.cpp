@@ -56,7 +56,7 @@ void check_second_head(const std::string& mode) {
     Tensor loss_iou = head->loss(o, targets);
     const Tensor& probe = g.get("roi/probe/shared_features");  // (n, C, 1) as ST3D's Conv1d layout
     Tensor total = loss_iou + sum(mul(o.shared_features, reshape(probe, o.shared_features.shape())));
-    total.backward();
+    backward(total);
 
     const std::string p = "roi/" + mode + "/";
     EXPECT_NEAR(loss_iou.item(), g.get(p + "rcnn_loss_iou").item(), 1e-5 * std::abs(g.get(p + "rcnn_loss_iou").item()));

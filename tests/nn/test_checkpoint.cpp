@@ -56,7 +56,7 @@ void train_steps(Sequential& model, ParamStore& store, Optimizer& opt, int steps
     for (int i = 0; i < steps; ++i) {
         store.zero_grad();
         Tensor y = model.forward(x);
-        sum(mul(y, y)).backward();
+        backward(sum(mul(y, y)));
         opt.step();
     }
 }

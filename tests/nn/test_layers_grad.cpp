@@ -31,7 +31,7 @@ TEST(LayersGrad, CentralDifferencesThroughEveryLayer) {
     Tensor probe = randn64({2, 2, 10, 3}, rng);
     x.set_requires_grad(true);
     auto loss_of = [&] { return sum(mul(head.forward(net.forward(x)), probe)); };
-    loss_of().backward();
+    backward(loss_of());
 
     std::vector<NamedTensor> params = net.named_parameters("net");
     for (const NamedTensor& p : head.named_parameters("head")) params.push_back(p);

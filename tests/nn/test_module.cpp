@@ -198,13 +198,13 @@ TEST(ParamStore, ArenaViewsAndGradAccumulation) {
     EXPECT_EQ(reinterpret_cast<uintptr_t>(l0.bias.raw()) % 64, 0u);
     Tensor x = Tensor::from_vector<float>({1, -2, 3, 0.5f, 1, -1}, {2, 3});
     Tensor loss = sum(s.forward(x));
-    loss.backward();
+    backward(loss);
     // The gradient landed in the grad arena; a second backward accumulates ("+=").
     const ParamSlot* sb = store.find("2.bias");
     ASSERT_NE(sb, nullptr);
     EXPECT_FLOAT_EQ(store.grad()[sb->offset], 2.0f);  // d sum / d b = batch size
     EXPECT_EQ(static_cast<Linear&>(s[2]).bias.grad().raw(), static_cast<void*>(store.grad() + sb->offset));
-    sum(s.forward(x)).backward();
+    backward(sum(s.forward(x)));
     EXPECT_FLOAT_EQ(store.grad()[sb->offset], 4.0f);
     store.zero_grad();
     EXPECT_FLOAT_EQ(store.grad()[sb->offset], 0.0f);

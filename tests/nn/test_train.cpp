@@ -50,7 +50,7 @@ TrainRun train_mlp(uint64_t seed, int steps) {
         Tensor d = sub(mlp.forward(x), y);
         Tensor loss = mean(mul(d, d));
         if (it == 0) r.first_loss = loss.item();
-        loss.backward();
+        backward(loss);
         clip_grad_norm(store, cfg.grad_norm_clip);
         opt->step();
     }

@@ -105,7 +105,7 @@ TEST(FeatureKernels, BnReluMatchesCoreOp) {
         beta.set_requires_grad(true);
         Tensor y = batch_norm_relu(x, gamma, beta, rm, rv, training, 0.01, 1e-3);
         Tensor dy = test::randn({700, 5}, 6);
-        sum(mul(y, dy)).backward();
+        backward(sum(mul(y, dy)));
         std::vector<double> yo(3500), dx(3500), dg(5), db(5), mean(5), invstd(5);
         bn_relu_forward(x.data<double>(), 700, 5, gamma.data<double>(), beta.data<double>(), rm2.data<double>(),
                         rv2.data<double>(), training, 0.01, 1e-3, mean.data(), invstd.data(), yo.data());
