@@ -1,4 +1,4 @@
-// Reverse-mode autograd (STYLE.md rule 5, tinygrad's "record only if needed", micrograd's "+=").
+// Reverse-mode autograd (docs/DEVELOPING.md, tinygrad's "record only if needed", micrograd's "+=").
 // Layering: lib/core (Tensor) <- lib/autograd (this) <- lib/ops; autograd needs from below only the
 // tensor, the op table (lib/ops/op_table.h, generated from ops.def) and an elementwise kernel.
 // An op records a Node on its output only when grad mode is on and an input requires grad, so

@@ -1,4 +1,4 @@
-// The op table test (STYLE.md rule 3, ggml's op-count check), over the whole suite: every op of
+// The op table test (docs/DEVELOPING.md, ggml's op-count check), over the whole suite: every op of
 // lib/ops/ops.def has its check in some test binary. Each test binary (LSF_TEST_BINARIES, built
 // before this one) is run with --gtest_list_tests: GRADCHECK_TEST(op) shows as Gradcheck.op and
 // GRADCHECK_BY_EQUIVALENCE_TEST(op) as GradcheckByEquivalence.op. That such a test really passes a
