@@ -207,7 +207,7 @@ TEST(TwoStage, PoolingOnTheNonDetachedMapReachesTheBevBackbone) {
         det->module().zero_grad();
         const Tensor pooled = ts->pool_roi_features(t, p, detach);
         if (!pooled.requires_grad()) return 0.0;
-        sum(mul(pooled, test::randn(pooled.shape(), 7, DType::f32))).backward();
+        lsf::backward(sum(mul(pooled, test::randn(pooled.shape(), 7, DType::f32))));
         double n = 0;
         for (const nn::NamedTensor& q : det->module().named_parameters())
             if (q.name.rfind("backbone_2d.", 0) == 0 && q.tensor.grad().defined())

@@ -35,19 +35,19 @@ BevGrid unit_grid() {
 TEST(Fca, SafeSqrtHasZeroGradientAtZero) {
     Tensor x = Tensor::zeros({5}, DType::f64);
     x.set_requires_grad(true);
-    safe_sqrt(sum(mul(x, x))).backward();
+    lsf::backward(safe_sqrt(sum(mul(x, x))));
     EXPECT_TRUE(all_finite_and_zero(x.grad()));
     // The plain composite gives 0 * inf = NaN there: what safe_sqrt exists to avoid.
     Tensor y = Tensor::zeros({5}, DType::f64);
     y.set_requires_grad(true);
-    sqrt(sum(mul(y, y))).backward();
+    lsf::backward(sqrt(sum(mul(y, y))));
     EXPECT_FALSE(std::isfinite(y.grad().data<double>()[0]));
     // Away from 0 it is the ordinary norm: value and gradient x / |x|.
     Tensor z = Tensor::from_vector<double>({3, -4}, {2});
     z.set_requires_grad(true);
     Tensor n = safe_sqrt(sum(mul(z, z)));
     EXPECT_DOUBLE_EQ(n.item(), 5.0);
-    n.backward();
+    lsf::backward(n);
     EXPECT_DOUBLE_EQ(z.grad().data<double>()[0], 0.6);
     EXPECT_DOUBLE_EQ(z.grad().data<double>()[1], -0.8);
 }
@@ -82,7 +82,7 @@ TEST(Fca, RoiPooledTeacherEqualsStudent) {
     ps.set_requires_grad(true);
     Tensor loss = fca_roi_pooled(pt, ps, B);
     EXPECT_EQ(loss.item(), 0.0);
-    loss.backward();
+    lsf::backward(loss);
     EXPECT_TRUE(all_finite_and_zero(ps.grad()));
     // Central differences agree there (|+e| = |-e|), and with one ROI equal and the others not.
     gradcheck("fca_roi_pooled_equal", [&](const std::vector<Tensor>& in) { return fca_roi_pooled(pt, in[0], B); },
@@ -94,7 +94,7 @@ TEST(Fca, RoiPooledTeacherEqualsStudent) {
     // f32 too: no NaN, gradient exactly 0.
     Tensor pt32 = pt.to(DType::f32), ps32 = pt.to(DType::f32);
     ps32.set_requires_grad(true);
-    fca_roi_pooled(pt32, ps32, B).backward();
+    lsf::backward(fca_roi_pooled(pt32, ps32, B));
     EXPECT_TRUE(all_finite_and_zero(ps32.grad()));
 }
 
@@ -102,7 +102,7 @@ TEST(Fca, TeacherGetsNoGradient) {
     Tensor pt = randn({2, 3}, 7), ps = randn({2, 3}, 8);
     pt.set_requires_grad(true);
     ps.set_requires_grad(true);
-    fca_roi_pooled(pt, ps, 1).backward();
+    lsf::backward(fca_roi_pooled(pt, ps, 1));
     EXPECT_FALSE(pt.grad().defined());
     EXPECT_TRUE(ps.grad().defined());
 }
@@ -149,7 +149,7 @@ TEST(Fca, RoiMaskValueAndGradcheck) {
     same.set_requires_grad(true);
     Tensor loss = fca_roi_mask(ft, same, rois, g);
     EXPECT_EQ(loss.item(), 0.0);
-    loss.backward();
+    lsf::backward(loss);
     EXPECT_TRUE(all_finite_and_zero(same.grad()));
     gradcheck("fca_roi_mask_equal", [&](const std::vector<Tensor>& in) { return fca_roi_mask(ft, in[0], rois, g); },
               {ft.clone()});
