@@ -1,6 +1,8 @@
 // BatchNorm1d / BatchNorm2d (torch.nn spellings, OpenPCDet's eps 1e-3 / momentum 0.01 defaults).
 // The statistics and their gradient are the batch_norm primitive (lib/ops); this file owns the
-// parameters, the buffers (state_dict names as PyTorch) and num_batches_tracked.
+// parameters, the buffers (state_dict names as PyTorch) and track_batch, the one routine for a
+// training batch's side effects (the fused paths of nn/fused/ call it with their own statistics).
+#include "lib/kernels/norm_softmax_dropout.h"
 #include "lib/ops/ops.h"
 #include "nn/layers.h"
 
@@ -28,8 +30,35 @@ void BatchNorm::reset_parameters() {
 Tensor BatchNorm::forward(const Tensor& x) {
     check_input(x);
     Tensor y = batch_norm(x, weight, bias, running_mean, running_var, is_training(), momentum, eps);
-    if (is_training()) num_batches_tracked.data<int64_t>()[0] += 1;
+    track_batch();
     return y;
+}
+
+Tensor BatchNorm::forward_relu(const Tensor& x) {
+    check_input(x);
+    Tensor y = batch_norm_relu(x, weight, bias, running_mean, running_var, is_training(), momentum, eps);
+    track_batch();
+    return y;
+}
+
+void BatchNorm::track_batch() {
+    if (is_training()) num_batches_tracked.data<int64_t>()[0] += 1;
+}
+
+void BatchNorm::track_batch(const std::vector<double>& mean, const std::vector<double>& var, int64_t count) {
+    if (!is_training()) return;
+    LSF_CHECK(int64_t(mean.size()) == num_features && int64_t(var.size()) == num_features && count > 1,
+              "%s(%lld): batch statistics of %zu / %zu channels over %lld values", type_name().c_str(),
+              (long long)num_features, mean.size(), var.size(), (long long)count);
+    LSF_CHECK(running_mean.dtype() == DType::f32 || running_mean.dtype() == DType::f64,
+              "%s: running statistics must be f32 or f64", type_name().c_str());
+    if (running_mean.dtype() == DType::f32)
+        kernels::bn_update_running(running_mean.data<float>(), running_var.data<float>(), mean.data(), var.data(),
+                                   num_features, count, momentum);
+    else
+        kernels::bn_update_running(running_mean.data<double>(), running_var.data<double>(), mean.data(), var.data(),
+                                   num_features, count, momentum);
+    track_batch();
 }
 
 void BatchNorm1d::check_input(const Tensor& x) const {

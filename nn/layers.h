@@ -5,6 +5,7 @@
 // Shapes: B batch, N rows, C channels, H/W grid rows/cols. Each forward checks its input shape.
 #pragma once
 #include <cstdint>
+#include <vector>
 
 #include "lib/core/rng.h"
 #include "nn/module.h"
@@ -51,6 +52,14 @@ public:
 class BatchNorm : public Layer {
 public:
     Tensor forward(const Tensor& x) override;
+    Tensor forward_relu(const Tensor& x);  // relu(forward(x)) in one batch_norm_relu pass, same side effects
+    // The side effects of one training-mode batch, in one place for every path that runs this
+    // module: num_batches_tracked += 1, and, given the batch statistics a fused kernel computed
+    // (mean and biased variance (C) over `count` values per channel), the running estimates moved by
+    // momentum (kernels::bn_update_running, the batch_norm op's rule; the op moves them itself).
+    // Nothing in eval mode.
+    void track_batch();
+    void track_batch(const std::vector<double>& mean, const std::vector<double>& var, int64_t count);
     void reset_parameters();  // weight 1, bias 0, mean 0, var 1, count 0
     int64_t num_features;
     double eps, momentum;

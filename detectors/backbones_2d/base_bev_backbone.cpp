@@ -1,10 +1,7 @@
 // BaseBEVBackbone: see base_bev_backbone.h (OpenPCDet base_bev_backbone.py, UPSAMPLE_STRIDES >= 1).
 #include "detectors/backbones_2d/base_bev_backbone.h"
 
-#include "detectors/backbones_2d/bev_fused_inference.h"
-#include "detectors/backbones_2d/bev_fused_train.h"
-#include "detectors/model_utils/fused_sequential.h"
-#include "lib/ops/ops.h"
+#include "nn/fused/pyramid.h"
 #include "nn/layers.h"
 
 namespace lsf::det {
@@ -16,14 +13,14 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
                   cfg.upsample_strides.size() == levels && cfg.num_upsample_filters.size() == levels,
               "BaseBEVBackbone: LAYER_NUMS, LAYER_STRIDES, NUM_FILTERS, UPSAMPLE_STRIDES and NUM_UPSAMPLE_FILTERS "
               "need the same length (no extra deblock)");
-    blocks_ = register_module("blocks", std::make_shared<nn::ModuleList<nn::Sequential>>());
-    deblocks_ = register_module("deblocks", std::make_shared<nn::ModuleList<nn::Sequential>>());
+    blocks_ = register_module("blocks", std::make_shared<nn::ModuleList<nn::FusedSequential>>());
+    deblocks_ = register_module("deblocks", std::make_shared<nn::ModuleList<nn::FusedSequential>>());
     int64_t c_in = input_channels;
     for (size_t i = 0; i < levels; ++i) {
         const int64_t c = cfg.num_filters[i], up = cfg.num_upsample_filters[i];
         const int s = cfg.upsample_strides[i];
         LSF_CHECK(s >= 1, "BaseBEVBackbone: UPSAMPLE_STRIDES < 1 (strided deblocks) is not implemented");
-        auto block = std::make_shared<nn::Sequential>();
+        auto block = std::make_shared<nn::FusedSequential>("BaseBEVBackbone.blocks." + std::to_string(i));
         block->add(std::make_shared<nn::ZeroPad2d>(1));
         block->add(std::make_shared<nn::Conv2d>(c_in, c, 3, cfg.layer_strides[i], 0, false, rng));
         block->add(std::make_shared<nn::BatchNorm2d>(c));
@@ -34,7 +31,7 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
             block->add(std::make_shared<nn::ReLU>());
         }
         blocks_->add(block);
-        auto deblock = std::make_shared<nn::Sequential>();
+        auto deblock = std::make_shared<nn::FusedSequential>("BaseBEVBackbone.deblocks." + std::to_string(i));
         deblock->add(std::make_shared<nn::ConvTranspose2d>(c, up, s, s, 0, false, rng));
         deblock->add(std::make_shared<nn::BatchNorm2d>(up));
         deblock->add(std::make_shared<nn::ReLU>());
@@ -44,37 +41,18 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
     }
 }
 
-bool BaseBEVBackbone::records_grad(const Tensor& x) const {
-    if (!grad_enabled()) return false;
-    if (x.requires_grad()) return true;
-    for (const nn::NamedTensor& p : named_parameters())
-        if (p.tensor.requires_grad()) return true;
-    return false;
+void BaseBEVBackbone::set_fused_training(bool on) {
+    for (size_t i = 0; i < blocks_->size(); ++i) (*blocks_)[i].set_fused_training(on);
 }
 
 Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
     LSF_CHECK(spatial_features.dim() == 4 && spatial_features.size(1) == input_channels_,
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,
               spatial_features.str().c_str());
+    nn::PyramidOutput p = nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone");
     Backbone2dOutput out;
-    if (fused_inference_ && !is_training() && !records_grad(spatial_features) &&
-        bev_forward_fused_inference(*blocks_, *deblocks_, spatial_features, &out))
-        return out;
-    std::vector<Tensor> ups;
-    Tensor x = spatial_features;
-    for (size_t i = 0; i < blocks_->size(); ++i) {
-        Tensor y;
-        x = fused_training_ && is_training() && block_forward_fused_train((*blocks_)[i], x, &y)
-                ? y
-                : forward_fused((*blocks_)[i], x);
-        out.block_outputs.push_back(x);
-        ups.push_back(forward_fused((*deblocks_)[i], x));
-    }
-    for (size_t i = 1; i < ups.size(); ++i)
-        LSF_CHECK(ups[i].size(2) == ups[0].size(2) && ups[i].size(3) == ups[0].size(3),
-                  "BaseBEVBackbone: deblock %zu gives %s, deblock 0 gives %s (input H, W must divide the strides)",
-                  i, ups[i].str().c_str(), ups[0].str().c_str());
-    out.spatial_features_2d = ups.size() == 1 ? ups[0] : concat(ups, 1);
+    out.spatial_features_2d = std::move(p.out);
+    out.block_outputs = std::move(p.block_outputs);
     return out;
 }
 

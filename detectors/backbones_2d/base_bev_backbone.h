@@ -2,17 +2,17 @@
 // block [ZeroPad2d(1), Conv3x3 stride s (no bias), BN, ReLU, LAYER_NUMS x (Conv3x3, BN, ReLU)] and
 // a deblock [ConvTranspose2d k = s = UPSAMPLE_STRIDE (no bias), BN, ReLU]; the deblock outputs are
 // concatenated into spatial_features_2d. Module names match OpenPCDet's state_dict
-// (blocks.0.1.weight, deblocks.1.0.weight, ...). BN eps 1e-3, momentum 0.01. In eval mode without
-// autograd recording the forward takes the fused path of bev_fused_inference.h (BN folded, one
-// oneDNN chain in the blocked layout); in training mode each block runs as one autograd op with
-// blocked activations (bev_fused_train.h). set_fused_inference(false) / set_fused_training(false)
-// force the layer-by-layer path.
+// (blocks.0.1.weight, deblocks.1.0.weight, ...). BN eps 1e-3, momentum 0.01. The blocks and deblocks
+// are nn::FusedSequential and the forward is nn::forward_pyramid (nn/fused/): one oneDNN chain in
+// eval mode without autograd, each block one autograd op in training mode.
+// set_fused_inference(false) / set_fused_training(false) force the layer-by-layer path.
 #pragma once
 #include <memory>
 #include <vector>
 
 #include "detectors/config/schema.h"
 #include "lib/core/rng.h"
+#include "nn/fused/fused_sequential.h"
 #include "nn/module.h"
 
 namespace lsf::det {
@@ -30,14 +30,13 @@ public:
     int64_t num_bev_features() const { return num_bev_features_; }
     int64_t input_channels() const { return input_channels_; }
     void set_fused_inference(bool on) { fused_inference_ = on; }
-    void set_fused_training(bool on) { fused_training_ = on; }
+    void set_fused_training(bool on);
 
 private:
     BaseBEVBackboneConfig cfg_;
-    bool records_grad(const Tensor& x) const;  // would the layer-by-layer forward record a backward?
     int64_t input_channels_, num_bev_features_ = 0;
-    bool fused_inference_ = true, fused_training_ = true;
-    std::shared_ptr<nn::ModuleList<nn::Sequential>> blocks_, deblocks_;
+    bool fused_inference_ = true;
+    std::shared_ptr<nn::ModuleList<nn::FusedSequential>> blocks_, deblocks_;
 };
 
 }  // namespace lsf::det

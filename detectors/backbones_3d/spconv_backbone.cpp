@@ -33,7 +33,7 @@ sparse::SparseTensor SparseConvBlock::forward(const sparse::SparseTensor& x) {
     nn::BatchNorm1d& bn = *norm_;
     y = sparse::sparse_batch_norm_relu(y, bn.weight, bn.bias, bn.running_mean, bn.running_var, bn.is_training(),
                                        bn.momentum, bn.eps);
-    if (bn.is_training()) bn.num_batches_tracked.data<int64_t>()[0] += 1;
+    bn.track_batch();  // the batch_norm_relu op moved the running statistics
     return y;
 }
 

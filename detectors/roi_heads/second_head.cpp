@@ -1,9 +1,9 @@
 // SECONDHead: see second_head.h.
 #include "detectors/roi_heads/second_head.h"
 
-#include "detectors/model_utils/fused_sequential.h"
 #include "detectors/model_utils/pointwise_conv1d.h"
 #include "lib/ops/ops.h"
+#include "nn/fused/fused_sequential.h"
 #include "nn/init.h"
 
 namespace lsf::det {
@@ -12,7 +12,8 @@ SECONDHead::SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rn
     : nn::Module("SECONDHead"), cfg_(cfg), grid_(grid), target_layer_(cfg.target_config) {
     const int G = cfg.roi_grid_pool.grid_size;
     int64_t c = int64_t(cfg.roi_grid_pool.in_channel) * G * G;
-    shared_fc_layer_ = register_module("shared_fc_layer", std::make_shared<nn::Sequential>());
+    shared_fc_layer_ = register_module(
+        "shared_fc_layer", std::make_shared<nn::FusedSequential>("SECONDHead.shared_fc_layer"));
     for (size_t k = 0; k < cfg.shared_fc.size(); ++k) {
         shared_fc_layer_->add(std::make_shared<PointwiseConv1d>(c, cfg.shared_fc[k], false, rng));
         shared_fc_layer_->add(std::make_shared<nn::BatchNorm1d>(cfg.shared_fc[k], 1e-5, 0.1));
@@ -21,7 +22,8 @@ SECONDHead::SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rn
         if (k + 1 != cfg.shared_fc.size() && cfg.dp_ratio > 0)
             shared_fc_layer_->add(std::make_shared<nn::Dropout>(cfg.dp_ratio, rng.next_u64()));
     }
-    iou_layers_ = register_module("iou_layers", std::make_shared<nn::Sequential>());  // make_fc_layers
+    iou_layers_ = register_module(
+        "iou_layers", std::make_shared<nn::FusedSequential>("SECONDHead.iou_layers"));  // make_fc_layers
     for (size_t k = 0; k < cfg.iou_fc.size(); ++k) {
         iou_layers_->add(std::make_shared<PointwiseConv1d>(c, cfg.iou_fc[k], false, rng));
         iou_layers_->add(std::make_shared<nn::BatchNorm1d>(cfg.iou_fc[k], 1e-5, 0.1));
@@ -46,8 +48,8 @@ RoiHeadOutput SECONDHead::forward(const Tensor& features, const Rois& rois) {
     o.rois = rois;
     o.pooled_features = bev_roi_grid_pool(features, rois, grid_, G);
     const int64_t n = o.pooled_features.size(0);
-    o.shared_features = forward_fused(*shared_fc_layer_, reshape(o.pooled_features, {n, -1}));
-    o.rcnn_iou = forward_fused(*iou_layers_, o.shared_features);
+    o.shared_features = shared_fc_layer_->forward(reshape(o.pooled_features, {n, -1}));
+    o.rcnn_iou = iou_layers_->forward(o.shared_features);
     return o;
 }
 

@@ -13,6 +13,7 @@
 #include "detectors/roi_heads/roi_grid_pool.h"
 #include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
 #include "lib/core/rng.h"
+#include "nn/fused/fused_sequential.h"
 #include "nn/layers.h"
 
 namespace lsf::det {
@@ -37,7 +38,7 @@ private:
     SecondHeadConfig cfg_;
     BevGrid grid_;
     ProposalTargetLayer target_layer_;
-    std::shared_ptr<nn::Sequential> shared_fc_layer_, iou_layers_;
+    std::shared_ptr<nn::FusedSequential> shared_fc_layer_, iou_layers_;
 };
 
 }  // namespace lsf::det

@@ -3,8 +3,8 @@
 // the loops vectorise across the 16 channels of a block. Statistics (two passes) and gradient sums
 // accumulate in double, one thread per channel block, in a fixed order: the same result for any
 // thread count. The ReLU mask of the backward is taken from the saved output (y > 0).
-// Formulas as lib/kernels/nn.h (bn_stats, bn_apply, bn_grad_sums, bn_backward_input); used by
-// conv_bn_relu_train_onednn.cpp and tested through it against the NCHW ops.
+// Formulas as lib/kernels/norm_softmax_dropout.h (bn_stats, bn_apply, bn_grad_sums,
+// bn_backward_input); used by conv_bn_relu_train_onednn.cpp and tested through it against the NCHW ops.
 #pragma once
 #include <algorithm>
 #include <cstdint>
@@ -54,7 +54,8 @@ inline void bn_relu_apply_blocked(const float* x, float* y, int64_t N, int64_t C
 
 // Backward of y = relu(bn(x)) for the gradient g of y: sum_g = sum of g [y > 0] (= d beta) and
 // sum_gxhat = sum of g [y > 0] xhat (= d gamma) per channel (one thread per block, fixed order),
-// then dx = a g [y > 0] + b x + c with the coefficients of bn_backward_input (lib/kernels/nn.h).
+// then dx = a g [y > 0] + b x + c with the coefficients of bn_backward_input
+// (lib/kernels/norm_softmax_dropout.h).
 inline void bn_relu_backward_blocked(const float* g, const float* y, const float* x, float* dx, int64_t N,
                                      int64_t CB, int64_t HW, const double* mean, const double* invstd,
                                      const float* gamma, double* sum_g, double* sum_gxhat) {

@@ -1,13 +1,13 @@
 // oneDNN convolution kernels (see conv2d_onednn.h). One Prims entry per (shape, bias) holds the
-// forward, backward-data and backward-weights primitives (the backward ones made on first use);
-// every call wraps the user pointers, reorders into oneDNN's chosen layouts where they differ and
-// back. An entry's mutex serialises its executions (library-managed scratchpads are per primitive).
+// forward, backward-data and backward-weights primitives (the backward ones made on first use), in
+// the PlanCache of onednn_engine.h that the chain kernels use too. Every call wraps the user
+// pointers, reorders into oneDNN's chosen layouts where they differ and back. An entry's mutex
+// serialises its executions (library-managed scratchpads are per primitive).
 #include "lib/kernels/conv2d_onednn.h"
 
 #ifdef LSF_WITH_ONEDNN
 #include <dnnl.hpp>
 
-#include <map>
 #include <mutex>
 #include <random>
 #include <tuple>
@@ -84,27 +84,19 @@ void make_backward(Prims& p) {
     p.have_bwd = true;
 }
 
-using Key = std::tuple<int64_t, int64_t, int64_t, int64_t, int64_t, int64_t, int64_t, int64_t, int64_t, bool>;
-std::mutex g_cache_mu;
-std::map<Key, std::unique_ptr<Prims>>& cache() {
-    static auto* c = new std::map<Key, std::unique_ptr<Prims>>();  // never destroyed (static order)
+PlanCache<Prims>& cache() {
+    static auto* c = new PlanCache<Prims>();  // never destroyed (static order)
     return *c;
 }
 
 // The entry for (s, bias), created on first use; nullptr when oneDNN has no primitive for it.
 Prims* get_prims(const Conv2dShape& s, bool bias) {
-    Key k{s.B, s.Ci, s.H, s.W, s.Co, s.kh, s.kw, s.stride, s.pad, bias};
-    std::lock_guard<std::mutex> lock(g_cache_mu);
-    auto it = cache().find(k);
-    if (it != cache().end()) return it->second.get();
-    auto p = std::make_unique<Prims>();
-    p->bias = bias;
-    try {
-        make_forward(*p, s);
-    } catch (const dnnl::error&) {
-        p.reset();
-    }
-    return (cache()[k] = std::move(p)).get();
+    return cache().get({s.B, s.Ci, s.H, s.W, s.Co, s.kh, s.kw, s.stride, s.pad, int64_t(bias)}, [&] {
+        auto p = std::make_unique<Prims>();
+        p->bias = bias;
+        make_forward(*p, s);  // dnnl::error: cached as "no primitive"
+        return p;
+    });
 }
 
 // A memory in layout `want` holding the user buffer: the buffer itself, or a reorder into scratch.
@@ -199,10 +191,7 @@ bool conv2d_bwd_weights_onednn(const Conv2dShape& s, const float* x, const float
     return conv2d_bwd_onednn(s, x, nullptr, dy, nullptr, dw, db, nullptr);
 }
 
-int conv2d_onednn_cache_size() {
-    std::lock_guard<std::mutex> lock(g_cache_mu);
-    return int(cache().size());
-}
+int conv2d_onednn_cache_size() { return cache().count(); }
 
 // ---- the benchmark baseline ----
 struct Conv2dOnednnDirect::Impl {

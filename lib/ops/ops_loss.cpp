@@ -9,7 +9,7 @@
 #include <cmath>
 
 #include "lib/kernels/elementwise.h"
-#include "lib/kernels/nn.h"
+#include "lib/kernels/norm_softmax_dropout.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 

@@ -1,8 +1,9 @@
 // softmax, log_softmax (over any axis) and seeded dropout, forward and backward side by side.
-// softmax/log_softmax save their output: the backward needs only y (see lib/kernels/nn.h).
+// softmax/log_softmax save their output: the backward needs only y
+// (see lib/kernels/norm_softmax_dropout.h).
 // dropout draws its mask from a counter-based hash of (seed, element index), so a given seed gives
 // the same mask for any thread count; the caller advances the seed per step (nn/ Dropout module).
-#include "lib/kernels/nn.h"
+#include "lib/kernels/norm_softmax_dropout.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 

@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "lib/kernels/elementwise.h"
-#include "lib/kernels/nn.h"
+#include "lib/kernels/norm_softmax_dropout.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 
@@ -49,13 +49,10 @@ Tensor batch_norm_any(const Tensor& x, const Tensor& gamma, const Tensor& beta, 
     if (training) {
         LSF_CHECK(M > 1, "batch_norm: training needs more than one value per channel, got %s", x.str().c_str());
         LSF_DISPATCH_FLOAT(x.dtype(), T, { kernels::bn_stats(x.data<T>(), st->outer, st->C, st->inner, mean.data(), var.data()); });
-        std::vector<double> rm = to_double(running_mean), rv = to_double(running_var);
-        for (size_t c = 0; c < mean.size(); ++c) {
-            rm[c] = (1 - momentum) * rm[c] + momentum * mean[c];
-            rv[c] = (1 - momentum) * rv[c] + momentum * var[c] * double(M) / double(M - 1);
-        }
-        write_from_double(running_mean, rm);
-        write_from_double(running_var, rv);
+        LSF_DISPATCH_FLOAT(x.dtype(), T, {
+            kernels::bn_update_running(running_mean.data<T>(), running_var.data<T>(), mean.data(), var.data(), st->C, M,
+                                       momentum);
+        });
     } else {
         mean = to_double(running_mean);
         var = to_double(running_var);

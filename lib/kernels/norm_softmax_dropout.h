@@ -128,6 +128,18 @@ void bn_stats(const T* x, int64_t outer, int64_t C, int64_t inner, double* mean,
     }
 }
 
+// The running estimates after one training batch with M values per channel, in PyTorch's
+// convention: new = (1 - momentum) old + momentum batch, with the unbiased variance (M / (M - 1)).
+// The one copy of this rule: the batch_norm op and nn::BatchNorm::track_batch (fused kernels) call it.
+template <class T>
+void bn_update_running(T* running_mean, T* running_var, const double* mean, const double* var, int64_t C, int64_t M,
+                       double momentum) {
+    for (int64_t c = 0; c < C; ++c) {
+        running_mean[c] = T((1 - momentum) * double(running_mean[c]) + momentum * mean[c]);
+        running_var[c] = T((1 - momentum) * double(running_var[c]) + momentum * var[c] * double(M) / double(M - 1));
+    }
+}
+
 // y = x * scale[c] + shift[c] (optionally followed by ReLU), over (outer, C, inner).
 template <class T>
 void bn_apply(const T* x, T* y, int64_t outer, int64_t C, int64_t inner, const double* scale, const double* shift,

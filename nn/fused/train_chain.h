@@ -1,0 +1,23 @@
+// The training chain of FusedSequential: a block [ZeroPad2d(p)] Conv2d (no bias) BatchNorm2d ReLU
+// (Conv2d BatchNorm2d ReLU)* run as one autograd op ("conv_bn_relu_chain") whose activations stay in
+// oneDNN's blocked layout from layer to layer, forward and backward
+// (lib/kernels/conv_bn_relu_train_onednn.h), instead of each conv reordering NCHW <-> blocked around
+// itself. Batch statistics come from the kernel; the running statistics and num_batches_tracked move
+// through BatchNorm::track_batch, as in the layer-by-layer path. The result and every gradient agree
+// with the layer-by-layer ops up to f32 rounding (tests/nn/test_fused.cpp).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "lib/core/tensor.h"
+#include "nn/fused/fused_sequential.h"
+
+namespace lsf::nn {
+
+// *y = the groups applied to x (B, C, H, W) with every BN in training mode, recording one backward
+// node when autograd needs it. Returns "" when it ran, else why it could not (nothing run, nothing
+// updated): no oneDNN, dtype, a conv bias, a missing ReLU, a BN in eval mode, output channels that
+// do not fill 16-float blocks, or no oneDNN primitive for the shapes.
+std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Tensor& x, Tensor* y);
+
+}  // namespace lsf::nn

@@ -1,0 +1,344 @@
+// The fused paths of nn/fused/ against their layer-by-layer definitions, on OpenPCDet
+// BaseBEVBackbone's layout at reduced width: the eval / no-grad pyramid chain (BN folded, one oneDNN
+// chain in the blocked layout) vs the unfused modules; the training chain (each block one autograd
+// op) vs the layer-by-layer ops (values, running statistics, batch counters, every gradient); the
+// fallbacks (reported once on stderr, counted in FusedPathStats) and BatchNorm::track_batch vs the
+// batch_norm op's own running-statistics update.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "../test_util.h"
+#include "lib/kernels/conv2d_chain_onednn.h"
+#include "lib/kernels/conv_bn_relu_train_onednn.h"
+#include "lib/kernels/norm_softmax_dropout.h"
+#include "lib/ops/ops.h"
+#include "nn/fused/pyramid.h"
+#include "nn/layers.h"
+
+using namespace lsf;
+using nn::FusedSequential;
+
+namespace {
+
+double max_abs(const Tensor& t) {
+    Tensor d = t.to(DType::f64);
+    double m = 0;
+    for (int64_t i = 0; i < d.numel(); ++i) m = std::max(m, std::abs(d.data<double>()[i]));
+    return m;
+}
+
+// Non-trivial BatchNorm state everywhere, so that folding it into the convs is exercised.
+void randomize_bn(nn::Module& m, uint64_t seed) {
+    for (const nn::NamedTensor& b : m.named_buffers()) {
+        Tensor t = b.tensor;
+        if (t.dtype() == DType::i64) continue;
+        const bool var = b.name.find("running_var") != std::string::npos;
+        Tensor r = test::randn(t.shape(), seed++, DType::f64, var ? 0.3 : 0.2);
+        for (int64_t i = 0; i < t.numel(); ++i) {
+            const double v = var ? 0.5 + std::abs(r.data<double>()[i]) : r.data<double>()[i];
+            if (t.dtype() == DType::f32) t.data<float>()[i] = float(v);
+            else t.data<double>()[i] = v;
+        }
+    }
+    for (const nn::NamedTensor& p : m.named_parameters())
+        if (p.tensor.dim() == 1) {  // BN gamma / beta
+            Tensor t = p.tensor;
+            Tensor r = test::randn(t.shape(), seed++, DType::f64, 0.3);
+            const double base = p.name.find(".weight") != std::string::npos ? 1.0 : 0.0;
+            for (int64_t i = 0; i < t.numel(); ++i) {
+                if (t.dtype() == DType::f32) t.data<float>()[i] = float(base + r.data<double>()[i]);
+                else t.data<double>()[i] = base + r.data<double>()[i];
+            }
+        }
+}
+
+// SECOND's BaseBEVBackbone layout at reduced width, as nn modules: two levels (stride 1 and 2,
+// ConvTranspose2d k = 1 and k = 2), padding from ZeroPad2d, 2 and 3 inner convs.
+struct Pyramid : nn::Module {
+    std::shared_ptr<nn::ModuleList<FusedSequential>> blocks, deblocks;
+    bool fused_inference = true;
+    std::string label;
+    Pyramid(int64_t cin, std::vector<int64_t> filters, Rng& rng, const std::string& name = "TestPyramid",
+            DType dt = DType::f32)
+        : nn::Module("Pyramid"), label(name) {
+        blocks = register_module("blocks", std::make_shared<nn::ModuleList<FusedSequential>>());
+        deblocks = register_module("deblocks", std::make_shared<nn::ModuleList<FusedSequential>>());
+        const int layer_nums[2] = {2, 3}, strides[2] = {1, 2};
+        for (int i = 0; i < 2; ++i) {
+            const int64_t c = filters[size_t(i)];
+            auto b = std::make_shared<FusedSequential>(name + ".blocks." + std::to_string(i));
+            b->add(std::make_shared<nn::ZeroPad2d>(1));
+            b->add(std::make_shared<nn::Conv2d>(cin, c, 3, strides[i], 0, false, rng, dt));
+            b->add(std::make_shared<nn::BatchNorm2d>(c, 1e-3, 0.01, dt));
+            b->add(std::make_shared<nn::ReLU>());
+            for (int k = 0; k < layer_nums[i]; ++k) {
+                b->add(std::make_shared<nn::Conv2d>(c, c, 3, 1, 1, false, rng, dt));
+                b->add(std::make_shared<nn::BatchNorm2d>(c, 1e-3, 0.01, dt));
+                b->add(std::make_shared<nn::ReLU>());
+            }
+            blocks->add(b);
+            auto d = std::make_shared<FusedSequential>(name + ".deblocks." + std::to_string(i));
+            d->add(std::make_shared<nn::ConvTranspose2d>(c, 32, strides[i], strides[i], 0, false, rng, dt));
+            d->add(std::make_shared<nn::BatchNorm2d>(32, 1e-3, 0.01, dt));
+            d->add(std::make_shared<nn::ReLU>());
+            deblocks->add(d);
+            cin = c;
+        }
+    }
+    nn::PyramidOutput forward(const Tensor& x) {
+        return nn::forward_pyramid(*blocks, *deblocks, x, fused_inference, label);
+    }
+    void set_fused_training(bool on) {
+        for (size_t i = 0; i < blocks->size(); ++i) (*blocks)[i].set_fused_training(on);
+    }
+};
+
+#ifdef LSF_WITH_ONEDNN
+int chain_plans() { return kernels::conv_chain_onednn_plan_count(); }
+int train_plans() { return kernels::conv_bn_relu_chain_plan_count(); }
+#else
+int chain_plans() { return 0; }
+int train_plans() { return 0; }
+#endif
+
+// How often `what` occurs in `err`.
+int count_lines_with(const std::string& err, const std::string& what) {
+    int n = 0;
+    for (size_t p = err.find(what); p != std::string::npos; p = err.find(what, p + 1)) ++n;
+    return n;
+}
+
+}  // namespace
+
+TEST(FusedPyramid, EvalNoGradChainEqualsUnfusedModules) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no fused path";
+#endif
+    Rng rng(7);
+    Pyramid bev(48, {32, 64}, rng);
+    randomize_bn(bev, 100);
+    bev.eval();
+    const Tensor x = test::randn({2, 48, 20, 22}, 11, DType::f32);
+    NoGradGuard ng;
+    bev.fused_inference = false;
+    const int plans0 = chain_plans();
+    const nn::FusedPathStats s0 = nn::fused_path_stats();
+    const nn::PyramidOutput ref = bev.forward(x);
+    EXPECT_EQ(chain_plans(), plans0) << "fused_inference = false must not fuse";
+    bev.fused_inference = true;
+    const nn::PyramidOutput got = bev.forward(x);
+    EXPECT_EQ(chain_plans(), plans0 + 1) << "the fused path did not run";
+    const nn::PyramidOutput again = bev.forward(x);  // plan reused, same bits
+    EXPECT_EQ(chain_plans(), plans0 + 1);
+    const nn::FusedPathStats s1 = nn::fused_path_stats();
+    EXPECT_EQ(s1.fused_inference - s0.fused_inference, 2);
+    EXPECT_EQ(s1.fallback - s0.fallback, 0) << "a disabled path is not a fallback";
+    EXPECT_EQ(test::max_abs_diff(got.out, again.out), 0.0);
+    // Tolerance: folding moves the BN scale from after the f32 sum to the weights, and oneDNN may
+    // sum the up to 64 * 9 = 576 products per output in another order: relative f32 rounding of
+    // about sqrt(576) * 6e-8 per layer, compounded over 7 layers, stays well below 1e-5 of the
+    // largest activation (measured: 4e-7). An error in the folding (a missed BN term) would be O(0.1).
+    ASSERT_EQ(got.out.shape(), (Shape{2, 64, 20, 22}));
+    ASSERT_EQ(got.block_outputs.size(), 2u);
+    const double scale = max_abs(ref.out);
+    ASSERT_GT(scale, 0.1);
+    const double err = test::max_abs_diff(got.out, ref.out);
+    std::printf("[fused pyramid] max |fused - unfused| / max |unfused| = %.2e\n", err / scale);
+    EXPECT_LE(err, 1e-5 * scale);
+    for (size_t i = 0; i < 2; ++i)
+        EXPECT_LE(test::max_abs_diff(got.block_outputs[i], ref.block_outputs[i]), 1e-5 * max_abs(ref.block_outputs[i]))
+            << "block " << i;
+}
+
+// The smallest |pre-ReLU value| of a training-mode forward of seq (BN on copies of the running
+// statistics, so the module is not changed); x becomes seq(x).
+double min_abs_pre_relu(nn::Sequential& seq, Tensor* x) {
+    NoGradGuard ng;
+    double m = 1e30;
+    int pad = 0;
+    for (size_t i = 0; i < seq.size(); ++i) {
+        if (auto* z = dynamic_cast<nn::ZeroPad2d*>(&seq[i])) pad += z->padding;
+        else if (auto* c = dynamic_cast<nn::Conv2d*>(&seq[i])) *x = conv2d(*x, c->weight, c->bias, c->stride, pad + c->padding), pad = 0;
+        else if (auto* bn = dynamic_cast<nn::BatchNorm*>(&seq[i])) {
+            Tensor rm = bn->running_mean.clone(), rv = bn->running_var.clone();
+            *x = batch_norm(*x, bn->weight, bn->bias, rm, rv, true, bn->momentum, bn->eps);
+            const Tensor d = x->to(DType::f64);
+            for (int64_t k = 0; k < d.numel(); ++k) m = std::min(m, std::abs(d.data<double>()[k]));
+        } else *x = seq[i].forward(*x);
+    }
+    return m;
+}
+
+// Training chain vs layer-by-layer ops on an identical copy, for input channels that fill 16-float
+// blocks (48) and that do not (20). A ReLU input within f32 rounding of 0 may fall on either side
+// in the two paths and legitimately change every gradient below it (by ~1e-2 relative, seen with
+// 20 x 22 maps): the inputs are small enough for none to be that close, which the test checks first.
+TEST(FusedSequential, TrainingChainEqualsUnfusedValuesStatisticsAndGradients) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no fused training path";
+#else
+    for (const int64_t cin : {48, 20}) {
+        SCOPED_TRACE("input channels " + std::to_string(cin));
+        Rng ra(21), rb(21);
+        Pyramid fused(cin, {32, 64}, ra), ref(cin, {32, 64}, rb);
+        randomize_bn(fused, 200), randomize_bn(ref, 200);
+        fused.train(), ref.train();
+        ref.set_fused_training(false);
+        Tensor xf = test::randn({2, cin, 8, 10}, 31, DType::f32).set_requires_grad(true);
+        Tensor xr = xf.detach().clone().set_requires_grad(true);
+        {
+            Tensor t = xf.detach();
+            double m = 1e30;
+            for (size_t i = 0; i < ref.blocks->size(); ++i) m = std::min(m, min_abs_pre_relu((*ref.blocks)[i], &t));
+            ASSERT_GT(m, 1e-5) << "a ReLU input is within f32 rounding of 0: pick another input seed";
+        }
+        const int plans0 = train_plans();
+        const nn::FusedPathStats s0 = nn::fused_path_stats();
+        const nn::PyramidOutput of = fused.forward(xf), orf = ref.forward(xr);
+        EXPECT_GT(train_plans(), plans0) << "the fused path did not run";
+        const nn::FusedPathStats s1 = nn::fused_path_stats();
+        EXPECT_EQ(s1.fused_training - s0.fused_training, 2) << "one chain per block";
+        EXPECT_EQ(s1.fallback - s0.fallback, 0);
+        const Tensor probe = test::randn(orf.out.shape(), 32, DType::f32);
+        sum(mul(of.out, probe)).backward();
+        sum(mul(orf.out, probe)).backward();
+        // Tolerance: oneDNN sums the statistics and the convolutions in other orders in f32 (the ops
+        // keep BN statistics in double); through 7 normalised layers that stays near 1e-6 of the
+        // largest value (measured below). A wrong statistic, mask or gradient term is O(0.1).
+        auto near = [](const Tensor& got, const Tensor& want, const std::string& what) {
+            const double scale = max_abs(want), err = test::max_abs_diff(got, want);
+            EXPECT_LE(err, 1e-4 * scale) << what << ": max |fused - unfused| " << err << " of " << scale;
+            return scale > 0 ? err / scale : 0.0;
+        };
+        double worst = near(of.out, orf.out, "out");
+        for (size_t i = 0; i < 2; ++i)
+            worst = std::max(worst, near(of.block_outputs[i], orf.block_outputs[i], "block " + std::to_string(i)));
+        ASSERT_TRUE(xf.grad().defined());
+        worst = std::max(worst, near(xf.grad(), xr.grad(), "input gradient"));
+        const auto pf = fused.named_parameters(), pr = ref.named_parameters();
+        ASSERT_EQ(pf.size(), pr.size());
+        for (size_t i = 0; i < pf.size(); ++i) {
+            ASSERT_TRUE(pf[i].tensor.grad().defined()) << pf[i].name;
+            worst = std::max(worst, near(pf[i].tensor.grad(), pr[i].tensor.grad(), pf[i].name + " gradient"));
+        }
+        const auto bf = fused.named_buffers(), br = ref.named_buffers();
+        ASSERT_EQ(bf.size(), br.size());
+        for (size_t i = 0; i < bf.size(); ++i) {
+            if (bf[i].tensor.dtype() == DType::i64) {
+                EXPECT_EQ(bf[i].tensor.data<int64_t>()[0], br[i].tensor.data<int64_t>()[0]) << bf[i].name;
+                EXPECT_EQ(bf[i].tensor.data<int64_t>()[0], 1) << bf[i].name;
+            } else {
+                worst = std::max(worst, near(bf[i].tensor, br[i].tensor, bf[i].name));
+            }
+        }
+        std::printf("[fused train, %lld channels] worst max |fused - unfused| / max |unfused| = %.2e\n",
+                    (long long)cin, worst);
+    }
+#endif
+}
+
+// Output channels that do not fill 16-float blocks: the training chain declines (no plan), the
+// block runs layer by layer with the values of the forced layer-by-layer path, and the fallback is
+// said once on stderr (per block: its label and the reason) however often it happens, and counted
+// every time.
+TEST(FusedSequential, TrainingFallbackIsReportedOnceAndCounted) {
+    Rng ra(22), rb(22);
+    Pyramid a(16, {24, 40}, ra, "FallbackPyramid"), b(16, {24, 40}, rb, "ForcedPyramid");
+    a.train(), b.train();
+    b.set_fused_training(false);
+    const Tensor x = test::randn({2, 16, 8, 10}, 33, DType::f32);
+    const int plans0 = train_plans();
+    const nn::FusedPathStats s0 = nn::fused_path_stats();
+    testing::internal::CaptureStderr();
+    const nn::PyramidOutput oa = a.forward(x), ob = b.forward(x);
+    a.forward(x);
+    const std::string err = testing::internal::GetCapturedStderr();
+    std::printf("[fallback messages]\n%s", err.c_str());
+    const nn::FusedPathStats s1 = nn::fused_path_stats();
+    EXPECT_EQ(train_plans(), plans0);
+    EXPECT_EQ(test::max_abs_diff(oa.out, ob.out), 0.0);
+    EXPECT_EQ(s1.fallback - s0.fallback, 4) << "2 blocks x 2 forwards (the forced path is not a fallback)";
+    EXPECT_EQ(s1.fused_training - s0.fused_training, 0);
+    EXPECT_EQ(count_lines_with(err, "FallbackPyramid.blocks.0: fused training path not used"), 1) << err;
+    EXPECT_EQ(count_lines_with(err, "FallbackPyramid.blocks.1: fused training path not used"), 1) << err;
+    EXPECT_EQ(count_lines_with(err, "ForcedPyramid"), 0) << err;
+    EXPECT_EQ(count_lines_with(err, "deblocks"), 0) << "deconvolutions are not training-chain candidates: " << err;
+#ifdef LSF_WITH_ONEDNN
+    EXPECT_EQ(count_lines_with(err, "(Conv2d 16 -> 24): output channels not a multiple of 16"), 1) << err;
+#else
+    EXPECT_EQ(count_lines_with(err, "built without oneDNN"), 2) << err;
+#endif
+}
+
+// f64 parameters: the eval chain (f32 only) declines, says so once, counts each time, and the
+// result is the layer-by-layer one.
+TEST(FusedPyramid, EvalFallbackIsReportedOnceAndCounted) {
+    Rng ra(23), rb(23);
+    Pyramid a(16, {16, 32}, ra, "F64Pyramid", DType::f64), b(16, {16, 32}, rb, "F64Forced", DType::f64);
+    a.eval(), b.eval();
+    b.fused_inference = false;
+    NoGradGuard ng;
+    const Tensor x = test::randn({1, 16, 8, 8}, 34, DType::f64);
+    const int plans0 = chain_plans();
+    const nn::FusedPathStats s0 = nn::fused_path_stats();
+    testing::internal::CaptureStderr();
+    const nn::PyramidOutput oa = a.forward(x), ob = b.forward(x);
+    a.forward(x);
+    const std::string err = testing::internal::GetCapturedStderr();
+    const nn::FusedPathStats s1 = nn::fused_path_stats();
+    EXPECT_EQ(chain_plans(), plans0);
+    EXPECT_EQ(test::max_abs_diff(oa.out, ob.out), 0.0);
+    EXPECT_EQ(s1.fallback - s0.fallback, 2);
+    EXPECT_EQ(s1.fused_inference - s0.fused_inference, 0);
+    EXPECT_EQ(count_lines_with(err, "F64Pyramid: fused inference path not used"), 1) << err;
+    EXPECT_EQ(count_lines_with(err, "F64Forced"), 0) << err;
+#ifdef LSF_WITH_ONEDNN
+    EXPECT_EQ(count_lines_with(err, "input f64(1, 16, 8, 8) is not (B, C, H, W) f32"), 1) << err;
+#endif
+}
+
+TEST(FusedPyramid, TrainingOrRecordingUsesTheAutogradPath) {
+    Rng rng(8);
+    Pyramid bev(16, {32, 64}, rng);
+    bev.eval();
+    Tensor x = test::randn({1, 16, 8, 8}, 12, DType::f32);
+    const int plans0 = chain_plans();
+    const nn::FusedPathStats s0 = nn::fused_path_stats();
+    // Grad mode on and parameters requiring grad: a backward must be recorded, so no fusion.
+    nn::PyramidOutput o = bev.forward(x);
+    EXPECT_TRUE(o.out.requires_grad());
+    sum(o.out).backward();
+    EXPECT_TRUE(bev.named_parameters()[0].tensor.grad().defined());
+    bev.train();
+    NoGradGuard ng;
+    o = bev.forward(x);  // training BN (batch statistics) is never folded
+    EXPECT_EQ(chain_plans(), plans0);
+    const nn::FusedPathStats s1 = nn::fused_path_stats();
+    EXPECT_EQ(s1.fused_inference - s0.fused_inference, 0);
+    EXPECT_EQ(s1.fallback - s0.fallback, 0) << "recording / training is the mode, not a fallback";
+}
+
+// BatchNorm::track_batch with a fused kernel's statistics moves the running estimates exactly as
+// the batch_norm op does (same bits) and counts the batch once; eval mode changes nothing.
+TEST(FusedSequential, TrackBatchIsTheBatchNormOpsUpdate) {
+    nn::BatchNorm2d a(5), b(5);
+    randomize_bn(a, 300), randomize_bn(b, 300);
+    const Tensor x = test::randn({3, 5, 4, 6}, 35, DType::f32);
+    Tensor y = batch_norm(x, a.weight, a.bias, a.running_mean, a.running_var, true, a.momentum, a.eps);
+    std::vector<double> mean(5), var(5);
+    kernels::bn_stats(x.data<float>(), 3, 5, 24, mean.data(), var.data());
+    const Tensor rv0 = b.running_var.clone();
+    b.track_batch(mean, var, 3 * 24);
+    EXPECT_GT(test::max_abs_diff(rv0, b.running_var), 1e-4) << "the update did something";
+    EXPECT_EQ(test::max_abs_diff(a.running_mean, b.running_mean), 0.0);
+    EXPECT_EQ(test::max_abs_diff(a.running_var, b.running_var), 0.0);
+    EXPECT_EQ(b.num_batches_tracked.data<int64_t>()[0], 1);
+    b.eval();
+    const Tensor before = b.running_mean.clone();
+    b.track_batch(mean, var, 3 * 24);
+    b.track_batch();
+    EXPECT_EQ(test::max_abs_diff(before, b.running_mean), 0.0);
+    EXPECT_EQ(b.num_batches_tracked.data<int64_t>()[0], 1);
+}
