@@ -28,6 +28,7 @@
 #include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
 #include "lib/sparse/sparse_bench.h"
+#include "nn/fused/fused_sequential.h"
 #include "nn/param_store.h"
 
 namespace fs = std::filesystem;
@@ -373,6 +374,10 @@ int run_bench_detector(int argc, char** argv) {
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
 
+    const nn::FusedPathStats fp = nn::fused_path_stats();  // every forward of this process (warm-ups included)
+    std::printf("fused paths (nn/fused): inference chain %lld, training chain %lld, fallback (layer by layer) %lld\n",
+                (long long)fp.fused_inference, (long long)fp.fused_training, (long long)fp.fallback);
+
     if (a.has("--json")) {
         sparse::Report rep;
         rep.begin();
@@ -398,6 +403,8 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("bev_head_forward_ms", bev_head_ms);
         rep.kv("fma_start_gflops", fma0);
         rep.kv("fma_end_gflops", fma1);
+        rep.kv("fused_inference", double(fp.fused_inference)), rep.kv("fused_training", double(fp.fused_training));
+        rep.kv("fused_fallback", double(fp.fallback));
         rep.write(a.str("--json"));
     }
     if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);

@@ -49,7 +49,8 @@ Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
     LSF_CHECK(spatial_features.dim() == 4 && spatial_features.size(1) == input_channels_,
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,
               spatial_features.str().c_str());
-    nn::PyramidOutput p = nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone");
+    nn::PyramidOutput p =
+        nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone");
     Backbone2dOutput out;
     out.spatial_features_2d = std::move(p.out);
     out.block_outputs = std::move(p.block_outputs);

@@ -55,7 +55,8 @@ std::string fold_group(const ConvBnGroup& grp, FoldedConv* f) {
 // Every group of seq folded, or why not.
 std::string fold_sequential(const FusedSequential& seq, std::vector<FoldedConv>* out) {
     std::vector<ConvBnGroup> groups;
-    if (!conv_bn_groups(seq, &groups) || groups.empty()) return seq.label() + " is not [ZeroPad2d] conv BN [ReLU] groups";
+    if (!conv_bn_groups(seq, &groups) || groups.empty())
+        return seq.label() + " is not [ZeroPad2d] conv BN [ReLU] groups";
     for (const ConvBnGroup& grp : groups) {
         FoldedConv f;
         const std::string why = fold_group(grp, &f);
@@ -79,7 +80,8 @@ std::string run_chain(const ModuleList<FusedSequential>& blocks, const ModuleLis
         std::string why = fold_sequential(blocks[i], &folded[i]);
         if (why.empty()) why = fold_sequential(deblocks[i], &up[i]);
         if (!why.empty()) return why;
-        if (up[i].size() != 1 || !up[i][0].c.transposed) return deblocks[i].label() + " is not one ConvTranspose2d group";
+        if (up[i].size() != 1 || !up[i][0].c.transposed)
+            return deblocks[i].label() + " is not one ConvTranspose2d group";
         for (const FoldedConv& f : folded[i]) {
             levels[i].block.push_back(f.c);
             h = (h + 2 * f.c.pad - f.c.k) / f.c.stride + 1, w = (w + 2 * f.c.pad - f.c.k) / f.c.stride + 1;

@@ -88,7 +88,8 @@ std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Te
     for (size_t l = 0; l < p.layers.size(); ++l) {
         const kernels::ConvBnLayer& c = p.layers[l];
         h = (h + 2 * c.pad - c.k) / c.stride + 1, w = (w + 2 * c.pad - c.k) / c.stride + 1;
-        LSF_CHECK(B * h * w > 1, "batch_norm: training needs more than one value per channel, got (%lld, %lld, %lld, %lld)",
+        LSF_CHECK(B * h * w > 1,
+                  "batch_norm: training needs more than one value per channel, got (%lld, %lld, %lld, %lld)",
                   (long long)B, (long long)c.co, (long long)h, (long long)w);
         p.bns[l]->track_batch(r.mean[l], r.var[l], B * h * w);
     }
