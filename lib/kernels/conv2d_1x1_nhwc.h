@@ -2,7 +2,7 @@
 // per sample, x (B, C, HW), W (O, C). It is AnchorHeadSingle's stacked cls / box / dir convs at
 // inference (anchor order is channels-last). GEMMs (gemm.h) over tiles of 512 pixels run one per
 // thread, so each (O, 512) result stays in L2 while it is transposed out; no pass over a full-size
-// NCHW result and no permute. Tested in tests/detectors/test_fused_bev.cpp against conv2d + permute.
+// NCHW result and no permute. Tested in tests/detectors/test_fused_head.cpp against conv2d + permute.
 #pragma once
 #include <cstdint>
 

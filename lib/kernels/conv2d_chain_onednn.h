@@ -5,7 +5,7 @@
 // BatchNorm folded in: a per-output-channel weight scale, applied layer by layer as the weights are
 // reordered (no copy of all weights), and a bias.
 // This is OpenPCDet BaseBEVBackbone's blocks + deblocks in eval mode (detectors/backbones_2d/);
-// tested against the unfused autograd ops (tests/detectors/test_fused_bev.cpp).
+// tested against the unfused autograd ops (tests/nn/test_fused.cpp).
 #pragma once
 #include <cstdint>
 #include <memory>

@@ -4,7 +4,7 @@
 // input gradient once, instead of around every convolution. BN + ReLU runs on the blocked layout
 // (lib/kernels/bn_blocked.h, statistics in double, thread-count independent). This is one level of
 // OpenPCDet BaseBEVBackbone's blocks in training; tested against the layer-by-layer autograd ops
-// (tests/detectors/test_fused_bev.cpp). Only compiled with LSF_WITH_ONEDNN.
+// (tests/nn/test_fused.cpp). Only compiled with LSF_WITH_ONEDNN.
 #pragma once
 #include <cstdint>
 #include <memory>
