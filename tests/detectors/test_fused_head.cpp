@@ -124,8 +124,8 @@ TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
     // Gradients of one probe loss through both.
     const Tensor pc = test::randn(rc.shape(), 14, DType::f32), pb = test::randn(rb.shape(), 15, DType::f32),
                  pd = test::randn(rd.shape(), 16, DType::f32);
-    (sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd))).backward();
-    (sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd))).backward();
+    backward(sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd)));
+    backward(sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd)));
     ASSERT_TRUE(x.grad().defined());
     EXPECT_LE(test::max_abs_diff(x.grad(), xr.grad()), 1e-5 * max_abs(xr.grad()));
     for (const nn::NamedTensor& p : head.named_parameters()) {
