@@ -19,7 +19,9 @@
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "apps/trainer.h"
+#include "detectors/backbones_3d/spconv_backbone.h"
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/detector.h"
 #include "lib/autograd/autograd.h"
@@ -157,8 +159,8 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
     return t;
 }
 
-// The same-run dense ceiling: the BEV backbone + head MACs (map = grid / 8, anchors per location x
-// (classes + 7 + direction bins) head outputs) at the best oneDNN 3x3-conv rate of this run (the
+// The same-run dense ceiling: the BEV backbone + head MACs (map = VoxelBackBone8x's output, anchors per
+// location x (classes + 7 + direction bins) head outputs) at the best oneDNN 3x3-conv rate of this run (the
 // samples interleaved with the timings and one more measurement now).
 struct Ceiling {
     int64_t H = 0, W = 0, head_out = 0;
@@ -167,8 +169,8 @@ struct Ceiling {
 };
 Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSamples& rates) {
     Ceiling c;
-    const sparse::VoxelConfig vc = det::voxel_config(cfg);
-    c.H = vc.grid_size()[1] / 8, c.W = vc.grid_size()[0] / 8;
+    const sparse::Int3 map = det::VoxelBackBone8x::output_shape(det::grid_info(cfg).sparse_shape());  // (z, y, x)
+    c.H = map[1], c.W = map[2];
     int64_t anchors = 0;
     for (const auto& g : cfg.model.dense_head.anchor_generator_config)
         anchors += int64_t(g.anchor_sizes.size() * g.anchor_rotations.size() * g.anchor_bottom_heights.size());

@@ -22,6 +22,8 @@
 #include <vector>
 
 #include "apps/cli.h"
+#include "detectors/config/grid_info.h"
+#include "detectors/datasets/processor/data_processor.h"
 #include "lib/sparse/sparse_bench.h"
 #include "lib/core/check.h"
 #include "lib/sparse/conv_kernels.h"
@@ -31,6 +33,13 @@
 
 namespace {
 using namespace lsf::sparse;
+
+// The voxeliser of the default config (OpenPCDet's KITTI SECOND: range [0,-40,-3,70.4,40,1], voxel
+// [0.05,0.05,0.1], 5 points, 16k / 40k voxels).
+VoxelConfig kitti_voxels() {
+    const lsf::det::DetectorConfig cfg;
+    return lsf::det::voxel_config(cfg, lsf::det::grid_info(cfg));
+}
 
 
 // One conv layer of VoxelBackBone8x: the map it uses, channels and its indice_key.
@@ -392,11 +401,11 @@ struct SweepPoint {
 // Full 360-degree range at KITTI voxel size; fewer voxels by point subsampling, more by merging the
 // frame rotated by multiples of 360/f degrees (a dense multi-sweep-like scene).
 std::vector<SweepPoint> voxel_sweep(const Frame& fr, int reps) {
-    VoxelConfig vc;
-    vc.point_cloud_range = {-70.4f, -70.4f, -3.f, 70.4f, 70.4f, 1.f};
+    VoxelConfig vc = kitti_voxels();
+    vc.grid = make_grid_info({-70.4, -70.4, -3, 70.4, 70.4, 1}, vc.grid.voxel_size, vc.grid.bev_stride);
     vc.max_voxels_test = 1 << 30;
-    const auto g = vc.grid_size();
-    const GridShape shape{1, g[2] + 1, g[1], g[0]};
+    const Int3 ss = vc.grid.sparse_shape();
+    const GridShape shape{1, ss[0], ss[1], ss[2]};
     std::vector<SweepPoint> out;
     const std::pair<int, double> plan[] = {{1, 0.03}, {1, 0.1}, {1, 0.3}, {1, 1.0}, {2, 1.0}, {4, 1.0}, {6, 1.0}};
     for (auto [merged, keep] : plan) {
@@ -504,7 +513,7 @@ int run_bench_sparse(int argc, char** argv) {
 
     // ---- input: a real KITTI frame (or a synthetic scene), KITTI voxelisation ----
     Frame frame = load_frame(a.str("--data", default_data_dir()), int(a.integer("--frames", 0)));
-    VoxelConfig vc;  // KITTI: range [0,-40,-3,70.4,40,1], voxel [0.05,0.05,0.1], 5 pts, 16k/40k
+    const VoxelConfig vc = kitti_voxels();
     const bool training = a.str("--mode", "test") == "train";
     std::vector<double> tv;
     Voxels vox;
@@ -516,8 +525,8 @@ int run_bench_sparse(int argc, char** argv) {
     std::vector<float> feat0;
     std::vector<int32_t> coords;
     batch_voxels({&vox}, &feat0, &coords);
-    const auto g = vc.grid_size();
-    const GridShape shape{1, g[2] + 1, g[1], g[0]};  // sparse_shape = grid[::-1] + [1, 0, 0]
+    const Int3 ss = vc.grid.sparse_shape();  // grid[::-1] + [1, 0, 0]
+    const GridShape shape{1, ss[0], ss[1], ss[2]};
     std::printf("input: %s, %lld points -> %lld voxels (%s cap), voxelise+MeanVFE %.2f ms\n", frame.source.c_str(),
                 (long long)frame.n, (long long)vox.num_voxels, training ? "train" : "test", 1e3 * min_of(tv));
     rep.kv("input", frame.source);

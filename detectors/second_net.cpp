@@ -2,7 +2,7 @@
 #include "detectors/second_net.h"
 
 #include "detectors/config/config.h"
-#include "detectors/datasets/processor/data_processor.h"
+#include "detectors/config/grid_info.h"
 
 namespace lsf::det {
 
@@ -12,17 +12,16 @@ SECONDNet::SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name)
     validate_config(cfg);
     const ModelConfig& m = cfg.model;
     const int num_point_features = int(cfg.data_config.point_feature_encoding.used_feature_list.size());
-    const sparse::VoxelConfig vc = voxel_config(cfg);
+    grid_ = grid_info(cfg);
     vfe_ = register_module("vfe", std::make_shared<MeanVFE>(num_point_features));
     backbone_3d_ = register_module(
-        "backbone_3d", std::make_shared<VoxelBackBone8x>(m.backbone_3d, num_point_features, vc.grid_size(), rng));
+        "backbone_3d", std::make_shared<VoxelBackBone8x>(m.backbone_3d, num_point_features, grid_, rng));
     map_to_bev_ = register_module("map_to_bev_module", std::make_shared<HeightCompression>(m.map_to_bev));
     backbone_2d_ = register_module("backbone_2d",
                                    std::make_shared<BaseBEVBackbone>(m.backbone_2d, m.map_to_bev.num_bev_features, rng));
     dense_head_ = register_module(
         "dense_head", std::make_shared<AnchorHeadSingle>(m.dense_head, cfg.class_names, backbone_2d_->num_bev_features(),
-                                                         cfg.data_config.point_cloud_range,
-                                                         voxel_processor(cfg).voxel_size, rng));
+                                                         grid_, rng));
 }
 
 SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames) {

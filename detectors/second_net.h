@@ -27,12 +27,13 @@ struct SecondNetOutput {  // everything the loss and post-processing need, plus 
 class SECONDNet : public nn::Module {
 public:
     SECONDNet(const DetectorConfig& cfg, Rng& rng);
-    // frames: voxelised with voxel_config(cfg) (datasets/processor/data_processor.h).
+    // frames: voxelised with voxel_config(cfg, grid()) (datasets/processor/data_processor.h).
     SecondNetOutput forward(const std::vector<const sparse::Voxels*>& frames);
     RpnLoss loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const;  // get_training_loss
     std::vector<Detections> post_processing(const SecondNetOutput& out) const;
 
     const DetectorConfig& config() const { return cfg_; }
+    const sparse::GridInfo& grid() const { return grid_; }  // grid_info(config()), made once here
     AnchorHeadSingle& dense_head() { return *dense_head_; }
     BaseBEVBackbone& backbone_2d() { return *backbone_2d_; }
 
@@ -41,6 +42,7 @@ protected:
     SecondNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames);  // shared with SECONDNetIoU
 
     DetectorConfig cfg_;
+    sparse::GridInfo grid_;
     std::shared_ptr<MeanVFE> vfe_;
     std::shared_ptr<VoxelBackBone8x> backbone_3d_;
     std::shared_ptr<HeightCompression> map_to_bev_;

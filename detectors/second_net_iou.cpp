@@ -9,13 +9,7 @@ namespace lsf::det {
 SECONDNetIoU::SECONDNetIoU(const DetectorConfig& cfg, Rng& rng)
     : SECONDNet(cfg, rng, "SECONDNetIoU"), sampler_(rng.next_u64()) {
     LSF_CHECK(cfg.model.roi_head.has_value(), "SECONDNetIoU: config %s has no MODEL.ROI_HEAD", cfg.source_file.c_str());
-    BevGrid grid;
-    grid.min_x = cfg.data_config.point_cloud_range[0];
-    grid.min_y = cfg.data_config.point_cloud_range[1];
-    grid.voxel_x = voxel_processor(cfg).voxel_size[0];
-    grid.voxel_y = voxel_processor(cfg).voxel_size[1];
-    grid.downsample = cfg.model.roi_head->roi_grid_pool.downsample_ratio;
-    roi_head_ = register_module("roi_head", std::make_shared<SECONDHead>(*cfg.model.roi_head, grid, rng));
+    roi_head_ = register_module("roi_head", std::make_shared<SECONDHead>(*cfg.model.roi_head, grid_, rng));
 }
 
 SecondNetIouOutput SECONDNetIoU::forward_iou(const std::vector<const sparse::Voxels*>& frames,

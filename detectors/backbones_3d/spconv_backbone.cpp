@@ -37,17 +37,32 @@ sparse::SparseTensor SparseConvBlock::forward(const sparse::SparseTensor& x) {
     return y;
 }
 
-VoxelBackBone8x::VoxelBackBone8x(const Backbone3dConfig& cfg, int64_t input_channels,
-                                 const std::array<int32_t, 3>& grid, Rng& rng)
+const sparse::ConvGeometry VoxelBackBone8x::kDown{{3, 3, 3}, {2, 2, 2}, {1, 1, 1}};
+const sparse::ConvGeometry VoxelBackBone8x::kDown4{{3, 3, 3}, {2, 2, 2}, {0, 1, 1}};
+const sparse::ConvGeometry VoxelBackBone8x::kOut{{3, 1, 1}, {2, 1, 1}, {0, 0, 0}};
+
+sparse::Int3 VoxelBackBone8x::stride() {
+    sparse::Int3 s{1, 1, 1};
+    for (const sparse::ConvGeometry* g : {&kDown, &kDown, &kDown4, &kOut})
+        for (int a = 0; a < 3; ++a) s[size_t(a)] *= g->stride[size_t(a)];
+    return s;
+}
+
+sparse::Int3 VoxelBackBone8x::output_shape(const sparse::Int3& in) {
+    sparse::GridShape s{1, in[0], in[1], in[2]};
+    for (const sparse::ConvGeometry* g : {&kDown, &kDown, &kDown4, &kOut}) s = sparse::conv_output_shape(s, *g);
+    return {s.d, s.h, s.w};
+}
+
+VoxelBackBone8x::VoxelBackBone8x(const Backbone3dConfig& cfg, int64_t input_channels, const sparse::GridInfo& grid,
+                                 Rng& rng)
     : nn::Module("VoxelBackBone8x"), input_channels_(input_channels) {
     LSF_CHECK(cfg.num_filters.size() == 5, "VoxelBackBone8x: NUM_FILTERS needs 5 values, got %zu", cfg.num_filters.size());
     const auto& f = cfg.num_filters;
     out_channels_ = f[4];
-    sparse_shape_ = {grid[2] + 1, grid[1], grid[0]};
+    sparse_shape_ = grid.sparse_shape();
     const sparse::ConvGeometry subm{{3, 3, 3}, {1, 1, 1}, {1, 1, 1}};
-    const sparse::ConvGeometry down{{3, 3, 3}, {2, 2, 2}, {1, 1, 1}};
-    const sparse::ConvGeometry down4{{3, 3, 3}, {2, 2, 2}, {0, 1, 1}};
-    const sparse::ConvGeometry out{{3, 1, 1}, {2, 1, 1}, {0, 0, 0}};
+    const sparse::ConvGeometry &down = kDown, &down4 = kDown4, &out = kOut;
     conv_input_ = register_module("conv_input", std::make_shared<SparseConvBlock>(true, input_channels, f[0], subm, "subm1", rng));
     const char* names[4] = {"conv1", "conv2", "conv3", "conv4"};
     for (int level = 0; level < 4; ++level) {

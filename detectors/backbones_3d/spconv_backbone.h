@@ -10,6 +10,7 @@
 #include "detectors/backbones_3d/vfe/mean_vfe.h"
 #include "detectors/config/schema.h"
 #include "lib/core/rng.h"
+#include "lib/sparse/grid_info.h"
 #include "lib/sparse/sparse_tensor.h"
 #include "nn/layers.h"
 
@@ -46,9 +47,15 @@ struct Backbone3dOutput {
 
 class VoxelBackBone8x : public nn::Module {
 public:
-    // grid_size (x, y, z) of the voxeliser; sparse shape = (z + 1, y, x) as OpenPCDet.
-    VoxelBackBone8x(const Backbone3dConfig& cfg, int64_t input_channels, const std::array<int32_t, 3>& grid_size,
-                    Rng& rng);
+    // The input sparse shape is grid.sparse_shape() = (z + 1, y, x), as OpenPCDet.
+    VoxelBackBone8x(const Backbone3dConfig& cfg, int64_t input_channels, const sparse::GridInfo& grid, Rng& rng);
+    // The strided convs conv2, conv3, conv4 (k 3, s 2; conv4 pads 0 in z) and conv_out ((3, 1, 1),
+    // s (2, 1, 1)): the one place the backbone's downsampling is written down.
+    static const sparse::ConvGeometry kDown, kDown4, kOut;
+    // Total stride (z, y, x) of conv_out over the input: (16, 8, 8); y, x = the 3-D part of the BEV stride.
+    static sparse::Int3 stride();
+    // conv_out's sparse shape (z, y, x) for an input shape (spconv's output-size rule per conv).
+    static sparse::Int3 output_shape(const sparse::Int3& input_shape);
     Backbone3dOutput forward(const VoxelFeatures& v);
     const sparse::Int3& sparse_shape() const { return sparse_shape_; }
     int64_t num_point_features() const { return out_channels_; }

@@ -1,12 +1,16 @@
 // validate_config: the cross-key checks a model builder relies on (known module NAMEs, list
 // lengths, one anchor config per class, the BEV stride the anchors and ROI pooling assume, the
-// HeightCompression channel count implied by the grid height). Mirrors the asserts scattered
-// through OpenPCDet's module constructors, gathered in one place with readable messages.
+// HeightCompression channel count implied by the grid height) and the grid geometry (the voxel size
+// divides the range, the BEV map fits in memory, every BEV level reaches the anchors' map size).
+// Mirrors the asserts scattered through OpenPCDet's module constructors, gathered in one place with
+// readable messages; the arithmetic is grid_info.h's and VoxelBackBone8x's own.
 #include <algorithm>
 #include <cmath>
 #include <set>
 
+#include "detectors/backbones_3d/spconv_backbone.h"
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "lib/core/check.h"
 
 namespace lsf::det {
@@ -19,14 +23,9 @@ struct Checker {
     }
 };
 
-// The depth (z) of VoxelBackBone8x's output for a sparse grid height d (DETECTORS.md §3).
-int backbone_out_depth(int d) {
-    auto out = [](int in, int k, int s, int p) { return (in + 2 * p - k) / s + 1; };
-    d = out(d, 3, 2, 1);  // conv2
-    d = out(d, 3, 2, 1);  // conv3
-    d = out(d, 3, 2, 0);  // conv4 (pad 0 in z)
-    return out(d, 3, 2, 0);  // conv_out (3, 1, 1) stride (2, 1, 1)
-}
+// The largest HeightCompression map (NUM_BEV_FEATURES x H x W f32) a config may ask for, per frame.
+// KITTI's is 36 MB (256 x 200 x 176); the 2-D backbone keeps tens of maps this size for the backward.
+constexpr double kMaxBevMapBytes = double(int64_t(2) << 30);
 
 void check_data(const DetectorConfig& c, const Checker& check) {
     const DataConfig& d = c.data_config;
@@ -48,21 +47,13 @@ void check_data(const DetectorConfig& c, const Checker& check) {
               "DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list", "'" + f + "' is not in src_feature_list");
 }
 
-// Returns the BEV feature stride (voxels) of the 2-D backbone's output.
-int check_backbones(const DetectorConfig& c, const Checker& check) {
+void check_backbones(const DetectorConfig& c, const Checker& check) {
     const ModelConfig& m = c.model;
     check(m.vfe.name == "MeanVFE", "MODEL.VFE.NAME", "only MeanVFE is implemented");
     check(m.backbone_3d.name == "VoxelBackBone8x", "MODEL.BACKBONE_3D.NAME", "only VoxelBackBone8x is implemented");
     check(m.backbone_3d.num_filters.size() == 5, "MODEL.BACKBONE_3D.NUM_FILTERS", "needs 5 values (conv1..4, out)");
     check(m.map_to_bev.name == "HeightCompression", "MODEL.MAP_TO_BEV.NAME", "only HeightCompression is implemented");
-    const DataProcessorConfig& v = voxel_processor(c);
-    const auto& r = c.data_config.point_cloud_range;
-    const int grid_z = int(std::lround((r[5] - r[2]) / v.voxel_size[2]));
-    const int depth = backbone_out_depth(grid_z + 1);
-    check(depth >= 1, "DATA_PROCESSOR.VOXEL_SIZE", "grid too low for VoxelBackBone8x");
-    check(m.map_to_bev.num_bev_features == m.backbone_3d.num_filters[4] * depth, "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES",
-          "must be NUM_FILTERS[4] x output depth = " + std::to_string(m.backbone_3d.num_filters[4]) + " x " +
-              std::to_string(depth));
+    check(m.map_to_bev.num_bev_features >= 1, "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES", "must be >= 1");
     const BaseBEVBackboneConfig& b = m.backbone_2d;
     check(b.name == "BaseBEVBackbone", "MODEL.BACKBONE_2D.NAME", "only BaseBEVBackbone is implemented");
     const size_t n = b.layer_nums.size();
@@ -70,18 +61,63 @@ int check_backbones(const DetectorConfig& c, const Checker& check) {
           "LAYER_NUMS, LAYER_STRIDES and NUM_FILTERS must have the same length");
     check(b.upsample_strides.size() == n && b.num_upsample_filters.size() == n, "MODEL.BACKBONE_2D",
           "UPSAMPLE_STRIDES and NUM_UPSAMPLE_FILTERS must have one entry per block");
-    int stride = 8, bev_stride = -1;
-    for (size_t i = 0; i < n; ++i) {
-        check(b.layer_strides[i] >= 1 && b.upsample_strides[i] >= 1 && b.layer_nums[i] >= 0,
-              "MODEL.BACKBONE_2D", "strides must be >= 1, layer counts >= 0");
-        stride *= b.layer_strides[i];
-        check(stride % b.upsample_strides[i] == 0, "MODEL.BACKBONE_2D.UPSAMPLE_STRIDES", "does not divide the stride");
-        const int s = stride / b.upsample_strides[i];
-        check(bev_stride < 0 || s == bev_stride, "MODEL.BACKBONE_2D.UPSAMPLE_STRIDES",
-              "deblocks must all reach the same resolution");
-        bev_stride = s;
+    for (size_t i = 0; i < n; ++i) check(b.layer_nums[i] >= 0, "MODEL.BACKBONE_2D.LAYER_NUMS", "must be >= 0");
+    std::string why;
+    check(bev_backbone_factor(b, &why) > 0, "MODEL.BACKBONE_2D.LAYER_STRIDES, UPSAMPLE_STRIDES", why);
+}
+
+// The voxel size divides the range on every axis (grid = round((max - min) / voxel), as OpenPCDet,
+// is then exact) and the BEV map it implies fits kMaxBevMapBytes; both before any grid is built.
+void check_grid_size(const DetectorConfig& c, const Checker& check) {
+    const std::vector<double>& r = c.data_config.point_cloud_range;
+    const std::vector<double>& v = voxel_processor(c).voxel_size;
+    const std::array<double, 3> q = sparse::grid_cells_exact({r[0], r[1], r[2], r[3], r[4], r[5]}, {v[0], v[1], v[2]});
+    const char* keys = "DATA_CONFIG.POINT_CLOUD_RANGE, DATA_PROCESSOR.VOXEL_SIZE";
+    const char* axis = "xyz";
+    for (int a = 0; a < 3; ++a)
+        check(std::abs(q[size_t(a)] - std::round(q[size_t(a)])) <= 1e-6 + 1e-9 * q[size_t(a)], keys,  // f64 noise
+              strprintf("%c: the range %g .. %g (%g m) is %.6g voxels of %g m; VOXEL_SIZE must divide the range "
+                        "(OpenPCDet would round the grid to %.0f voxels)",
+                        axis[a], r[size_t(a)], r[size_t(a) + 3], r[size_t(a) + 3] - r[size_t(a)], q[size_t(a)],
+                        v[size_t(a)], std::round(q[size_t(a)])));
+    const double s = VoxelBackBone8x::stride()[2], C = c.model.map_to_bev.num_bev_features;
+    const double w = std::ceil(std::round(q[0]) / s), h = std::ceil(std::round(q[1]) / s), bytes = 4 * C * w * h;
+    check(bytes <= kMaxBevMapBytes && std::round(q[0]) < 2147483647.0 && std::round(q[1]) < 2147483647.0 &&
+              std::round(q[2]) < 2147483647.0, keys,
+          strprintf("grid %.0f x %.0f x %.0f cells, BEV map %.0f x %.0f x %.0f features needs ~%.3g GB per frame "
+                    "(at most %.0f GB); use a larger VOXEL_SIZE or a smaller POINT_CLOUD_RANGE",
+                    std::round(q[0]), std::round(q[1]), std::round(q[2]), w, h, C, bytes / 1e9, kMaxBevMapBytes / 1e9));
+}
+
+// The grid through the backbones: VoxelBackBone8x's output depth gives NUM_BEV_FEATURES, and every
+// deblock's map must be the anchors' map grid / BEV stride (the deblocks are concatenated). Returns
+// the config's GridInfo.
+sparse::GridInfo check_grid_levels(const DetectorConfig& c, const Checker& check) {
+    const sparse::GridInfo g = grid_info(c);
+    const ModelConfig& m = c.model;
+    sparse::Int3 out{};
+    try {
+        out = VoxelBackBone8x::output_shape(g.sparse_shape());
+    } catch (const Error& e) {
+        check(false, "DATA_PROCESSOR.VOXEL_SIZE",
+              "grid too low for VoxelBackBone8x (" + std::to_string(g.grid_size[2]) + " voxels in z): " + e.what());
     }
-    return bev_stride;
+    check(m.map_to_bev.num_bev_features == m.backbone_3d.num_filters[4] * out[0], "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES",
+          "must be NUM_FILTERS[4] x output depth = " + std::to_string(m.backbone_3d.num_filters[4]) + " x " +
+              std::to_string(out[0]));
+    const std::vector<std::array<int64_t, 2>> sizes = bev_deblock_sizes(m.backbone_2d, out[2], out[1]);
+    int64_t multiple = VoxelBackBone8x::stride()[2];
+    for (int s : m.backbone_2d.layer_strides) multiple *= s;
+    for (size_t i = 0; i < sizes.size(); ++i)
+        check(sizes[i][0] == g.bev_size[0] && sizes[i][1] == g.bev_size[1],
+              "DATA_CONFIG.POINT_CLOUD_RANGE, DATA_PROCESSOR.VOXEL_SIZE, MODEL.BACKBONE_2D.LAYER_STRIDES",
+              strprintf("grid %d x %d voxels: VoxelBackBone8x gives a %d x %d BEV map, BACKBONE_2D deblock %zu gives "
+                        "%lld x %lld, the anchors and ROI pooling use grid / %d = %d x %d; the grid x and y must be "
+                        "multiples of %lld (%d x the LAYER_STRIDES product)",
+                        g.grid_size[0], g.grid_size[1], out[2], out[1], i, (long long)sizes[i][0],
+                        (long long)sizes[i][1], g.bev_stride, g.bev_size[0], g.bev_size[1], (long long)multiple,
+                        VoxelBackBone8x::stride()[2]));
+    return g;
 }
 
 void check_head(const DetectorConfig& c, const Checker& check, int bev_stride) {
@@ -155,7 +191,9 @@ void validate_config(const DetectorConfig& c) {
     const Checker check{c};
     check(!c.class_names.empty(), "CLASS_NAMES", "must not be empty");
     check_data(c, check);
-    const int bev_stride = check_backbones(c, check);
+    check_backbones(c, check);
+    check_grid_size(c, check);
+    const int bev_stride = check_grid_levels(c, check).bev_stride;
     check_head(c, check, bev_stride);
     check_roi_head(c, check, bev_stride);
     const OptimizationConfig& o = c.optimization;

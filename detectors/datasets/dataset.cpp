@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <map>
 
+#include "detectors/config/grid_info.h"
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
@@ -124,6 +125,7 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
     kitti_ = std::make_unique<KittiDataset>(root, o);
     used_columns_ = used_columns(cfg);
+    voxels_ = voxel_config(cfg, grid_info(cfg));
     if (!training) return;
     global_ = global_aug(d.data_augmentor, cfg.source_file);  // fails early on unsupported augmentations
     for (const AugmentorConfig& c : d.data_augmentor.aug_config_list) {
@@ -163,7 +165,7 @@ FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
         f.gt.labels.push_back(int(std::find(cfg_.class_names.begin(), cfg_.class_names.end(), a.names[j]) -
                                   cfg_.class_names.begin()) + 1);
     }
-    process_frame(cfg_, training_, rng, f);
+    process_frame(cfg_, voxels_, training_, rng, f);
     return f;
 }
 
@@ -178,7 +180,7 @@ FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc) {
     f.num_point_features = int(cols.size());
     f.points = used_points(pc, cols, "the point cloud");
     Rng unused(0);
-    process_frame(cfg, false, unused, f);
+    process_frame(cfg, voxel_config(cfg, grid_info(cfg)), false, unused, f);
     return f;
 }
 

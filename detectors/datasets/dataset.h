@@ -37,6 +37,7 @@ private:
     bool training_;
     std::unique_ptr<KittiDataset> kitti_;
     std::vector<int> used_columns_;  // columns of the stored points that used_feature_list keeps
+    sparse::VoxelConfig voxels_;     // the voxeliser's grid and caps (voxel_config)
     augment::GlobalAugConfig global_;  // the world augmentations (training)
     std::shared_ptr<const augment::GtDatabase> gt_db_;  // training with gt_sampling enabled, else null
     augment::GtSamplingConfig gt_cfg_;

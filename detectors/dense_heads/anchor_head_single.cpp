@@ -27,13 +27,12 @@ void apply_dir_logits(const AnchorHeadConfig& cfg, const float* d, float* box) {
 }  // namespace
 
 AnchorHeadSingle::AnchorHeadSingle(const AnchorHeadConfig& cfg, const std::vector<std::string>& class_names,
-                                   int64_t input_channels, const std::vector<double>& point_cloud_range,
-                                   const std::vector<double>& voxel_size, Rng& rng)
+                                   int64_t input_channels, const sparse::GridInfo& grid, Rng& rng)
     : nn::Module("AnchorHeadSingle"),
       cfg_(cfg),
       num_class_(cfg.class_agnostic ? 1 : int(class_names.size())),
       input_channels_(input_channels),
-      anchors_(build_anchor_set(cfg, class_names, point_cloud_range, voxel_size)) {
+      anchors_(build_anchor_set(cfg, class_names, grid)) {
     assigner_ = std::make_unique<AxisAlignedTargetAssigner>(cfg, anchors_);
     const int64_t A = anchors_.num_anchors_per_location;
     conv_cls_ = register_module("conv_cls", std::make_shared<nn::Conv2d>(input_channels, A * num_class_, 1, 1, 0, true, rng));

@@ -37,9 +37,9 @@ struct PredictedBoxes {  // generate_predicted_boxes, no gradient
 
 class AnchorHeadSingle : public nn::Module {
 public:
-    // point_cloud_range (6) and voxel_size (3) define the BEV grid the anchors tile.
+    // grid: the BEV map the anchors tile (grid_info(cfg)).
     AnchorHeadSingle(const AnchorHeadConfig& cfg, const std::vector<std::string>& class_names, int64_t input_channels,
-                     const std::vector<double>& point_cloud_range, const std::vector<double>& voxel_size, Rng& rng);
+                     const sparse::GridInfo& grid, Rng& rng);
 
     // spatial_features_2d (B, C_in, ny, nx) f32.
     DenseHeadOutput forward(const Tensor& spatial_features_2d);

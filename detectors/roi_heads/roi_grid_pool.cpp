@@ -6,17 +6,18 @@
 
 namespace lsf::det {
 
-void roi_grid_point(const float* b, const BevGrid& g, int G, int i, int j, double* px, double* py) {
-    const double sx = g.voxel_x * g.downsample, sy = g.voxel_y * g.downsample;
-    const double x1 = (b[0] - b[3] / 2.0 - g.min_x) / sx, x2 = (b[0] + b[3] / 2.0 - g.min_x) / sx;
-    const double y1 = (b[1] - b[4] / 2.0 - g.min_y) / sy, y2 = (b[1] + b[4] / 2.0 - g.min_y) / sy;
+void roi_grid_point(const float* b, const sparse::GridInfo& g, int G, int i, int j, double* px, double* py) {
+    const double sx = g.bev_pixel_x(), sy = g.bev_pixel_y();
+    const double x0 = g.point_cloud_range[0], y0 = g.point_cloud_range[1];
+    const double x1 = (b[0] - b[3] / 2.0 - x0) / sx, x2 = (b[0] + b[3] / 2.0 - x0) / sx;
+    const double y1 = (b[1] - b[4] / 2.0 - y0) / sy, y2 = (b[1] + b[4] / 2.0 - y0) / sy;
     const double u = G == 1 ? 0.0 : -1.0 + 2.0 * j / (G - 1), v = G == 1 ? 0.0 : -1.0 + 2.0 * i / (G - 1);
     const double c = std::cos(double(b[6])), s = std::sin(double(b[6]));
     *px = (x1 + x2) / 2 + (x2 - x1) / 2 * (u * c - v * s);
     *py = (y1 + y2) / 2 + (y2 - y1) / 2 * (u * s + v * c);
 }
 
-Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const BevGrid& grid, int G) {
+Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const sparse::GridInfo& grid, int G) {
     LSF_CHECK(features.dim() == 4 && features.size(0) == rois.batch && features.dtype() == DType::f32,
               "roi_grid_pool: expected f32 features (B=%lld, C, H, W), got %s", (long long)rois.batch,
               features.str().c_str());

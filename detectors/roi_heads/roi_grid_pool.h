@@ -7,19 +7,17 @@
 #pragma once
 #include "detectors/roi_heads/roi_head_template.h"
 #include "lib/core/tensor.h"
+#include "lib/sparse/grid_info.h"
 
 namespace lsf::det {
 
-struct BevGrid {  // how BEV pixels map to metres
-    double min_x = 0, min_y = 0;       // POINT_CLOUD_RANGE[0], [1]
-    double voxel_x = 0.05, voxel_y = 0.05;
-    int downsample = 8;                // BEV stride in voxels (DOWNSAMPLE_RATIO)
-};
-
+// grid: the BEV map's origin (POINT_CLOUD_RANGE x0, y0) and pixel size (bev_pixel_x / _y = voxel x
+// BEV stride; the config's DOWNSAMPLE_RATIO is validated to equal the stride).
 // features (B, C, H, W) f32 (detached); returns (B * R, C, G, G) f32, frame-major.
-Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const BevGrid& grid, int grid_size);
+Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const sparse::GridInfo& grid, int grid_size);
 
 // One sample point (pixel coordinates) of ROI box (x, y, z, dx, dy, dz, heading) at grid cell (i, j).
-void roi_grid_point(const float* box, const BevGrid& grid, int grid_size, int i, int j, double* px, double* py);
+void roi_grid_point(const float* box, const sparse::GridInfo& grid, int grid_size, int i, int j, double* px,
+                    double* py);
 
 }  // namespace lsf::det

@@ -26,7 +26,7 @@ struct RoiHeadOutput {
 
 class SECONDHead : public nn::Module {
 public:
-    SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rng);
+    SECONDHead(const SecondHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
     // Pools `rois` from spatial_features_2d (B, IN_CHANNEL, H, W) and scores them.
     RoiHeadOutput forward(const Tensor& spatial_features_2d, const Rois& rois);
     Tensor loss(const RoiHeadOutput& out, const RoiTargets& targets) const;  // rcnn_loss_iou, shape ()
@@ -35,7 +35,7 @@ public:
 
 private:
     SecondHeadConfig cfg_;
-    BevGrid grid_;
+    sparse::GridInfo grid_;
     ProposalTargetLayer target_layer_;
     std::shared_ptr<nn::Sequential> shared_fc_layer_, iou_layers_;
 };

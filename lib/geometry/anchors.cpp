@@ -13,14 +13,6 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 }
 
-std::array<int, 2> feature_map_size(const std::array<double, 6>& r,
-                                    const std::array<double, 3>& voxel, int stride) {
-    LSF_CHECK(stride > 0 && voxel[0] > 0 && voxel[1] > 0, "feature_map_size: bad stride/voxel");
-    const long gx = std::lround((r[3] - r[0]) / voxel[0]);
-    const long gy = std::lround((r[4] - r[1]) / voxel[1]);
-    return {static_cast<int>(gx / stride), static_cast<int>(gy / stride)};
-}
-
 std::vector<float> generate_anchors(const std::array<double, 6>& r, int nx, int ny,
                                     const AnchorConfig& cfg) {
     LSF_CHECK(nx >= 1 && ny >= 1, "generate_anchors: feature map %dx%d", nx, ny);

@@ -15,14 +15,9 @@ struct AnchorConfig {
     std::vector<double> rotations;             // anchor_rotations, e.g. {0, 1.57}
     std::vector<double> bottom_heights;        // anchor_bottom_heights (z of the box bottom)
     bool align_center = false;
-    int feature_map_stride = 8;
 };
 
-// Feature-map size (x, y) of a config: round((range_max - range_min) / voxel) // stride.
-std::array<int, 2> feature_map_size(const std::array<double, 6>& point_cloud_range,
-                                    const std::array<double, 3>& voxel_size, int stride);
-
-// Anchors of one class on an nx-by-ny feature map, row-major (nz, ny, nx, n_size, n_rot, 7):
+// Anchors of one class on an nx-by-ny feature map (the BEV map of GridInfo, lib/sparse/grid_info.h), row-major (nz, ny, nx, n_size, n_rot, 7):
 // x_i = x0 + i (x1 - x0)/(nx - 1) (align_center false) or x0 + (i + 1/2)(x1 - x0)/nx (true);
 // same for y; z = bottom + dz/2. Returns the flat float array; count = size() / 7.
 std::vector<float> generate_anchors(const std::array<double, 6>& anchor_range, int nx, int ny,

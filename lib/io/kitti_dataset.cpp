@@ -113,6 +113,8 @@ KittiFrame KittiDataset::load(int64_t i) const {
     int64_t n = f.points.size();
     if (opts_.crop_range) {
         const auto& r = opts_.point_cloud_range;
+        LSF_CHECK(r[0] < r[3] && r[1] < r[4] && r[2] < r[5], "KittiDataset: crop_range needs a point_cloud_range "
+                  "(got %g %g %g .. %g %g %g)", r[0], r[1], r[2], r[3], r[4], r[5]);
         std::vector<char> keep(static_cast<size_t>(n));
         // OpenPCDet mask_points_by_range checks x, y (inclusive); z is dropped later by the voxeliser,
         // here it is cropped too (inclusive) so the frame holds exactly the points of the range.

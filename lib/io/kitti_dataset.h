@@ -24,8 +24,8 @@ struct KittiDatasetOptions {
     bool load_labels = true;                 // false for testing/
     std::vector<std::string> classes;        // kept label types; empty = all but DontCare
     int min_points_of_gt = 0;                // drop GT boxes with fewer LiDAR points (0 = keep all)
-    bool crop_range = false;                 // keep points inside point_cloud_range
-    std::array<double, 6> point_cloud_range{0, -40, -3, 70.4, 40, 1};  // x0 y0 z0 x1 y1 z1
+    bool crop_range = false;                 // keep points inside point_cloud_range (set it)
+    std::array<double, 6> point_cloud_range{};  // x0 y0 z0 x1 y1 z1, e.g. a config's POINT_CLOUD_RANGE
     bool fov_points_only = false;            // keep points projecting into image_2 (needs the PNG)
 };
 

@@ -10,22 +10,17 @@
 
 namespace lsf::sparse {
 
-std::array<int32_t, 3> VoxelConfig::grid_size() const {
-    std::array<int32_t, 3> g{};
-    for (int a = 0; a < 3; ++a) {
-        LSF_CHECK(voxel_size[a] > 0.f, "VOXEL_SIZE[%d] = %g must be > 0", a, double(voxel_size[a]));
-        LSF_CHECK(point_cloud_range[a + 3] > point_cloud_range[a], "POINT_CLOUD_RANGE axis %d is empty", a);
-        g[a] = int32_t(std::lround((point_cloud_range[a + 3] - point_cloud_range[a]) / voxel_size[a]));
-    }
-    return g;
-}
-
 Voxels voxelize(const float* points, int64_t n, int c, const VoxelConfig& cfg, bool training) {
     LSF_CHECK(c >= 3, "voxelize: points need >= 3 features (x, y, z), got %d", c);
     LSF_CHECK(cfg.max_points_per_voxel >= 1, "MAX_POINTS_PER_VOXEL must be >= 1");
     const int64_t max_voxels = training ? cfg.max_voxels_train : cfg.max_voxels_test;
     LSF_CHECK(max_voxels >= 0, "MAX_NUMBER_OF_VOXELS must be >= 0");
-    const std::array<int32_t, 3> g = cfg.grid_size();
+    const std::array<int32_t, 3>& g = cfg.grid.grid_size;
+    LSF_CHECK(g[0] >= 1 && g[1] >= 1 && g[2] >= 1, "voxelize: empty grid %d x %d x %d (make_grid_info)", g[0], g[1],
+              g[2]);
+    float lo[3], vs[3];  // the voxel index is computed in f32, as spconv's Point2VoxelCPU
+    for (int a = 0; a < 3; ++a) lo[a] = float(cfg.grid.point_cloud_range[size_t(a)]);
+    for (int a = 0; a < 3; ++a) vs[a] = float(cfg.grid.voxel_size[size_t(a)]);
     const GridShape shape{1, g[2], g[1], g[0]};
     // Linear voxel key per point, -1 when outside the grid (spconv: c < 0 || c >= grid).
     std::vector<int64_t> key(static_cast<size_t>(n));
@@ -35,7 +30,7 @@ Voxels voxelize(const float* points, int64_t n, int c, const VoxelConfig& cfg, b
         int32_t q[3];
         bool ok = true;
         for (int a = 0; a < 3; ++a) {
-            float f = std::floor((p[a] - cfg.point_cloud_range[a]) / cfg.voxel_size[a]);
+            float f = std::floor((p[a] - lo[a]) / vs[a]);
             ok &= f >= 0.f && f < float(g[a]);  // NaN fails both
             q[a] = ok ? int32_t(f) : 0;
         }

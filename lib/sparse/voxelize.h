@@ -10,17 +10,16 @@
 #include <vector>
 
 #include "lib/sparse/coord_hash.h"
+#include "lib/sparse/grid_info.h"
 
 namespace lsf::sparse {
 
+// No defaults: a detector's comes from its config (detectors' voxel_config).
 struct VoxelConfig {
-    std::array<float, 6> point_cloud_range{0.f, -40.f, -3.f, 70.4f, 40.f, 1.f};  // x0 y0 z0 x1 y1 z1
-    std::array<float, 3> voxel_size{0.05f, 0.05f, 0.1f};                          // x y z
-    int max_points_per_voxel = 5;
-    int max_voxels_train = 16000;
-    int max_voxels_test = 40000;
-    // Grid (x, y, z) = round((max - min) / voxel_size), as OpenPCDet's grid_size.
-    std::array<int32_t, 3> grid_size() const;
+    GridInfo grid;                  // range, voxel size and grid (x, y, z); index math in f32
+    int max_points_per_voxel = 0;   // MAX_POINTS_PER_VOXEL
+    int max_voxels_train = 0;       // MAX_NUMBER_OF_VOXELS
+    int max_voxels_test = 0;
 };
 
 struct Voxels {

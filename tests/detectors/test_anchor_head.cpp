@@ -10,6 +10,7 @@
 #include "../test_util.h"
 #include "detectors/backbones_2d/base_bev_backbone.h"
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/model_utils/angle_ops.h"
 
@@ -33,7 +34,7 @@ AnchorGeneratorConfig tiny_anchor(const std::string& cls, double matched, double
     a.unmatched_threshold = unmatched;
     return a;
 }
-const std::vector<double> kTinyRange{0, 0, -3, 4, 4, 1}, kTinyVoxel{1, 1, 0.1};
+const sparse::GridInfo kTinyGrid = sparse::make_grid_info({0, 0, -3, 4, 4, 1}, {1, 1, 0.1}, 1);
 int64_t idx(int y, int x, int a, int A = 2) { return (int64_t(y) * 4 + x) * A + a; }
 
 GtBoxes one_gt(float x, float y, float yaw = 0.f, int label = 1) {
@@ -47,8 +48,7 @@ GtBoxes one_gt(float x, float y, float yaw = 0.f, int label = 1) {
 
 TEST(Anchors, KittiCountAndLayout) {
     DetectorConfig c = load_config(kCfgs + "kitti_models/second.yaml");
-    const auto& vs = voxel_processor(c).voxel_size;
-    AnchorSet s = build_anchor_set(c.model.dense_head, c.class_names, c.data_config.point_cloud_range, vs);
+    AnchorSet s = build_anchor_set(c.model.dense_head, c.class_names, grid_info(c));
     EXPECT_EQ(s.nx, 176);
     EXPECT_EQ(s.ny, 200);
     EXPECT_EQ(s.num_anchors_per_location, 6);
@@ -72,14 +72,13 @@ TEST(Anchors, KittiCountAndLayout) {
     DetectorConfig car = load_config(kCfgs + "kitti_models/second_iou.yaml");
     car.class_names = {"Car"};
     car.model.dense_head.anchor_generator_config.resize(1);
-    EXPECT_EQ(build_anchor_set(car.model.dense_head, car.class_names, car.data_config.point_cloud_range, vs).count(),
-              70400);
+    EXPECT_EQ(build_anchor_set(car.model.dense_head, car.class_names, grid_info(car)).count(), 70400);
 }
 
 TEST(TargetAssigner, PositiveIgnoredAndBackground) {
     AnchorHeadConfig h;
     h.anchor_generator_config = {tiny_anchor("Car", 0.6, 0.3)};
-    AnchorSet s = build_anchor_set(h, {"Car"}, kTinyRange, kTinyVoxel);
+    AnchorSet s = build_anchor_set(h, {"Car"}, kTinyGrid);
     ASSERT_EQ(s.count(), 32);
     AxisAlignedTargetAssigner assigner(h, s);
     AnchorTargets t = assigner.assign(one_gt(1.5f, 1.5f, 0.3f));
@@ -103,7 +102,7 @@ TEST(TargetAssigner, PositiveIgnoredAndBackground) {
 TEST(TargetAssigner, ForcedMatchesIncludeTies) {
     AnchorHeadConfig h;
     h.anchor_generator_config = {tiny_anchor("Car", 0.7, 0.45)};
-    AnchorSet s = build_anchor_set(h, {"Car"}, kTinyRange, kTinyVoxel);
+    AnchorSet s = build_anchor_set(h, {"Car"}, kTinyGrid);
     AnchorTargets t = AxisAlignedTargetAssigner(h, s).assign(one_gt(2.0f, 1.5f));
     // both neighbours have IoU 1.5 / 2.5 = 0.6 < matched, equal to the GT's best: both forced
     EXPECT_EQ(t.labels[idx(1, 1, 0)], 1);
@@ -119,7 +118,7 @@ TEST(TargetAssigner, ForcedMatchesIncludeTies) {
 TEST(TargetAssigner, NoGtAndPerClass) {
     AnchorHeadConfig h;
     h.anchor_generator_config = {tiny_anchor("Car", 0.6, 0.45), tiny_anchor("Pedestrian", 0.5, 0.35)};
-    AnchorSet s = build_anchor_set(h, {"Car", "Pedestrian"}, kTinyRange, kTinyVoxel);
+    AnchorSet s = build_anchor_set(h, {"Car", "Pedestrian"}, kTinyGrid);
     ASSERT_EQ(s.num_anchors_per_location, 4);
     EXPECT_EQ(s.slot_class, (std::vector<int>{0, 0, 1, 1}));
     AxisAlignedTargetAssigner a(h, s);
@@ -146,7 +145,7 @@ LossCase make_loss_case() {
     LossCase c;
     c.cfg.anchor_generator_config = {tiny_anchor("Car", 0.6, 0.45)};
     Rng rng(1);
-    c.head = std::make_unique<AnchorHeadSingle>(c.cfg, std::vector<std::string>{"Car"}, 1, kTinyRange, kTinyVoxel, rng);
+    c.head = std::make_unique<AnchorHeadSingle>(c.cfg, std::vector<std::string>{"Car"}, 1, kTinyGrid, rng);
     const int N = 32;
     c.t.labels.assign(N, 0);
     c.t.labels[0] = 1;
@@ -238,12 +237,11 @@ TEST(AnchorHead, ParameterCountsAndNames) {
     bool has_deblock = false;
     for (const auto& t : sd) has_deblock |= t.name == "deblocks.1.0.weight" && t.tensor.shape() == Shape{256, 256, 2, 2};
     EXPECT_TRUE(has_deblock);
-    const auto& vs = voxel_processor(c).voxel_size;
-    AnchorHeadSingle head3(c.model.dense_head, c.class_names, 512, c.data_config.point_cloud_range, vs, rng);
+    AnchorHeadSingle head3(c.model.dense_head, c.class_names, 512, grid_info(c), rng);
     EXPECT_EQ(head3.num_parameters(), 36936);
     AnchorHeadConfig car = c.model.dense_head;
     car.anchor_generator_config.resize(1);
-    AnchorHeadSingle head1(car, {"Car"}, 512, c.data_config.point_cloud_range, vs, rng);
+    AnchorHeadSingle head1(car, {"Car"}, 512, grid_info(c), rng);
     EXPECT_EQ(head1.num_parameters(), 10260);
     std::vector<std::string> names;
     for (const auto& t : head1.state_dict()) names.push_back(t.name);
@@ -311,10 +309,10 @@ TEST(AnchorHead, TinyForwardBackwardLowersTheLoss) {
     a.align_center = false;
     a.feature_map_stride = 8;
     hc.anchor_generator_config = {a};
-    const std::vector<double> range{0, -3.2, -3, 6.4, 3.2, 1}, voxel{0.1, 0.1, 0.1};  // 64 x 64 -> 8 x 8
+    const sparse::GridInfo grid = sparse::make_grid_info({0, -3.2, -3, 6.4, 3.2, 1}, {0.1, 0.1, 0.1}, 8);  // 64 x 64 -> 8 x 8
     Rng rng(3);
     BaseBEVBackbone bev(bc, 4, rng);
-    AnchorHeadSingle head(hc, {"Car"}, bev.num_bev_features(), range, voxel, rng);
+    AnchorHeadSingle head(hc, {"Car"}, bev.num_bev_features(), grid, rng);
     const Tensor x = test::randn({2, 4, 8, 8}, 5, DType::f32);
     GtBoxes g;
     g.boxes = {3.2f, 0.f, -1.f, 3.9f, 1.6f, 1.56f, 0.2f};

@@ -1,12 +1,15 @@
 // Tests of the config system (detectors/config): every shipped file under data/cfgs loads and
 // validates; the schema defaults equal OpenPCDet's second.yaml; `_BASE_CONFIG_` merge semantics;
-// unknown keys / type mismatches name the file, line and key; --set overrides; YAML round trip.
+// unknown keys / type mismatches name the file, line and key; --set overrides; YAML round trip; the
+// grid geometry (voxel size divides the range, enormous grids, BEV strides) and GridInfo.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <string>
 
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
+#include "detectors/second_net.h"
 #include "lib/core/check.h"
 #include "tests/test_util.h"
 
@@ -238,6 +241,99 @@ TEST(Config, ValidateCatchesInconsistencies) {
     a = c;
     a.model.backbone_2d.upsample_strides = {1, 1};
     EXPECT_NE(error_of([&] { validate_config(a); }).find("same resolution"), std::string::npos);
+}
+
+// The transform_points_to_voxels entry's VOXEL_SIZE, for editing.
+std::vector<double>& voxel_size_of(DetectorConfig& c) {
+    for (DataProcessorConfig& p : c.data_config.data_processor)
+        if (p.name == "transform_points_to_voxels") return p.voxel_size;
+    throw Error("no transform_points_to_voxels");
+}
+
+TEST(Config, VoxelSizeThatDoesNotDivideTheRangeFailsAtValidation) {
+    const DetectorConfig c = load_config(cfg_path("kitti_models/second.yaml"));
+    DetectorConfig a = c;
+    voxel_size_of(a) = {0.06, 0.05, 0.1};  // x: 70.4 / 0.06 = 1173.33 voxels
+    std::string e = error_of([&] { validate_config(a); });
+    for (const char* want : {"kitti_models/second.yaml", "DATA_CONFIG.POINT_CLOUD_RANGE", "DATA_PROCESSOR.VOXEL_SIZE",
+                             "x: the range 0 .. 70.4", "1173.33 voxels of 0.06 m", "must divide"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    // The model refuses it in its constructor, before the BEV backbone or the anchors exist.
+    Rng rng(0);
+    EXPECT_NE(error_of([&] { SECONDNet net(a, rng); }).find("must divide"), std::string::npos);
+    a = c;
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70.4,40,1.05"});  // z: 4.05 / 0.1
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("z: the range -3 .. 1.05"), std::string::npos) << e;
+    a = c;
+    voxel_size_of(a) = {0.1, 0.1, 0.1};  // divides: 704 x 800 x 40 (the BEV map 88 x 100)
+    EXPECT_NO_THROW(validate_config(a));
+}
+
+TEST(Config, EnormousGridIsRefusedWithTheEstimate) {
+    DetectorConfig a = load_config(cfg_path("kitti_models/second.yaml"));
+    voxel_size_of(a) = {0.001, 0.001, 0.1};
+    const std::string e = error_of([&] { validate_config(a); });
+    // 8800 x 10000 BEV pixels x 256 features x 4 bytes = 90.1 GB
+    for (const char* want : {"kitti_models/second.yaml", "DATA_PROCESSOR.VOXEL_SIZE", "grid 70400 x 80000 x 40 cells",
+                             "BEV map 8800 x 10000 x 256 features needs ~90.1 GB per frame", "at most 2 GB"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    voxel_size_of(a) = {1e-9, 1e-9, 0.1};  // 7e10 voxels per axis: refused before any int32 grid exists
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("grid 70400000000 x 80000000000 x 40 cells"),
+              std::string::npos);
+    voxel_size_of(a) = {0.0125, 0.0125, 0.1};  // 4x KITTI's resolution: 577 MB, allowed
+    EXPECT_NO_THROW(validate_config(a));
+}
+
+TEST(Config, BevBackboneStridesMustMatchTheGrid) {
+    const DetectorConfig c = load_config(cfg_path("kitti_models/second.yaml"));
+    DetectorConfig a = c;
+    // 1400 voxels in x: VoxelBackBone8x gives 175 columns, level 1 (stride 2) 88, its deblock 176.
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70,40,1"});
+    std::string e = error_of([&] { validate_config(a); });
+    for (const char* want : {"kitti_models/second.yaml", "MODEL.BACKBONE_2D.LAYER_STRIDES", "a 175 x 200 BEV map",
+                             "deblock 1 gives 176 x 200", "grid / 8 = 175 x 200", "multiples of 16"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    a = c;
+    // 1404 voxels: the 3-D backbone's map has 176 columns (ceil), the anchors' 175 (floor).
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70.2,40,1"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("deblock 0 gives 176 x 200"), std::string::npos) << e;
+    a = c;  // the same grid with one level of stride 1 runs
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70,40,1", "MODEL.BACKBONE_2D.LAYER_NUMS=5",
+                        "MODEL.BACKBONE_2D.LAYER_STRIDES=1", "MODEL.BACKBONE_2D.NUM_FILTERS=128",
+                        "MODEL.BACKBONE_2D.UPSAMPLE_STRIDES=1", "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=256"});
+    a.model.roi_head.reset();
+    EXPECT_NO_THROW(validate_config(a));
+    a = c;
+    a.model.backbone_2d.upsample_strides = {1, 4};
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("does not divide the stride 2"), std::string::npos);
+}
+
+TEST(Config, GridInfoOfTheShippedConfigs) {
+    DetectorConfig k = load_config(cfg_path("kitti_models/second_iou.yaml"));
+    sparse::GridInfo g = grid_info(k);
+    EXPECT_EQ(g.grid_size, (std::array<int32_t, 3>{1408, 1600, 40}));
+    EXPECT_EQ(g.bev_stride, 8);  // VoxelBackBone8x's 8 x (LAYER_STRIDES 1, 2 / UPSAMPLE_STRIDES 1, 2)
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{176, 200}));
+    EXPECT_DOUBLE_EQ(g.bev_pixel_x(), 0.4);
+    EXPECT_EQ(g.point_cloud_range, (std::array<double, 6>{0, -40, -3, 70.4, 40, 1}));
+    g = grid_info(load_config(cfg_path("waymo/second_iou.yaml")));
+    EXPECT_EQ(g.grid_size, (std::array<int32_t, 3>{1504, 1504, 40}));
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{188, 188}));
+    apply_overrides(k, {"MODEL.BACKBONE_2D.LAYER_STRIDES=2,2"});  // both levels at 1/16
+    g = grid_info(k);
+    EXPECT_EQ(g.bev_stride, 16);
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{88, 100}));
+    EXPECT_DOUBLE_EQ(g.bev_pixel_y(), 0.8);
+    // and validation then asks the anchors and the ROI pooling for that stride
+    EXPECT_NE(error_of([&] { validate_config(k); }).find("feature_map_stride must equal the BEV stride 16"),
+              std::string::npos);
+    std::string why;
+    EXPECT_EQ(bev_backbone_factor(k.model.backbone_2d, &why), 2);
+    k.model.backbone_2d.upsample_strides = {1, 1};
+    EXPECT_EQ(bev_backbone_factor(k.model.backbone_2d, &why), 0);
+    EXPECT_NE(why.find("same resolution"), std::string::npos) << why;
 }
 
 TEST(Config, TagAndGroupPath) {

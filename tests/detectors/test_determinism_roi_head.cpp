@@ -31,7 +31,8 @@ HeadRun run_head(int threads) {
     cfg.shared_fc = {128, 128};
     cfg.iou_fc = {128, 128};
     Rng rng(3);
-    SECONDHead head(cfg, BevGrid{}, rng);  // 0.4 m BEV pixels from (0, 0)
+    const sparse::GridInfo grid = sparse::make_grid_info({0, 0, -3, 12.8, 12.8, 1}, {0.05, 0.05, 0.1}, 8);
+    SECONDHead head(cfg, grid, rng);  // a 32 x 32 map of 0.4 m BEV pixels from (0, 0)
     const Tensor features = test::randn({1, 256, 32, 32}, 7, DType::f32);
     Rois rois;
     rois.batch = 1;

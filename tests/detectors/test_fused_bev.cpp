@@ -233,9 +233,9 @@ TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
         hc.anchor_generator_config.push_back(a);
     }
     // 192 x 192 voxels -> a 24 x 24 map: 576 pixels = one full 512-pixel tile of the no-grad kernel + a tail.
-    const std::vector<double> range{0, -9.6, -3, 19.2, 9.6, 1}, voxel{0.1, 0.1, 0.1};
+    const sparse::GridInfo grid = sparse::make_grid_info({0, -9.6, -3, 19.2, 9.6, 1}, {0.1, 0.1, 0.1}, 8);
     Rng rng(9);
-    AnchorHeadSingle head(hc, {"Car", "Pedestrian"}, 40, range, voxel, rng);
+    AnchorHeadSingle head(hc, {"Car", "Pedestrian"}, 40, grid, rng);
     for (const nn::NamedTensor& p : head.named_parameters()) {  // larger weights than the init
         Tensor t = p.tensor, r = test::randn(t.shape(), 30 + uint64_t(t.numel()), DType::f32, 0.2);
         std::copy(r.data<float>(), r.data<float>() + r.numel(), t.data<float>());

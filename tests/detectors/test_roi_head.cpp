@@ -36,10 +36,11 @@ Rois one_frame_rois(const std::vector<std::vector<float>>& boxes, int pad_to) {
 
 // torch affine_grid(align_corners=True) + grid_sample(bilinear, zeros, align_corners=True), written
 // from the PyTorch definitions: theta from ST3D's roi_grid_pool, normalised coordinates in [-1, 1].
-double grid_sample_ref(const float* f, int H, int W, const float* box, const BevGrid& g, int G, int i, int j) {
-    const double s = g.voxel_x * g.downsample;
-    const double x1 = (box[0] - box[3] / 2 - g.min_x) / s, x2 = (box[0] + box[3] / 2 - g.min_x) / s;
-    const double y1 = (box[1] - box[4] / 2 - g.min_y) / s, y2 = (box[1] + box[4] / 2 - g.min_y) / s;
+double grid_sample_ref(const float* f, int H, int W, const float* box, const sparse::GridInfo& g, int G, int i,
+                       int j) {
+    const double s = g.voxel_size[0] * g.bev_stride, ox = g.point_cloud_range[0], oy = g.point_cloud_range[1];
+    const double x1 = (box[0] - box[3] / 2 - ox) / s, x2 = (box[0] + box[3] / 2 - ox) / s;
+    const double y1 = (box[1] - box[4] / 2 - oy) / s, y2 = (box[1] + box[4] / 2 - oy) / s;
     const double ca = std::cos(box[6]), sa = std::sin(box[6]);
     const double th[6] = {(x2 - x1) / (W - 1) * ca, (x2 - x1) / (W - 1) * -sa, (x1 + x2 - W + 1) / (W - 1),
                           (y2 - y1) / (H - 1) * sa, (y2 - y1) / (H - 1) * ca, (y1 + y2 - H + 1) / (H - 1)};
@@ -62,11 +63,7 @@ double grid_sample_ref(const float* f, int H, int W, const float* box, const Bev
 TEST(RoiGridPool, MatchesAffineGridSample) {
     const int C = 3, H = 10, W = 12, G = 7;
     Tensor f = test::randn({1, C, H, W}, 3, DType::f32);
-    BevGrid g;
-    g.min_x = 0;
-    g.min_y = -4;
-    g.voxel_x = g.voxel_y = 0.1;
-    g.downsample = 8;  // 0.8 m pixels
+    const sparse::GridInfo g = sparse::make_grid_info({0, -4, -3, 9.6, 4, 1}, {0.1, 0.1, 0.1}, 8);  // 0.8 m pixels
     Rois r = one_frame_rois({{4.0f, 0.3f, -1.f, 3.9f, 1.6f, 1.5f, 0.7f},    // rotated, inside
                              {0.2f, -3.9f, -1.f, 4.5f, 2.0f, 1.5f, -2.1f},  // across the corner: zeros outside
                              {30.f, 30.f, 0.f, 1.f, 1.f, 1.f, 0.f}},       // fully outside: all zero
@@ -92,9 +89,7 @@ TEST(RoiGridPool, AxisAlignedBoxSamplesPixelsExactly) {
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) v[size_t(y * W + x)] = float(x + 100 * y);
     Tensor f = Tensor::from_vector<float>(v, {1, 1, H, W});
-    BevGrid g;
-    g.voxel_x = g.voxel_y = 0.125;
-    g.downsample = 8;  // 1 m pixels, origin at 0
+    const sparse::GridInfo g = sparse::make_grid_info({0, 0, 0, 12, 10, 1}, {0.125, 0.125, 0.125}, 8);  // 1 m pixels
     // x1 = 2, x2 = 8, y1 = 1, y2 = 7: the 7 x 7 samples land on pixel centres (2..8, 1..7)
     Rois r = one_frame_rois({{5.f, 4.f, 0.f, 6.f, 6.f, 1.f, 0.f}}, 1);
     Tensor out = bev_roi_grid_pool(f, r, g, G);
@@ -189,7 +184,7 @@ TEST(ProposalTargetLayer, SamplesFgHardEasyAndLabels) {
 TEST(SecondHead, KittiParameterCountAndNames) {
     SecondHeadConfig cfg;  // second_iou.yaml values
     Rng rng(0);
-    SECONDHead head(cfg, BevGrid{}, rng);
+    SECONDHead head(cfg, sparse::make_grid_info({0, -40, -3, 70.4, 40, 1}, {0.05, 0.05, 0.1}, 8), rng);
     EXPECT_EQ(head.num_parameters(), 6621441);  // DETECTORS.md §6.3
     std::vector<std::string> names;
     for (const auto& t : head.state_dict()) names.push_back(t.name);
@@ -236,7 +231,7 @@ TEST(SecondNetIoU, TinyTrainingRunsAndScoresRois) {
     f.gt.boxes = {10, 0, -0.95f, 3.9f, 1.6f, 1.56f, 0};
     f.gt.labels = {1};
     Rng data_rng(1);
-    process_frame(c, true, data_rng, f);
+    process_frame(c, voxel_config(c, net.grid()), true, data_rng, f);
     nn::ParamStore store(net);
     nn::Adam adam(store, 0.003, 0.9, 0.99);
     std::vector<double> rcnn;

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/datasets/processor/data_processor.h"
 #include "detectors/second_net.h"
 #include "lib/ops/ops.h"
@@ -61,26 +62,64 @@ TEST(DataProcessor, CropsShufflesAndVoxelises) {
     f.gt.labels.push_back(1);
     const size_t n_before = f.points.size() / 4;
     Rng rng(7);
-    process_frame(c, true, rng, f);
+    const sparse::VoxelConfig vc = voxel_config(c, grid_info(c));
+    process_frame(c, vc, true, rng, f);
     EXPECT_EQ(f.points.size() / 4, n_before - 2);
     EXPECT_EQ(f.gt.count(), 1);
     EXPECT_GT(f.voxels.num_voxels, 1000);
     EXPECT_LE(f.voxels.num_voxels, voxel_processor(c).max_number_of_voxels.train);
-    const auto g = voxel_config(c).grid_size();
+    const auto g = vc.grid.grid_size;
     EXPECT_EQ(g[0], 256);
     EXPECT_EQ(g[1], 256);
     EXPECT_EQ(g[2], 40);
     // same seed, same shuffle, same voxels
     FrameData f2 = synthetic_frame(8, 0, 0.3f, 1);
     Rng rng2(7);
-    process_frame(c, true, rng2, f2);
+    process_frame(c, vc, true, rng2, f2);
     EXPECT_EQ(f2.voxels.coords, f.voxels.coords);
+}
+
+TEST(GridInfo, MatchesWhatTheBackbonesProduce) {
+    const DetectorConfig c = tiny_second();
+    Rng rng(2);
+    SECONDNet net(c, rng);
+    net.eval();
+    const sparse::GridInfo& g = net.grid();
+    FrameData f = synthetic_frame(8, 0, 0.3f, 1);
+    Rng data_rng(1);
+    process_frame(c, voxel_config(c, g), false, data_rng, f);
+    const SecondNetOutput o = net.forward({&f.voxels});
+    EXPECT_EQ(o.backbone_3d.out.spatial_shape, VoxelBackBone8x::output_shape(g.sparse_shape()));
+    EXPECT_EQ(o.backbone_3d.out.spatial_shape, (sparse::Int3{2, 32, 32}));  // 256 x 256 x 41 over (16, 8, 8)
+    EXPECT_EQ(VoxelBackBone8x::stride(), (sparse::Int3{16, 8, 8}));
+    EXPECT_EQ(o.spatial_features.size(3), 32);
+    const Tensor& m = o.backbone_2d.spatial_features_2d;
+    EXPECT_EQ(m.size(3), g.bev_size[0]);
+    EXPECT_EQ(m.size(2), g.bev_size[1]);
+    // bev_deblock_sizes against the layers themselves, odd sizes included.
+    for (const auto& [stride, up] : {std::pair<int, int>{2, 1}, {2, 2}, {3, 1}, {3, 3}, {1, 1}}) {
+        BaseBEVBackboneConfig b;
+        b.layer_nums = {0};
+        b.layer_strides = {stride};
+        b.num_filters = {4};
+        b.upsample_strides = {up};
+        b.num_upsample_filters = {4};
+        Rng r(3);
+        BaseBEVBackbone bev(b, 2, r);
+        bev.eval();
+        for (const auto& [w, h] : {std::pair<int64_t, int64_t>{13, 10}, {7, 7}, {16, 11}}) {
+            const Tensor y = bev.forward(Tensor::zeros({1, 2, h, w})).spatial_features_2d;
+            const auto s = bev_deblock_sizes(b, w, h);
+            EXPECT_EQ(y.size(3), s[0][0]) << stride << " " << up << " " << w;
+            EXPECT_EQ(y.size(2), s[0][1]) << stride << " " << up << " " << h;
+        }
+    }
 }
 
 TEST(SecondNet, PublishedConfigParameterCountsAndNames) {
     DetectorConfig c = load_config(kCfgs + "kitti_models/second.yaml");
     Rng rng(0);
-    VoxelBackBone8x b(c.model.backbone_3d, 4, voxel_config(c).grid_size(), rng);
+    VoxelBackBone8x b(c.model.backbone_3d, 4, grid_info(c), rng);
     EXPECT_EQ(b.num_parameters(), 711872);  // DETECTORS.md §11, C_in = 4
     EXPECT_EQ(b.sparse_shape(), (sparse::Int3{41, 1600, 1408}));
     std::vector<std::string> names;
@@ -105,7 +144,7 @@ TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
 
     std::vector<FrameData> frames = {synthetic_frame(8, 2, 0.3f, 1), synthetic_frame(15, -4, -1.2f, 2)};
     Rng data_rng(3);
-    for (auto& f : frames) process_frame(c, true, data_rng, f);
+    for (auto& f : frames) process_frame(c, voxel_config(c, net.grid()), true, data_rng, f);
     std::vector<const sparse::Voxels*> vox = {&frames[0].voxels, &frames[1].voxels};
     std::vector<GtBoxes> gt = {frames[0].gt, frames[1].gt};
 
@@ -150,7 +189,7 @@ TEST(SecondNet, SameSeedSameLoss) {
         SECONDNet net(c, rng);
         FrameData f = synthetic_frame(10, 0, 0.f, 9);
         Rng data_rng(1);
-        process_frame(c, true, data_rng, f);
+        process_frame(c, voxel_config(c, net.grid()), true, data_rng, f);
         const double l = net.loss(net.forward({&f.voxels}), {f.gt}).total.item();
         if (run == 0) first = l;
         else EXPECT_EQ(l, first);

@@ -47,13 +47,13 @@ GoldenNet build_net(const GoldenFile& g, bool load_init = true) {
     hc.anchor_generator_config = {car};
     // 0.1 m voxels, stride 8: the anchor grid is W x H = the backbone's output map
     const double sx = 0.8 * in[3], sy = 0.8 * in[2];
-    const std::vector<double> range{0, -sy / 2, -3, sx, sy / 2, 1}, voxel{0.1, 0.1, 0.1};
+    const sparse::GridInfo grid = sparse::make_grid_info({0, -sy / 2, -3, sx, sy / 2, 1}, {0.1, 0.1, 0.1}, 8);
     Rng rng(1);  // overwritten by the recorded weights
     GoldenNet m;
     m.bev = m.net->register_module("backbone_2d", std::make_shared<BaseBEVBackbone>(bc, in[1], rng));
     m.head = m.net->register_module(
         "dense_head", std::make_shared<AnchorHeadSingle>(hc, std::vector<std::string>{"Car"},
-                                                         m.bev->num_bev_features(), range, voxel, rng));
+                                                         m.bev->num_bev_features(), grid, rng));
     if (load_init) nn::load_state_dict(*m.net, g.with_prefix("init/"), /*strict=*/true, g.path() + " init/");
     return m;
 }
@@ -193,8 +193,8 @@ TEST(Golden, ThreeClassAnchorsAndTargetAssignment) {
     AnchorHeadConfig hc;  // default: kitti_default_anchors()
     for (AnchorGeneratorConfig& a : hc.anchor_generator_config) a.anchor_rotations = g.doubles("cfg/anchor_rotations");
     Rng rng(4);
-    AnchorHeadSingle head(hc, {"Car", "Pedestrian", "Cyclist"}, 8, {0, -sy / 2, -3, sx, sy / 2, 1}, {0.1, 0.1, 0.1},
-                          rng);
+    AnchorHeadSingle head(hc, {"Car", "Pedestrian", "Cyclist"}, 8,
+                          sparse::make_grid_info({0, -sy / 2, -3, sx, sy / 2, 1}, {0.1, 0.1, 0.1}, 8), rng);
     const AnchorSet& anchors = head.anchors();
     EXPECT_TRUE(all_close("3-class anchors", Tensor::from_vector<float>(anchors.anchors, {anchors.count(), 7}),
                           g.get("assign3/anchors"), 1e-6, 1e-7));

@@ -30,11 +30,9 @@ void check_second_head(const std::string& mode) {
     sc.roi_grid_pool.in_channel = c[0];
     sc.roi_grid_pool.grid_size = c[3];
     sc.roi_grid_pool.downsample_ratio = c[4];
-    BevGrid grid;
-    grid.min_x = 0.0;
-    grid.min_y = -0.8 * c[1] / 2;  // the same 0.1 m voxels and stride 8 as the BEV golden
-    grid.voxel_x = grid.voxel_y = 0.1;
-    grid.downsample = c[4];
+    const double half_h = 0.8 * c[1] / 2;  // the same 0.1 m voxels and stride 8 as the BEV golden
+    const sparse::GridInfo grid =
+        sparse::make_grid_info({0.0, -half_h, -3, 0.8 * c[2], half_h, 1}, {0.1, 0.1, 0.1}, c[4]);
     Rng rng(2);
     nn::Module net("Net");
     auto head = net.register_module("roi_head", std::make_shared<SECONDHead>(sc, grid, rng));

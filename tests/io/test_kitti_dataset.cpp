@@ -96,6 +96,7 @@ TEST(KittiDataset, RangeAndFovCropsWithRingFollowing) {
 
     KittiDatasetOptions o;
     o.crop_range = true;
+    o.point_cloud_range = {0, -40, -3, 70.4, 40, 1};  // OpenPCDet's KITTI range
     o.fov_points_only = true;
     KittiFrame f = KittiDataset(d.path, o).load(0);
     EXPECT_EQ(f.image_width, 1224);

@@ -1,5 +1,5 @@
 // Voxelisation + MeanVFE against hand-computed cases (range crop, first-come caps, kept points,
-// KITTI grid size), a real KITTI frame when present, and the BN+ReLU feature kernels against
+// KITTI grid size, GridInfo), a real KITTI frame when present, and the BN+ReLU feature kernels against
 // the core batch_norm_relu op (itself gradient-checked in tests/core).
 #include <gtest/gtest.h>
 
@@ -16,17 +16,50 @@ namespace {
 
 VoxelConfig unit_config() {
     VoxelConfig c;
-    c.point_cloud_range = {0.f, 0.f, 0.f, 4.f, 4.f, 2.f};
-    c.voxel_size = {1.f, 1.f, 1.f};
+    c.grid = make_grid_info({0, 0, 0, 4, 4, 2}, {1, 1, 1}, 1);
     c.max_points_per_voxel = 2;
     c.max_voxels_train = 2;
     c.max_voxels_test = 10;
     return c;
 }
 
-TEST(Voxelize, KittiGridSize) {
-    VoxelConfig c;  // defaults = OpenPCDet kitti_dataset.yaml
-    EXPECT_EQ(c.grid_size(), (std::array<int32_t, 3>{1408, 1600, 40}));
+// OpenPCDet's kitti_dataset.yaml voxeliser with SECOND's BEV stride 8.
+VoxelConfig kitti_config() {
+    VoxelConfig c;
+    c.grid = make_grid_info({0, -40, -3, 70.4, 40, 1}, {0.05, 0.05, 0.1}, 8);
+    c.max_points_per_voxel = 5;
+    c.max_voxels_train = 16000;
+    c.max_voxels_test = 40000;
+    return c;
+}
+
+TEST(GridInfo, KittiGridAndBevMap) {
+    const GridInfo g = kitti_config().grid;
+    EXPECT_EQ(g.grid_size, (std::array<int32_t, 3>{1408, 1600, 40}));
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{176, 200}));  // OpenPCDet's feature map: grid // 8
+    EXPECT_EQ(g.sparse_shape(), (Int3{41, 1600, 1408}));
+    EXPECT_DOUBLE_EQ(g.bev_pixel_x(), 0.4);
+    EXPECT_DOUBLE_EQ(g.bev_pixel_y(), 0.4);
+    // Waymo (da_waymo_general.yaml): 150.4 m / 0.1, 6 m / 0.15.
+    const GridInfo w = make_grid_info({-75.2, -75.2, -2, 75.2, 75.2, 4}, {0.1, 0.1, 0.15}, 8);
+    EXPECT_EQ(w.grid_size, (std::array<int32_t, 3>{1504, 1504, 40}));
+    EXPECT_EQ(w.bev_size, (std::array<int32_t, 2>{188, 188}));
+    // A voxel that does not divide the range is rounded (round, as OpenPCDet); the floor of the map.
+    const GridInfo r = make_grid_info({0, 0, 0, 10, 10, 1}, {0.3, 0.4, 0.1}, 4);
+    EXPECT_EQ(r.grid_size, (std::array<int32_t, 3>{33, 25, 10}));
+    EXPECT_EQ(r.bev_size, (std::array<int32_t, 2>{8, 6}));
+    const std::array<double, 3> q = grid_cells_exact({0, 0, 0, 10, 10, 1}, {0.3, 0.4, 0.1});
+    EXPECT_NEAR(q[0], 33.3333333, 1e-6);
+}
+
+TEST(GridInfo, BadGridIsAnError) {
+    EXPECT_NE(test::error_of([] { make_grid_info({0, 0, 0, 4, 4, 2}, {1, 0, 1}, 1); }).find("VOXEL_SIZE[1]"),
+              std::string::npos);
+    EXPECT_NE(test::error_of([] { make_grid_info({0, 0, 3, 4, 4, 2}, {1, 1, 1}, 1); }).find("axis 2 is empty"),
+              std::string::npos);
+    EXPECT_NE(test::error_of([] { make_grid_info({0, 0, 0, 4, 4, 2}, {1e-9, 1, 1}, 1); }).find("axis x"),
+              std::string::npos);  // 4e9 voxels: not an int32
+    EXPECT_THROW(make_grid_info({0, 0, 0, 4, 4, 2}, {1, 1, 1}, 0), Error);
 }
 
 TEST(Voxelize, HandComputed) {
@@ -66,7 +99,7 @@ TEST(Voxelize, BadInputIsAnError) {
     std::vector<float> p = {0.f, 0.f};
     EXPECT_THROW(voxelize(p.data(), 1, 2, unit_config(), false), Error);
     VoxelConfig c = unit_config();
-    c.voxel_size[1] = 0.f;
+    c.grid = GridInfo{};  // no grid
     EXPECT_THROW(voxelize(p.data(), 0, 3, c, false), Error);
 }
 
@@ -78,7 +111,7 @@ TEST(Voxelize, RealKittiFrame) {
     std::vector<float> pts(size_t(n) * 4);
     f.seekg(0);
     f.read(reinterpret_cast<char*>(pts.data()), n * 16);
-    VoxelConfig c;
+    const VoxelConfig c = kitti_config();
     Voxels tr = voxelize(pts.data(), n, 4, c, true), te = voxelize(pts.data(), n, 4, c, false);
     EXPECT_EQ(tr.num_voxels, 16000);  // a full scan fills the training cap
     EXPECT_GT(te.num_voxels, 16000);

@@ -7,11 +7,10 @@
 
 namespace lsf::det {
 
-sparse::VoxelConfig voxel_config(const DetectorConfig& cfg) {
+sparse::VoxelConfig voxel_config(const DetectorConfig& cfg, const sparse::GridInfo& grid) {
     const DataProcessorConfig& p = voxel_processor(cfg);
     sparse::VoxelConfig v;
-    for (int i = 0; i < 6; ++i) v.point_cloud_range[size_t(i)] = float(cfg.data_config.point_cloud_range.at(size_t(i)));
-    for (int i = 0; i < 3; ++i) v.voxel_size[size_t(i)] = float(p.voxel_size.at(size_t(i)));
+    v.grid = grid;
     v.max_points_per_voxel = p.max_points_per_voxel;
     v.max_voxels_train = p.max_number_of_voxels.train;
     v.max_voxels_test = p.max_number_of_voxels.test;
@@ -45,7 +44,8 @@ bool box_in_range(const float* b, const std::vector<double>& r) {
 
 }  // namespace
 
-void process_frame(const DetectorConfig& cfg, bool training, Rng& rng, FrameData& f) {
+void process_frame(const DetectorConfig& cfg, const sparse::VoxelConfig& voxels, bool training, Rng& rng,
+                   FrameData& f) {
     const int C = f.num_point_features;
     LSF_CHECK(C >= 3 && f.points.size() % size_t(C) == 0, "process_frame: %zu floats for %d features", f.points.size(), C);
     const std::vector<double>& r = cfg.data_config.point_cloud_range;
@@ -80,7 +80,7 @@ void process_frame(const DetectorConfig& cfg, bool training, Rng& rng, FrameData
                           shuffled.begin() + i * C);
             f.points.swap(shuffled);
         } else if (p.name == "transform_points_to_voxels") {
-            f.voxels = sparse::voxelize(f.points.data(), int64_t(f.points.size()) / C, C, voxel_config(cfg), training);
+            f.voxels = sparse::voxelize(f.points.data(), int64_t(f.points.size()) / C, C, voxels, training);
         }
     }
 }

@@ -20,10 +20,13 @@ struct FrameData {            // one frame through the data pipeline
     sparse::Voxels voxels;      // filled by transform_points_to_voxels
 };
 
-// The voxeliser settings of a config (its transform_points_to_voxels entry and POINT_CLOUD_RANGE).
-sparse::VoxelConfig voxel_config(const DetectorConfig& cfg);
+// The voxeliser settings of a config: its grid (grid_info(cfg), detectors/config/grid_info.h) and
+// the caps of its transform_points_to_voxels entry.
+sparse::VoxelConfig voxel_config(const DetectorConfig& cfg, const sparse::GridInfo& grid);
 
-// Runs DATA_CONFIG.DATA_PROCESSOR over the frame. rng drives shuffle_points.
-void process_frame(const DetectorConfig& cfg, bool training, Rng& rng, FrameData& f);
+// Runs DATA_CONFIG.DATA_PROCESSOR over the frame; voxels = voxel_config(cfg, ...), made once by the
+// caller. rng drives shuffle_points.
+void process_frame(const DetectorConfig& cfg, const sparse::VoxelConfig& voxels, bool training, Rng& rng,
+                   FrameData& f);
 
 }  // namespace lsf::det

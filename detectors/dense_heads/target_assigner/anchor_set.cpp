@@ -9,10 +9,11 @@
 namespace lsf::det {
 
 AnchorSet build_anchor_set(const AnchorHeadConfig& head, const std::vector<std::string>& class_names,
-                           const std::vector<double>& pcr, const std::vector<double>& voxel) {
-    LSF_CHECK(pcr.size() == 6 && voxel.size() == 3, "anchors: POINT_CLOUD_RANGE needs 6 and VOXEL_SIZE 3 values");
-    const std::array<double, 6> range{pcr[0], pcr[1], pcr[2], pcr[3], pcr[4], pcr[5]};
+                           const sparse::GridInfo& grid) {
+    const std::array<double, 6>& range = grid.point_cloud_range;
     AnchorSet set;
+    set.nx = grid.bev_size[0];
+    set.ny = grid.bev_size[1];
     std::vector<std::vector<float>> per_class;
     std::vector<int> per_class_a;
     for (const AnchorGeneratorConfig& g : head.anchor_generator_config) {
@@ -28,12 +29,8 @@ AnchorSet build_anchor_set(const AnchorHeadConfig& head, const std::vector<std::
         ac.rotations = g.anchor_rotations;
         ac.bottom_heights = g.anchor_bottom_heights;
         ac.align_center = g.align_center;
-        ac.feature_map_stride = g.feature_map_stride;
-        const auto map = feature_map_size(range, {voxel[0], voxel[1], voxel[2]}, g.feature_map_stride);
-        LSF_CHECK(set.nx == 0 || (set.nx == map[0] && set.ny == map[1]),
-                  "anchors: all classes need the same feature_map_stride (single head)");
-        set.nx = map[0];
-        set.ny = map[1];
+        LSF_CHECK(g.feature_map_stride == grid.bev_stride, "anchors: %s: feature_map_stride %d, the BEV stride is %d",
+                  g.class_name.c_str(), g.feature_map_stride, grid.bev_stride);
         per_class.push_back(generate_anchors(range, set.nx, set.ny, ac));
         const int a = int(ac.sizes.size() * ac.rotations.size());
         per_class_a.push_back(a);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "detectors/config/schema.h"
+#include "lib/sparse/grid_info.h"
 
 namespace lsf::det {
 
@@ -21,8 +22,9 @@ struct AnchorSet {
     const float* anchor(int64_t i) const { return anchors.data() + i * 7; }
 };
 
-// Grid from POINT_CLOUD_RANGE and VOXEL_SIZE (rounded), map = grid / feature_map_stride.
+// The anchors tile grid.bev_size over grid.point_cloud_range; every class's feature_map_stride must be
+// grid.bev_stride (validate_config says so with the config keys).
 AnchorSet build_anchor_set(const AnchorHeadConfig& head, const std::vector<std::string>& class_names,
-                           const std::vector<double>& point_cloud_range, const std::vector<double>& voxel_size);
+                           const sparse::GridInfo& grid);
 
 }  // namespace lsf::det
