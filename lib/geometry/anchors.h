@@ -17,7 +17,8 @@ struct AnchorConfig {
     bool align_center = false;
 };
 
-// Anchors of one class on an nx-by-ny feature map (the BEV map of GridInfo, lib/sparse/grid_info.h), row-major (nz, ny, nx, n_size, n_rot, 7):
+// Anchors of one class on an nx-by-ny feature map (GridInfo's BEV map, lib/sparse/grid_info.h),
+// row-major (nz, ny, nx, n_size, n_rot, 7):
 // x_i = x0 + i (x1 - x0)/(nx - 1) (align_center false) or x0 + (i + 1/2)(x1 - x0)/nx (true);
 // same for y; z = bottom + dz/2. Returns the flat float array; count = size() / 7.
 std::vector<float> generate_anchors(const std::array<double, 6>& anchor_range, int nx, int ny,

@@ -309,7 +309,8 @@ TEST(AnchorHead, TinyForwardBackwardLowersTheLoss) {
     a.align_center = false;
     a.feature_map_stride = 8;
     hc.anchor_generator_config = {a};
-    const sparse::GridInfo grid = sparse::make_grid_info({0, -3.2, -3, 6.4, 3.2, 1}, {0.1, 0.1, 0.1}, 8);  // 64 x 64 -> 8 x 8
+    // 64 x 64 voxels -> an 8 x 8 map
+    const sparse::GridInfo grid = sparse::make_grid_info({0, -3.2, -3, 6.4, 3.2, 1}, {0.1, 0.1, 0.1}, 8);
     Rng rng(3);
     BaseBEVBackbone bev(bc, 4, rng);
     AnchorHeadSingle head(hc, {"Car"}, bev.num_bev_features(), grid, rng);
