@@ -59,13 +59,14 @@ Tensor fca_roi_pooled(const Tensor& pooled_t, const Tensor& pooled_s, int64_t ba
     return mul_scalar(sum(safe_sqrt(sq)), 1.0 / double(n));  // n = B * R
 }
 
-std::vector<double> fca_roi_footprints(const Rois& rois, const BevGrid& grid, int64_t height, int64_t width) {
+std::vector<double> fca_roi_footprints(const Rois& rois, const sparse::GridInfo& grid, int64_t height,
+                                       int64_t width) {
     check_full_rois(rois, "fca_roi_mask");
     LSF_CHECK(height >= 1 && width >= 1, "fca_roi_mask: empty BEV map %lld x %lld", (long long)height,
               (long long)width);
     std::vector<double> m(size_t(rois.batch * height * width), 0.0);
-    const float sx = float(grid.voxel_x * grid.downsample), sy = float(grid.voxel_y * grid.downsample);
-    const float mx = float(grid.min_x), my = float(grid.min_y);
+    const float sx = float(grid.bev_pixel_x()), sy = float(grid.bev_pixel_y());
+    const float mx = float(grid.point_cloud_range[0]), my = float(grid.point_cloud_range[1]);
     for (int64_t b = 0; b < rois.batch; ++b) {
         double* mb = m.data() + b * height * width;
         for (int64_t r = 0; r < rois.num_rois; ++r) {
@@ -87,7 +88,7 @@ std::vector<double> fca_roi_footprints(const Rois& rois, const BevGrid& grid, in
     return m;
 }
 
-Tensor fca_roi_mask(const Tensor& bev_t, const Tensor& bev_s, const Rois& rois, const BevGrid& grid) {
+Tensor fca_roi_mask(const Tensor& bev_t, const Tensor& bev_s, const Rois& rois, const sparse::GridInfo& grid) {
     check_same_shape(bev_t, bev_s, "fca_roi_mask");
     LSF_CHECK(bev_t.dtype() == bev_s.dtype(), "fca_roi_mask: dtypes %s and %s differ", dtype_name(bev_t.dtype()),
               dtype_name(bev_s.dtype()));

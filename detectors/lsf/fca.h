@@ -24,14 +24,15 @@ Tensor safe_sqrt(const Tensor& s);
 Tensor fca_roi_pooled(const Tensor& pooled_t, const Tensor& pooled_s, int64_t batch);
 
 // The footprint weights M (B, H, W) of the shared ROIs (double, row-major): for ROI n of frame b,
-// x1 = (cx - dx/2 - min_x) / (voxel_x * downsample), x2 = (cx + dx/2 - min_x) / (...), y1, y2
-// likewise (float32 arithmetic, as the reference), heading ignored; pixel (row j, column i) is
+// x1 = (cx - dx/2 - x0) / grid.bev_pixel_x(), x2 = (cx + dx/2 - x0) / (...) with x0 = POINT_CLOUD_RANGE[0],
+// y1, y2 likewise (float32 arithmetic, as the reference), heading ignored; pixel (row j, column i) is
 // inside iff x1 <= i <= x2 and y1 <= j <= y2; M += inside / max(pixels inside the map, 1).
 // All R rows of every frame are used (shared ROIs are always full: count[b] == R is checked).
-std::vector<double> fca_roi_footprints(const Rois& rois, const BevGrid& grid, int64_t height, int64_t width);
+std::vector<double> fca_roi_footprints(const Rois& rois, const sparse::GridInfo& grid, int64_t height,
+                                       int64_t width);
 
 // bev_t, bev_s (B, C, H, W), same shape and dtype; bev_t constant. Returns the scalar
 //   sum_{b,y,x} ||bev_s[b,:,y,x] - bev_t[b,:,y,x]||_2 * M[b,y,x] / (B * R).
-Tensor fca_roi_mask(const Tensor& bev_t, const Tensor& bev_s, const Rois& rois, const BevGrid& grid);
+Tensor fca_roi_mask(const Tensor& bev_t, const Tensor& bev_s, const Rois& rois, const sparse::GridInfo& grid);
 
 }  // namespace lsf::det

@@ -21,14 +21,7 @@ using lsf::test::randn;
 namespace {
 
 // 1 m pixels (voxel 0.125 m, stride 8), map origin (0, -2): exact pixel bounds in float.
-BevGrid unit_grid() {
-    BevGrid g;
-    g.min_x = 0;
-    g.min_y = -2;
-    g.voxel_x = g.voxel_y = 0.125;
-    g.downsample = 8;
-    return g;
-}
+sparse::GridInfo unit_grid() { return sparse::make_grid_info({0, -2, -3, 8, 4, 1}, {0.125, 0.125, 0.125}, 8); }
 
 }  // namespace
 
@@ -128,7 +121,7 @@ TEST(Fca, RoiMaskValueAndGradcheck) {
     const int64_t B = 2, C = 3, H = 6, W = 8;
     Rois rois = make_rois(B, 2, {2, 0.5f, 0, 2, 1, 1, 0,   4, 1, 0, 3.2f, 2.4f, 1, 0.3f,
                                  7.5f, -2, 0, 3, 1, 1, 0,  1, 2, 0, 1.5f, 3, 1, 0});
-    const BevGrid g = unit_grid();
+    const sparse::GridInfo g = unit_grid();
     Tensor ft = randn({B, C, H, W}, 9), fs = randn({B, C, H, W}, 10);
     const std::vector<double> m = fca_roi_footprints(rois, g, H, W);
     double expect = 0;
