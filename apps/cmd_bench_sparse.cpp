@@ -21,11 +21,14 @@
 #include <string>
 #include <vector>
 
+#include "apps/bench/bench_util.h"
+#include "apps/bench/fma_peak.h"
+#include "apps/bench/sparse_bench.h"
 #include "apps/cli.h"
 #include "detectors/config/grid_info.h"
 #include "detectors/datasets/processor/data_processor.h"
-#include "lib/sparse/sparse_bench.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 #include "lib/sparse/conv_kernels.h"
 #include "lib/sparse/feature_kernels.h"
 #include "lib/sparse/kernel_map.h"
@@ -33,6 +36,8 @@
 
 namespace {
 using namespace lsf::sparse;
+using namespace lsf::bench;
+using lsf::now_s;
 
 // The voxeliser of the default config (OpenPCDet's KITTI SECOND: range [0,-40,-3,70.4,40,1], voxel
 // [0.05,0.05,0.1], 5 points, 16k / 40k voxels).
