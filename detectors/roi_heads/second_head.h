@@ -27,7 +27,7 @@ struct RoiHeadOutput {
 
 class SECONDHead : public nn::Module {
 public:
-    SECONDHead(const SecondHeadConfig& cfg, const BevGrid& grid, Rng& rng);
+    SECONDHead(const SecondHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
     // Pools `rois` from the detached spatial_features_2d (B, IN_CHANNEL, H, W) and scores them:
     // score(embed(pool(detached map))).
     RoiHeadOutput forward(const Tensor& spatial_features_2d, const Rois& rois);
@@ -42,7 +42,7 @@ public:
 
 private:
     SecondHeadConfig cfg_;
-    BevGrid grid_;
+    sparse::GridInfo grid_;
     ProposalTargetLayer target_layer_;
     std::shared_ptr<nn::FusedSequential> shared_fc_layer_, iou_layers_;
 };
