@@ -1,6 +1,8 @@
 // Implementation of the option parser, the command table and the progress bar (see cli.h).
 #include "apps/cli.h"
 
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -51,14 +53,24 @@ Args::Args(int argc, char** argv, std::set<std::string> valued, std::set<std::st
 
 bool Args::has(const std::string& key) const { return values_.count(key) || flags_given_.count(key); }
 
+namespace {
+std::string quoted_values(const std::multimap<std::string, std::string>& m, const std::string& key) {
+    std::string s;
+    auto [b, e] = m.equal_range(key);
+    for (auto it = b; it != e; ++it) s += (s.empty() ? "'" : ", '") + it->second + "'";
+    return s;
+}
+}  // namespace
+
 std::string Args::str(const std::string& key) const {
     auto it = values_.find(key);
     LSF_CHECK(it != values_.end(), "%s: missing required option %s", command_.c_str(), key.c_str());
+    LSF_CHECK(values_.count(key) == 1, "%s: option %s given %zu times (%s); it takes one value", command_.c_str(),
+              key.c_str(), values_.count(key), quoted_values(values_, key).c_str());
     return it->second;
 }
 std::string Args::str(const std::string& key, const std::string& def) const {
-    auto it = values_.find(key);
-    return it == values_.end() ? def : it->second;
+    return values_.count(key) ? str(key) : def;
 }
 std::vector<std::string> Args::all(const std::string& key) const {
     std::vector<std::string> out;
@@ -66,24 +78,51 @@ std::vector<std::string> Args::all(const std::string& key) const {
     for (auto it = b; it != e; ++it) out.push_back(it->second);
     return out;
 }
-long long Args::integer(const std::string& key) const {
-    std::string s = str(key);
+long long Args::integer(const std::string& key, long long lo, long long hi) const {
+    const std::string s = str(key);
+    const bool sign_ok = !s.empty() && (std::isdigit((unsigned char)s[0]) || ((s[0] == '-' || s[0] == '+') &&
+                                                                               s.size() > 1));
     char* end = nullptr;
-    long long v = std::strtoll(s.c_str(), &end, 10);
-    LSF_CHECK(end && *end == 0 && !s.empty(), "%s: option %s expects an integer, got '%s'", command_.c_str(),
-              key.c_str(), s.c_str());
+    errno = 0;
+    const long long v = sign_ok ? std::strtoll(s.c_str(), &end, 10) : 0;
+    LSF_CHECK(sign_ok && end && *end == 0 && errno != ERANGE && v >= lo && v <= hi,
+              "%s: option %s expects an integer in [%lld, %lld], got '%s'", command_.c_str(), key.c_str(), lo, hi,
+              s.c_str());
     return v;
 }
-long long Args::integer(const std::string& key, long long def) const { return has(key) ? integer(key) : def; }
-double Args::number(const std::string& key) const {
-    std::string s = str(key);
+long long Args::integer(const std::string& key, long long def, long long lo, long long hi) const {
+    return has(key) ? integer(key, lo, hi) : def;
+}
+namespace {
+double number_in(const Args& a, const std::string& key, double lo, double hi, bool lo_open) {
+    const std::string s = a.str(key);
     char* end = nullptr;
-    double v = std::strtod(s.c_str(), &end);
-    LSF_CHECK(end && *end == 0 && !s.empty() && std::isfinite(v), "%s: option %s expects a number, got '%s'",
-              command_.c_str(), key.c_str(), s.c_str());
+    const double v = s.empty() || std::isspace((unsigned char)s[0]) ? NAN : std::strtod(s.c_str(), &end);
+    const bool in_range = (lo_open ? v > lo : v >= lo) && v <= hi;
+    LSF_CHECK(end && *end == 0 && std::isfinite(v) && in_range, "%s: option %s expects a number in %s%g, %g], got '%s'",
+              a.command().c_str(), key.c_str(), lo_open ? "(" : "[", lo, hi, s.c_str());
     return v;
 }
-double Args::number(const std::string& key, double def) const { return has(key) ? number(key) : def; }
+}  // namespace
+
+double Args::number(const std::string& key, double lo, double hi) const { return number_in(*this, key, lo, hi, false); }
+double Args::number(const std::string& key, double def, double lo, double hi) const {
+    return has(key) ? number_in(*this, key, lo, hi, false) : def;
+}
+double Args::positive(const std::string& key, double def, double hi) const {
+    return has(key) ? number_in(*this, key, 0, hi, true) : def;
+}
+std::string Args::one_of(std::initializer_list<const char*> names) const {
+    std::string given, list;
+    for (const char* n : names) {
+        list += (list.empty() ? "" : " / ") + std::string(n);
+        if (!has(n)) continue;
+        LSF_CHECK(given.empty(), "%s: options %s and %s are the same option; give one", command_.c_str(),
+                  given.c_str(), n);
+        given = n;
+    }
+    return given.empty() ? *names.begin() : given;
+}
 
 Progress::Progress(std::string label, int64_t total)
     : label_(std::move(label)), total_(total), start_(std::chrono::steady_clock::now()),
@@ -114,11 +153,20 @@ void Progress::draw(int64_t done, const std::string& extra, bool final) {
 
 void set_threads(int n) {
     if (n <= 0) {
-        if (const char* env = std::getenv("LSF_NUM_THREADS")) n = std::atoi(env);
+        if (const char* env = std::getenv("LSF_NUM_THREADS"); env && *env) {
+            char* end = nullptr;
+            errno = 0;
+            const long v = std::strtol(env, &end, 10);
+            LSF_CHECK(*end == 0 && errno != ERANGE && v >= 1 && v <= kMaxThreads,
+                      "LSF_NUM_THREADS must be an integer in [1, %d], got '%s'", kMaxThreads, env);
+            n = int(v);
+        }
     }
 #ifdef _OPENMP
     if (n > 0) omp_set_num_threads(n);
 #endif
 }
+
+void set_threads(const Args& a) { set_threads(int(a.integer("--threads", 0, 1, kMaxThreads))); }
 
 }  // namespace lsf::app

@@ -5,6 +5,7 @@
 #pragma once
 #include <chrono>
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <set>
 #include <string>
@@ -37,6 +38,10 @@ struct CommandRegistrar {
 // Options of the form `--key value`, `--key=value` and bare flags `--flag`; everything
 // else is positional. Unknown options are errors (throws lsf::Error naming the option).
 //   Args a(argc, argv, {"--out", "--frames"}, {"--halve"});   // valued, flags
+// Nothing typed is ignored: a single-valued option (str / integer / number) given twice is an
+// error (only all() options repeat, e.g. --set), as is giving two spellings of one option
+// (one_of). Integers parse strictly (no trailing text, no overflow) and every integer and number
+// option is read with its bounds: out of range is an error naming the option and the range.
 class Args {
 public:
     Args(int argc, char** argv, std::set<std::string> valued, std::set<std::string> flags);
@@ -45,10 +50,16 @@ public:
     std::string str(const std::string& key) const;    // required: error when missing
     std::string str(const std::string& key, const std::string& def) const;
     std::vector<std::string> all(const std::string& key) const;  // repeatable options
-    long long integer(const std::string& key) const;
-    long long integer(const std::string& key, long long def) const;
-    double number(const std::string& key) const;
-    double number(const std::string& key, double def) const;
+    // [lo, hi] inclusive; the default is not checked (it may mean "not given", e.g. -1).
+    long long integer(const std::string& key, long long lo, long long hi) const;
+    long long integer(const std::string& key, long long def, long long lo, long long hi) const;
+    // Finite and in [lo, hi]; positive(): in (0, hi] (e.g. a learning rate).
+    double number(const std::string& key, double lo, double hi) const;
+    double number(const std::string& key, double def, double lo, double hi) const;
+    double positive(const std::string& key, double def, double hi) const;
+    // Aliases of one option (--batch-size / --batch_size): the one given (at most one may be), else
+    // the first name.
+    std::string one_of(std::initializer_list<const char*> names) const;
     const std::vector<std::string>& positional() const { return positional_; }
     const std::string& command() const { return command_; }
 
@@ -78,5 +89,8 @@ private:
 
 // Set the OpenMP thread count from --threads N or LSF_NUM_THREADS (0 = leave the default).
 void set_threads(int n);
+// --threads N (1..kMaxThreads) of a command, then set_threads.
+constexpr int kMaxThreads = 1024;
+void set_threads(const Args& a);
 
 }  // namespace lsf::app

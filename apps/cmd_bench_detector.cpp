@@ -222,7 +222,7 @@ int run_inference_child(const det::DetectorConfig& cfg, const std::string& root,
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
     model->module().eval();
-    det::DetectionDataset test_set(cfg, root, false, "none");
+    det::DetectionDataset test_set(cfg, root, false, lsf::kAllFrames);
     int64_t idx = 0;
     while (!frame.empty() && idx < test_set.size() && test_set.frame_id(idx) != frame) ++idx;
     LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", frame.c_str(), root.c_str());
@@ -259,8 +259,8 @@ int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python"},
                 {"--no-backward", "--no-torch", "--inference-child", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
-    app::set_threads(int(a.integer("--threads", 0)));
-    const int reps = int(a.integer("--reps", 3));
+    app::set_threads(a);
+    const int reps = int(a.integer("--reps", 3, 1, 1000000));
     LSF_CHECK(reps >= 1, "bench detector: --reps must be >= 1");
     det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
     // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
@@ -276,7 +276,7 @@ int run_bench_detector(int argc, char** argv) {
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
     nn::ParamStore store(model->module());  // parameters in one arena, gradients in its mirror (as training)
-    det::DetectionDataset test_set(cfg, root, false, "none"), train_set(cfg, root, true, "none");
+    det::DetectionDataset test_set(cfg, root, false, lsf::kAllFrames), train_set(cfg, root, true, lsf::kAllFrames);
     int64_t idx = 0;
     if (a.has("--frame"))
         for (idx = 0; idx < test_set.size() && test_set.frame_id(idx) != a.str("--frame"); ++idx) {

@@ -2,6 +2,7 @@
 // and simulated detector results (lib/eval/synthetic.h); prints min / median over repeats.
 // Default: 3,769 frames (the KITTI val split), classes Car, Pedestrian, Cyclist.
 // `lsf bench geometry` times the geometry kernels the detectors use (NMS, IoU matrix, points in boxes).
+#include <cstdint>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -30,12 +31,12 @@ static int run_bench_eval(int argc, char** argv) {
                     "  DIR/frames.txt (KITTI text files) for `lsf eval` or another evaluator\n");
         return 0;
     }
-    app::set_threads(static_cast<int>(a.integer("--threads", 0)));
-    const long long nf = a.integer("--frames", 3769), reps = a.integer("--reps", 5);
-    const uint64_t seed = static_cast<uint64_t>(a.integer("--seed", 0));
+    app::set_threads(a);
+    const long long nf = a.integer("--frames", 3769, 1, 10000000), reps = a.integer("--reps", 5, 1, 1000000);
+    const uint64_t seed = static_cast<uint64_t>(a.integer("--seed", 0, 0, INT64_MAX));
     LSF_CHECK(nf > 0 && reps > 0, "bench eval: --frames and --reps must be > 0");
     JitterParams p;
-    p.fp_per_frame = a.number("--fp-per-frame", 3.0);
+    p.fp_per_frame = a.number("--fp-per-frame", 3.0, 0.0, 1000.0);
     std::vector<std::vector<KittiObject>> gt(nf), det(nf);
     size_t ngt = 0, ndet = 0;
     for (long long f = 0; f < nf; ++f) {
@@ -95,10 +96,10 @@ static int run_bench_geometry(int argc, char** argv) {
         std::printf("usage: lsf bench geometry [--reps 10] [--threads T] [--seed 0]\n");
         return 0;
     }
-    app::set_threads(static_cast<int>(a.integer("--threads", 0)));
-    const long long reps = a.integer("--reps", 10);
+    app::set_threads(a);
+    const long long reps = a.integer("--reps", 10, 1, 1000000);
     LSF_CHECK(reps > 0, "bench geometry: --reps must be > 0");
-    std::mt19937 rng(static_cast<uint32_t>(a.integer("--seed", 0)));
+    std::mt19937 rng(static_cast<uint32_t>(a.integer("--seed", 0, 0, UINT32_MAX)));
     std::uniform_real_distribution<double> u(0, 1);
     // 4096 car-sized boxes in the KITTI range (the pre-NMS top-k of DETECTORS.md §8).
     std::vector<Box3D> boxes;

@@ -242,9 +242,9 @@ int run_bench_ops(int argc, char** argv) {
                     "  autograd overhead; FMA calibration at start and end (exit 3 if they differ > 10%%)\n");
         return 0;
     }
-    const int repeats = int(a.integer("--repeats", 10));
+    const int repeats = int(a.integer("--repeats", 10, 1, 1000000));
     LSF_CHECK(repeats >= 1, "--repeats must be >= 1, got %d", repeats);
-    app::set_threads(int(a.integer("--threads", 0)));
+    app::set_threads(a);
     Report rep;
     print_context(rep);
     const double peak0 = kernels::fma_peak_gflops(1.0);

@@ -485,9 +485,9 @@ std::string shell_line(const std::string& cmd) {
 int run_bench_sparse(int argc, char** argv) {
     lsf::app::Args a(argc, argv, {"--json", "--threads", "--reps", "--data", "--frames", "--python", "--mode"},
                      {"--no-torch", "--no-sweep", "--quick"});
-    lsf::app::set_threads(int(a.integer("--threads", 0)));
+    lsf::app::set_threads(a);
     const bool quick = a.has("--quick");
-    const int reps = int(a.integer("--reps", quick ? 3 : 10));
+    const int reps = int(a.integer("--reps", quick ? 3 : 10, 1, 1000000));
     const int threads = omp_get_max_threads();
     Report rep;
     rep.begin();
@@ -503,7 +503,7 @@ int run_bench_sparse(int argc, char** argv) {
     std::printf("lsf bench sparse: %d threads, FMA calibration %.1f GFLOP/s\n", threads, fma0);
 
     // ---- input: a real KITTI frame (or a synthetic scene), KITTI voxelisation ----
-    Frame frame = load_frame(a.str("--data", default_data_dir()), int(a.integer("--frames", 0)));
+    Frame frame = load_frame(a.str("--data", default_data_dir()), int(a.integer("--frames", 0, 0, 1000000)));
     VoxelConfig vc;  // KITTI: range [0,-40,-3,70.4,40,1], voxel [0.05,0.05,0.1], 5 pts, 16k/40k
     const bool training = a.str("--mode", "test") == "train";
     std::vector<double> tv;

@@ -1,6 +1,7 @@
 // `lsf check ROOT`: validate a KITTI-format dataset (lib/io/kitti_check.h) and print every
 // problem as "error: FILE: line N: ..." / "warning: ...", then a summary. Exit 0 = valid,
 // 1 = errors found (warnings alone do not fail unless --strict).
+#include <cstdint>
 #include <cstdio>
 
 #include "apps/cli.h"
@@ -28,7 +29,7 @@ int run_check(int argc, char** argv) {
     o.split = a.str("--split", "");
     o.subset = a.str("--subset", "training");
     o.velodyne_dir = a.str("--velodyne-dir", "velodyne");
-    o.num_point_features = int(a.integer("--dim", 4));
+    o.num_point_features = int(a.integer("--dim", 4, 3, 64));
     o.check_box_points = !a.has("--no-box-points");
     LSF_CHECK(o.num_point_features >= 3 && o.num_point_features <= 64, "check: --dim must be 3..64");
     lsf::app::Progress bar("check", 0);
@@ -39,7 +40,7 @@ int run_check(int argc, char** argv) {
     const std::string& root = a.positional()[0];
     lsf::KittiCheckReport r = lsf::check_kitti_dataset(root, o);
     if (r.frames > 0) bar.finish();
-    long long max_print = a.integer("--max-print", 200);
+    long long max_print = a.integer("--max-print", 200, 0, INT64_MAX);
     long long printed = 0;
     for (const lsf::CheckIssue& i : r.issues)
         if (printed++ < max_print) std::printf("%s\n", i.str().c_str());

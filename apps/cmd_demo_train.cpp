@@ -5,6 +5,7 @@
 // way (checkpoint, reload into a fresh model and optimizer, restore the data RNG, continue) and
 // checks that it ends bit-identical to the uninterrupted run. Exit 0 only when the loss fell
 // (final < half the first) and the resumed run matched.
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -133,13 +134,13 @@ Tensor eval_logits(DemoNet& net, const Tensor& x) {
 int run_demo_train(int argc, char** argv) {
     app::Args a(argc, argv, {"--steps", "--batch", "--lr", "--seed", "--out", "--threads"}, {"--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
-    app::set_threads(int(a.integer("--threads", 0)));
-    const int64_t steps = a.integer("--steps", 300), B = a.integer("--batch", 32);
-    const uint64_t seed = uint64_t(a.integer("--seed", 0));
+    app::set_threads(a);
+    const int64_t steps = a.integer("--steps", 300, 4, 100000000), B = a.integer("--batch", 32, 2, 1000000);
+    const uint64_t seed = uint64_t(a.integer("--seed", 0, 0, INT64_MAX));
     const std::string out = a.str("--out", "output/demo_train");
     LSF_CHECK(steps >= 4 && B >= 2, "demo-train: need --steps >= 4 and --batch >= 2");
     OptimizationConfig cfg;  // OpenPCDet defaults: adam_onecycle, WEIGHT_DECAY 0.01, MOMS, DIV 10, PCT 0.4
-    cfg.lr = a.number("--lr", 0.01);
+    cfg.lr = a.positive("--lr", 0.01, 1e6);
     cfg.num_epochs = 1;
     Tensor val_x, val_y;
     Rng val_rng = Rng::from_stream(seed, 2);

@@ -12,6 +12,7 @@
 #include "detectors/datasets/dataset.h"
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "lib/core/check.h"
+#include "lib/io/run_folder.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
@@ -61,8 +62,11 @@ int run_detect(int argc, char** argv) {
         return 0;
     }
     LSF_CHECK(a.positional().empty(), "detect: unexpected argument '%s'", a.positional()[0].c_str());
-    app::set_threads(int(a.integer("--threads", 0)));
-    const std::string cfg_path = a.has("--cfg") ? a.str("--cfg") : a.str("--cfg_file", "");
+    app::set_threads(a);
+    const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
+    for (const char* o : {"--out", "--render"})  // by file identity, not path text
+        for (const char* i : {"--ckpt", "--points", "--calib", "--cfg", "--cfg_file"})
+            if (a.has(o) && a.has(i)) check_not_same(a.str(o), a.str(i), strprintf("detect: %s", o));
     det::LoadedDetector m = det::load_detector(a.str("--ckpt"), cfg_path, a.all("--set"));
     const std::string points = a.str("--points");
     PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
@@ -89,7 +93,7 @@ int run_detect(int argc, char** argv) {
     if (a.has("--out"))
         write_kitti_result(a.str("--out"), det::to_kitti_objects(d, m.cfg.class_names, calib, wh[0], wh[1]));
     if (a.has("--render"))
-        app::render_frame_png(a.str("--render"), m.cfg, b.frames[0], d, a.number("--render-score", 0.3));
+        app::render_frame_png(a.str("--render"), m.cfg, b.frames[0], d, a.number("--render-score", 0.3, 0, 1));
     std::fprintf(stderr, "lsf detect: %s: %zu detections (%lld points)%s%s\n", points.c_str(), d.boxes.size(),
                  (long long)pc.size(), a.has("--out") ? ", result file " : "", a.str("--out", "").c_str());
     return 0;

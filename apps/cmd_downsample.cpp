@@ -14,6 +14,7 @@
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
 #include "lib/io/kitti_dataset.h"
+#include "lib/io/run_folder.h"
 
 namespace fs = std::filesystem;
 using lsf::beams::BeamMethod;
@@ -38,16 +39,22 @@ static int run_downsample(int argc, char** argv) {
         return 0;
     }
     std::string in = a.str("--in"), out = a.str("--out"), vdir = a.str("--velodyne-dir", "velodyne");
-    int target = int(a.integer("--beams"));
+    int target = int(a.integer("--beams", 1, 128));
     bool halve = a.has("--halve");
     BeamMethod method = lsf::beams::beam_method_from_name(a.str("--method", "auto"));
-    int kmeans_beams = int(a.integer("--kmeans-beams", 64));
+    int kmeans_beams = int(a.integer("--kmeans-beams", 64, 1, 1024));
     LSF_CHECK(target >= 1 && target <= 128, "downsample: --beams must be in [1, 128], got %d", target);
-    LSF_CHECK(fs::absolute(in) != fs::absolute(out), "downsample: --out must differ from --in");
     std::vector<std::string> ids = lsf::list_frame_ids(in + "/training/" + vdir);
     LSF_CHECK(!ids.empty(), "downsample: no frames in %s/training/%s", in.c_str(), vdir.c_str());
+    // By file identity (device + inode), not by path text: "d", "./d/" and a symlink are one folder.
+    lsf::check_not_same(out, in, "downsample");
     fs::create_directories(out + "/training/velodyne");
     fs::create_directories(out + "/training/ring");
+    for (const std::string sub : {vdir, std::string("velodyne"), std::string("ring"), std::string("label_2"),
+                                  std::string("calib"), std::string("image_2")})
+        for (const char* to : {"velodyne", "ring", "label_2", "calib", "image_2"})
+            lsf::check_not_same(out + "/training/" + to, in + "/training/" + sub, "downsample");
+    lsf::check_not_same(out + "/ImageSets", in + "/ImageSets", "downsample");
 
     int found_min = 1 << 30, found_max = 0, kept_beams = 0;
     int64_t pts_in = 0, pts_out = 0;
@@ -106,7 +113,7 @@ static int run_bench_beams(int argc, char** argv) {
         return 0;
     }
     std::string path = a.str("--in", def);
-    int reps = int(a.integer("--reps", 50));
+    int reps = int(a.integer("--reps", 50, 1, 1000000));
     lsf::PointCloud pc = lsf::read_kitti_velodyne(path);
     std::printf("bench beams: %s, %lld points\n", path.c_str(), (long long)pc.size());
     for (int target : {32, 16})

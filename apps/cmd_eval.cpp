@@ -2,6 +2,7 @@
 // (lib/eval/kitti_eval.h), printing OpenPCDet's table, optional JSON (AP in percent), AP by
 // distance bins, ST3D's Closed Gap of three JSON reports, and a jittered-labels helper that
 // writes simulated results for trying the evaluation on real labels. Docs: docs/eval.md.
+#include <cstdint>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -72,7 +73,7 @@ static ApTable read_ap_json(const std::string& path) {
 
 static int write_jittered(const app::Args& a) {
     const std::string labels = a.str("--labels"), out = a.str("--write-jittered");
-    const uint64_t seed = static_cast<uint64_t>(a.integer("--seed", 0));
+    const uint64_t seed = static_cast<uint64_t>(a.integer("--seed", 0, 0, INT64_MAX));
     std::vector<std::string> frames;
     if (a.has("--frames")) {
         frames = read_image_set(a.str("--frames"));
@@ -83,7 +84,7 @@ static int write_jittered(const app::Args& a) {
     }
     fs::create_directories(out);
     JitterParams p;
-    const double k = a.number("--noise", 1.0);  // scales every noise term and the miss / FP rates
+    const double k = a.number("--noise", 1.0, 0, 1e6);  // scales every noise term and the miss / FP rates
     LSF_CHECK(k >= 0, "eval: --noise must be >= 0, got %g", k);
     p.miss_rate = std::min(1.0, p.miss_rate * k);
     p.fp_per_frame *= k;
@@ -140,7 +141,7 @@ static int run_eval(int argc, char** argv) {
         return 0;
     }
     LSF_CHECK(a.positional().empty(), "eval: unexpected argument '%s'", a.positional()[0].c_str());
-    app::set_threads(static_cast<int>(a.integer("--threads", 0)));
+    app::set_threads(a);
     if (a.has("--write-jittered")) return write_jittered(a);
 
     const std::string metric = a.str("--metric", "r40");

@@ -8,6 +8,7 @@
 #include "apps/cli.h"
 #include "apps/render_bev.h"
 #include "lib/core/check.h"
+#include "lib/io/run_folder.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
@@ -56,8 +57,10 @@ int run_render(int argc, char** argv) {
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     LSF_CHECK(a.positional().empty(), "render: unexpected argument '%s'\n%s", a.positional()[0].c_str(), kUsage);
     std::string points_path = a.str("--points"), out = a.str("--out");
+    for (const char* in : {"--points", "--labels", "--results", "--calib"})  // by file identity
+        if (a.has(in)) lsf::check_not_same(out, a.str(in), "render: --out");
     lsf::PointFormat fmt = lsf::point_format_from_name(a.str("--format", "auto"));
-    lsf::PointCloud pc = lsf::read_point_cloud(points_path, fmt, int(a.integer("--dim", 0)));
+    lsf::PointCloud pc = lsf::read_point_cloud(points_path, fmt, int(a.integer("--dim", 0, 3, 64)));
 
     lsf::app::BevOptions o;
     if (a.has("--range")) {
@@ -67,16 +70,16 @@ int run_render(int argc, char** argv) {
         else o.x_min = r[0], o.y_min = r[1], o.z_min = r[2], o.x_max = r[3], o.y_max = r[4], o.z_max = r[5];
         LSF_CHECK(o.x_max > o.x_min && o.y_max > o.y_min && o.z_max > o.z_min, "render: empty --range");
     }
-    o.resolution = a.number("--resolution", 0.1);
+    o.resolution = a.positive("--resolution", 0.1, 1000);
     LSF_CHECK(o.resolution > 0, "render: --resolution must be > 0");
     std::string shade = a.str("--shade", "height");
     LSF_CHECK(shade == "height" || shade == "intensity", "render: --shade is height or intensity");
     o.shade = shade == "height" ? lsf::app::BevShade::Height : lsf::app::BevShade::Intensity;
     bool nuscenes = (fmt == lsf::PointFormat::Auto ? lsf::point_format_for_path(points_path) : fmt) ==
                     lsf::PointFormat::NuscenesBin;
-    o.intensity_max = a.number("--intensity-max", nuscenes ? 255.0 : 1.0);
-    o.min_score = a.number("--min-score", 0.0);
-    o.grid_step = a.number("--grid", 10.0);
+    o.intensity_max = a.positive("--intensity-max", nuscenes ? 255.0 : 1.0, 1e30);
+    o.min_score = a.number("--min-score", 0.0, 0, 1);
+    o.grid_step = a.number("--grid", 10.0, 0, 1e6);
 
     std::vector<lsf::Box3D> gt, det;
     std::vector<double> scores;

@@ -1,6 +1,7 @@
 // `lsf simulate`: writes a KITTI-format dataset of simulated street scenes seen by one LiDAR
 // profile (SIMULATOR.md "Output"): training/{velodyne,ring,label_2,calib,image_2}, ImageSets/{train,val}
 // and ROOT/profile.yaml (the exact profile and seed). Frames 0..N-1 are train, N..N+M-1 val.
+#include <cstdint>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "lib/core/check.h"
+#include "lib/io/run_folder.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
@@ -34,15 +36,16 @@ static int run_simulate(int argc, char** argv) {
             " ROOT/profile.yaml\n  shipped profiles: data/sensors/{waymo,kitti,nuscenes}-like.yaml\n");
         return 0;
     }
-    lsf::app::set_threads(int(a.integer("--threads", 0)));
+    lsf::app::set_threads(a);
     std::string path = resolve_profile(a.str("--profile"));
     lsf::sim::SimProfile prof = lsf::app::load_sim_profile(path);
-    long long n_train = a.integer("--frames"), n_val = a.integer("--val-frames", 0);
-    long long seed = a.integer("--seed");
+    long long n_train = a.integer("--frames", 0, 1000000), n_val = a.integer("--val-frames", 0, 0, 1000000);
+    long long seed = a.integer("--seed", 0, INT64_MAX);
     LSF_CHECK(n_train >= 0 && n_val >= 0 && n_train + n_val > 0 && n_train + n_val <= 1000000,
               "simulate: need 0 < frames + val-frames <= 1000000, got %lld + %lld", n_train, n_val);
     LSF_CHECK(seed >= 0, "simulate: --seed must be >= 0, got %lld", seed);
     std::string root = a.str("--out");
+    lsf::check_not_same(root + "/profile.yaml", path, "simulate: --out");  // by file identity
     for (const char* d :
          {"training/velodyne", "training/ring", "training/label_2", "training/calib", "training/image_2", "ImageSets"})
         fs::create_directories(root + "/" + d);

@@ -12,6 +12,7 @@
 #include "lib/core/check.h"
 #include "lib/eval/eval_report.h"
 #include "lib/io/io_util.h"
+#include "lib/io/run_folder.h"
 
 using namespace lsf;
 namespace fs = std::filesystem;
@@ -46,17 +47,23 @@ int run_test(int argc, char** argv) {
         return 0;
     }
     LSF_CHECK(a.positional().empty(), "test: unexpected argument '%s'", a.positional()[0].c_str());
-    app::set_threads(int(a.integer("--threads", 0)));
+    app::set_threads(a);
     const std::string ckpt = a.str("--ckpt");
-    const std::string cfg_path = a.has("--cfg") ? a.str("--cfg") : a.str("--cfg_file", "");
+    const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
     const std::string root = a.str("--data", m.cfg.data_config.data_path);
     const std::string split = a.str("--split", m.cfg.data_config.data_split.test);
     const std::string out =
         a.str("--out", (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string());
-    const int64_t render = a.integer("--render", 0);
-    const double render_score = a.number("--render-score", 0.3);
-    LSF_CHECK(render >= 0, "test: --render must be >= 0 (got %lld)", (long long)render);
+    const int64_t render = a.integer("--render", 0, 0, 1000000000);
+    const double render_score = a.number("--render-score", 0.3, 0, 1);
+    // The result folders must not be input folders (by file identity: a symlink counts).
+    for (const std::string& sub : {"/final_result/data", "/bev", ""})
+        for (const char* in : {"training/label_2", "training/velodyne", "training/calib", "training/image_2", "ImageSets",
+                               ""})
+            check_not_same(out + sub, root + "/" + in, "test: --out");
+    check_not_same(out + "/result.txt", ckpt, "test: --out");
+    check_not_same(out + "/eval.json", ckpt, "test: --out");
     fs::create_directories(out);
     if (render > 0) fs::create_directories(out + "/bev");
     std::printf("lsf test: %s (%s) on %s split '%s' -> %s\n", ckpt.c_str(), m.cfg.model.name.c_str(), root.c_str(),

@@ -4,6 +4,7 @@
 // (apps/trainer.h: progress bar, RUN/train.log, RUN/metrics.csv, validation every --eval-every
 // epochs) around det::train_model (checkpoints every epoch, atomic, newest K kept; exact --resume).
 // A NaN / Inf loss exits with code 3 naming the last good checkpoint, which stays untouched.
+#include <cstdint>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -13,6 +14,8 @@
 #include "detectors/config/config.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
+#include "lib/io/kitti_dataset.h"
+#include "lib/io/run_folder.h"
 
 using namespace lsf;
 
@@ -22,12 +25,16 @@ const char* kTrainUsage =
     "usage: lsf train --cfg CFG [--data ROOT] [--out RUN_DIR] [--set K=V ... | --set K V K V ...]\n"
     "                 [--resume] [--epochs N] [--batch-size N] [--seed 666] [--ckpt-keep 5]\n"
     "                 [--eval-every N] [--eval-split SPLIT] [--max-iters N] [--threads N] [--no-progress]\n"
-    "                 [--extra_tag T]\n"
+    "                 [--extra_tag T] [--overwrite]\n"
     "  CFG: an OpenPCDet-style YAML (data/cfgs/...). ROOT: a KITTI-format root (default: the config's\n"
     "  DATA_PATH). RUN_DIR default: output/<EXP_GROUP_PATH>/<TAG>/<extra_tag>.\n"
     "  Writes RUN_DIR/ckpt/checkpoint_epoch_N.lsf (every epoch; the newest --ckpt-keep kept),\n"
     "  RUN_DIR/metrics.csv (per iteration), RUN_DIR/train.log, RUN_DIR/<TAG>.yaml and, with\n"
     "  --eval-every N, RUN_DIR/eval_metrics.csv. Exit code 3: the loss became NaN / Inf.\n"
+    "  RUN_DIR is locked while a run uses it. A RUN_DIR holding an earlier run's checkpoints or\n"
+    "  metrics needs --resume (continue it) or --overwrite (delete them). --max-iters N ends with\n"
+    "  RUN_DIR/ckpt/checkpoint_epoch_E_iter_N.lsf when N falls inside epoch E. An option given twice\n"
+    "  is an error; numbers are range-checked (--epochs >= 1, --threads 1..1024, ...).\n"
     "  OpenPCDet spellings accepted: --cfg_file, --batch_size, --max_ckpt_save_num, --max_iters.\n";
 
 std::string timestamp() {
@@ -35,18 +42,6 @@ std::string timestamp() {
     const std::time_t t = std::time(nullptr);
     std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", std::localtime(&t));
     return buf;
-}
-
-// The value of the first of `names` given (aliases), or def.
-std::string alias_str(const app::Args& a, std::initializer_list<const char*> names, const std::string& def) {
-    for (const char* n : names)
-        if (a.has(n)) return a.str(n);
-    return def;
-}
-long long alias_int(const app::Args& a, std::initializer_list<const char*> names, long long def) {
-    for (const char* n : names)
-        if (a.has(n)) return a.integer(n);
-    return def;
 }
 
 // --set tokens: "K=V" as they are; a bare K (OpenPCDet's `--set K V K2 V2`) takes its value, and
@@ -68,14 +63,19 @@ std::vector<std::string> override_tokens(const app::Args& a) {
     return tokens;
 }
 
-// --resume bookkeeping before training: which checkpoint continues, and whether its config differs.
-void log_resume(const det::DetectorConfig& cfg, const det::TrainOptions& o, app::RunLog& log) {
+// --resume bookkeeping before training: which checkpoint continues (the newest valid one: damaged
+// newer ones are named and skipped), and whether its config differs.
+void log_resume(const det::DetectorConfig& cfg, det::TrainOptions& o, app::RunLog& log) {
     if (!o.resume) return;
-    const std::string last = det::latest_checkpoint(o.out_dir + "/ckpt");
+    std::vector<std::string> damaged;
+    const std::string last = det::resume_checkpoint(o.out_dir + "/ckpt", &damaged);
+    for (const std::string& d : damaged) log.line("warning: --resume skips the damaged checkpoint " + d);
     if (last.empty()) {
-        log.line("--resume: no checkpoint in " + o.out_dir + "/ckpt, starting from scratch");
+        log.line("--resume: no " + std::string(damaged.empty() ? "" : "valid ") + "checkpoint in " + o.out_dir +
+                 "/ckpt, starting from scratch");
         return;
     }
+    o.resume_from = last;
     log.line("--resume: continuing from " + last);
     const std::string stored = det::checkpoint_config_text(last);
     if (!stored.empty() && stored != det::config_to_yaml(cfg))
@@ -88,38 +88,56 @@ int run_train(int argc, char** argv) {
                 {"--cfg", "--cfg_file", "--data", "--out", "--set", "--epochs", "--batch-size", "--batch_size",
                  "--seed", "--ckpt-keep", "--max_ckpt_save_num", "--extra_tag", "--max-iters", "--max_iters",
                  "--eval-every", "--eval-split", "--threads"},
-                {"--resume", "--no-progress", "--help"});
+                {"--resume", "--overwrite", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTrainUsage, stdout);
         return 0;
     }
-    app::set_threads(int(a.integer("--threads", 0)));
-    const std::string cfg_path = alias_str(a, {"--cfg", "--cfg_file"}, "");
+    app::set_threads(a);
+    const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     LSF_CHECK(!cfg_path.empty(), "train: --cfg CFG.yaml is required (lsf train --help)");
-    det::DetectorConfig cfg = det::load_config(cfg_path);
-    det::apply_overrides(cfg, override_tokens(a));
-
+    // Every option is read (and range-checked) before the config; -1 = "not given" (the config's value).
     app::TrainAppOptions o;
-    o.train.data_root = a.str("--data", cfg.data_config.data_path);
-    o.train.out_dir = a.str("--out", det::config_output_dir(cfg, "output", a.str("--extra_tag", "default")));
-    o.train.epochs = int(a.integer("--epochs", -1));
-    o.train.batch_size = int(alias_int(a, {"--batch-size", "--batch_size"}, -1));
-    o.train.seed = uint64_t(a.integer("--seed", 666));
-    o.train.keep_last = int(alias_int(a, {"--ckpt-keep", "--max_ckpt_save_num"}, 5));
-    o.train.max_iters = alias_int(a, {"--max-iters", "--max_iters"}, -1);
+    o.train.epochs = int(a.integer("--epochs", -1, 1, 1000000));
+    o.train.batch_size = int(a.integer(a.one_of({"--batch-size", "--batch_size"}), -1, 1, 65536));
+    o.train.seed = uint64_t(a.integer("--seed", 666, 0, INT64_MAX));
+    o.train.keep_last = int(a.integer(a.one_of({"--ckpt-keep", "--max_ckpt_save_num"}), 5, 1, 1000000));
+    o.train.max_iters = a.integer(a.one_of({"--max-iters", "--max_iters"}), -1, 1, INT64_MAX);
     o.train.resume = a.has("--resume");
-    o.eval_every = int(a.integer("--eval-every", 0));
+    o.train.overwrite = a.has("--overwrite");
+    LSF_CHECK(!(o.train.resume && o.train.overwrite), "train: --resume and --overwrite exclude each other");
+    o.eval_every = int(a.integer("--eval-every", 0, 0, 1000000));
     o.eval_split = a.str("--eval-split", "");
     o.progress = !a.has("--no-progress");
-    LSF_CHECK(o.train.keep_last >= 1, "train: --ckpt-keep must be >= 1 (got %d)", o.train.keep_last);
-    LSF_CHECK(o.eval_every >= 0, "train: --eval-every must be >= 0 (got %d)", o.eval_every);
+    const std::string data = a.str("--data", ""), out = a.str("--out", ""), extra_tag = a.str("--extra_tag", "default");
+    const std::vector<std::string> overrides = override_tokens(a);
+
+    det::DetectorConfig cfg = det::load_config(cfg_path);
+    det::apply_overrides(cfg, overrides);
+    o.train.data_root = data.empty() ? cfg.data_config.data_path : data;
+    o.train.out_dir = out.empty() ? det::config_output_dir(cfg, "output", extra_tag) : out;
     // The resolved config (logged, stored in every checkpoint) carries --epochs and --batch-size.
     if (o.train.epochs > 0) cfg.optimization.num_epochs = o.train.epochs;
     if (o.train.batch_size > 0) cfg.optimization.batch_size_per_gpu = o.train.batch_size;
     det::validate_config(cfg);
 
-    std::filesystem::create_directories(o.train.out_dir);
+    // The splits exist before anything is written (a wrong name is an error, not "every frame").
+    auto check_split = [&](const std::string& split, const std::string& what) {
+        const std::string err = missing_split_error(o.train.data_root, split);
+        LSF_CHECK(err.empty(), "train: %s: %s", what.c_str(), err.c_str());
+    };
+    const std::string train_key = "DATA_CONFIG.DATA_SPLIT.train", test_key = "DATA_CONFIG.DATA_SPLIT.test";
+    check_split(cfg.data_config.data_split.train, det::config_origin(cfg, train_key) + ": " + train_key);
+    LSF_CHECK(o.eval_split.empty() || o.eval_every > 0, "train: --eval-split needs --eval-every N (it names the "
+              "split validated every N epochs)");
+    if (o.eval_every > 0 && o.eval_split.empty())
+        check_split(cfg.data_config.data_split.test, det::config_origin(cfg, test_key) + ": " + test_key);
+    if (o.eval_every > 0 && !o.eval_split.empty()) check_split(o.eval_split, "--eval-split");
+
+    // One run per folder at a time: held from here (train.log included) until the process ends.
+    const FolderLock lock(o.train.out_dir, "train");
     app::RunLog log(o.train.out_dir + "/train.log");
+    o.train.on_note = [&log](const std::string& s) { log.line(s); };
     log.line(strprintf("==== lsf train %s: %s (TAG %s) on %s -> %s%s", timestamp().c_str(), cfg_path.c_str(),
                        cfg.tag.c_str(), o.train.data_root.c_str(), o.train.out_dir.c_str(),
                        o.train.resume ? " (resume)" : ""));

@@ -96,7 +96,7 @@ LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cf
 std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng) {
     if (cfg.model.name == "SECONDNet") return std::make_unique<SecondAdapter>(cfg, rng);
     if (cfg.model.name == "SECONDNetIoU") return std::make_unique<SecondIouAdapter>(cfg, rng);
-    throw Error("config " + cfg.source_file + ": MODEL.NAME '" + cfg.model.name +
+    throw Error(config_origin(cfg, "MODEL.NAME") + ": MODEL.NAME '" + cfg.model.name +
                 "' is not implemented (SECONDNet, SECONDNetIoU)");
 }
 

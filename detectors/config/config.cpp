@@ -2,6 +2,7 @@
 // per-key work is done by the visitors of detectors/config/yaml_visitors.h over schema.h.
 #include "detectors/config/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -24,6 +25,26 @@ void set_error(const SetRequest& r, const std::string& msg) {
     throw Error("config override --set " + r.key + " " + r.value + ": " + msg);
 }
 
+void check_unique_keys(const YAML::Node& n, const std::string& file) {
+    if (n.IsSequence()) {
+        for (const YAML::Node& c : n) check_unique_keys(c, file);
+        return;
+    }
+    if (!n.IsMap()) return;
+    std::vector<std::pair<std::string, int>> seen;  // key, line (1-based)
+    for (const auto& kv : n) {
+        const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "";
+        const int line = kv.first.Mark().line + 1;
+        for (const auto& [k, first] : seen)
+            if (!key.empty() && k == key)
+                throw Error("config " + file + ":" + std::to_string(line) + ": key '" + key +
+                            "' given twice in one mapping (first at line " + std::to_string(first) +
+                            "); PyYAML would keep the last, yaml-cpp the first: remove one");
+        seen.push_back({key, line});
+        check_unique_keys(kv.second, file);
+    }
+}
+
 YAML::Node load_yaml_file(const std::string& path) {
     std::ifstream f(path);
     if (!f) throw Error("config " + path + ": cannot open file");
@@ -32,6 +53,7 @@ YAML::Node load_yaml_file(const std::string& path) {
     try {
         YAML::Node n = YAML::Load(ss.str());
         if (!n.IsMap()) throw Error("config " + path + ": the top level must be a mapping");
+        check_unique_keys(n, path);
         return n;
     } catch (const YAML::Exception& ex) {
         throw Error("config " + path + ":" + std::to_string(ex.mark.line + 1) + ":" +
@@ -99,6 +121,7 @@ DetectorConfig load_config_string(const std::string& yaml, const std::string& na
         throw Error("config " + name + ":" + std::to_string(ex.mark.line + 1) + ": YAML syntax error: " + ex.msg);
     }
     if (!root.IsMap()) throw Error("config " + name + ": the top level must be a mapping");
+    cfg::check_unique_keys(root, name);
     DetectorConfig c = read_root(root, cx);
     c.tag = config_tag(name);
     c.exp_group_path = config_exp_group_path(name);
@@ -119,6 +142,36 @@ void apply_override(DetectorConfig& c, const std::string& key, const std::string
     cfg::PathSetter s(r, 0);
     visit(c, s);
     if (!s.found()) cfg::set_error(r, "no top-level key '" + r.parts[0] + "'");
+    c.overrides.push_back({key, value});
+}
+
+namespace {
+// "A.B.0.C" -> {A, B, C}: list indices dropped, so "DATA_PROCESSOR.VOXEL_SIZE" meets
+// "DATA_CONFIG.DATA_PROCESSOR.2.VOXEL_SIZE".
+std::vector<std::string> key_parts(const std::string& key) {
+    std::vector<std::string> out;
+    std::string part;
+    std::stringstream ss(key);
+    while (std::getline(ss, part, '.'))
+        if (!part.empty() && part.find_first_not_of("0123456789") != std::string::npos) out.push_back(part);
+    return out;
+}
+// The override set `key` or a part of it (key's parts run inside ov's), or a section holding it.
+bool override_touches(const std::string& ov, const std::string& key) {
+    const std::vector<std::string> o = key_parts(ov), k = key_parts(key);
+    if (k.empty() || o.empty()) return false;
+    for (size_t i = 0; i + k.size() <= o.size(); ++i)
+        if (std::equal(k.begin(), k.end(), o.begin() + long(i))) return true;
+    return o.size() < k.size() && std::equal(o.begin(), o.end(), k.begin());
+}
+}  // namespace
+
+std::string config_origin(const DetectorConfig& c, const std::string& key) {
+    for (auto it = c.overrides.rbegin(); it != c.overrides.rend(); ++it)  // the last one set it
+        if (override_touches(it->first, key)) return "config override --set " + it->first + "=" + it->second;
+    std::string s = "config " + c.source_file, sets;
+    for (const auto& [k, v] : c.overrides) sets += (sets.empty() ? "" : ", ") + k + "=" + v;
+    return sets.empty() ? s : s + " (after --set " + sets + ")";
 }
 
 void apply_overrides(DetectorConfig& c, const std::vector<std::string>& tokens) {

@@ -2,7 +2,8 @@
 // pcdet/config.py (cfg_from_yaml_file, merge_new_config, cfg_from_list) and tools/train.py (TAG,
 // EXP_GROUP_PATH, output/<EXP_GROUP_PATH>/<TAG>/<extra_tag>/) do. `_BASE_CONFIG_: cfgs/...` resolves
 // against the data/ folder (OpenPCDet: tools/), so OpenPCDet files load unchanged. Unknown keys,
-// wrong types and bad overrides throw lsf::Error naming the file, line and key path.
+// wrong types, a key given twice in one mapping and bad overrides throw lsf::Error naming the
+// file, line and key path (errors a --set override causes name the override).
 #pragma once
 #include <string>
 #include <vector>
@@ -28,6 +29,11 @@ DetectorConfig load_config_string(const std::string& yaml, const std::string& na
 void apply_override(DetectorConfig& cfg, const std::string& key, const std::string& value);
 // OpenPCDet's `--set K1 V1 K2 V2 ...` pair grammar, also accepting "K=V" tokens.
 void apply_overrides(DetectorConfig& cfg, const std::vector<std::string>& tokens);
+
+// Where a key's value came from, for error messages: "config override --set KEY=VALUE" when an
+// applied override set that key (or a part of it, or the section holding it), else "config FILE",
+// with " (after --set K=V, ...)" when other overrides were applied.
+std::string config_origin(const DetectorConfig& cfg, const std::string& key);
 
 // Consistency checks a model builder relies on (known NAMEs, list lengths, one anchor config per
 // class, thresholds ordered); throws naming the config file and key.

@@ -415,6 +415,7 @@ struct DetectorConfig {
     std::string tag;              // TAG: file stem ("second")
     std::string exp_group_path;   // EXP_GROUP_PATH: folder below cfgs/ ("kitti_models")
     std::string source_file;      // the file it was loaded from
+    std::vector<std::pair<std::string, std::string>> overrides;  // --set KEY VALUE applied, in order
 };
 template <class V> void visit(DetectorConfig& c, V& v) {
     v("CLASS_NAMES", c.class_names);

@@ -15,7 +15,7 @@ namespace {
 struct Checker {
     const DetectorConfig& c;
     void operator()(bool ok, const char* key, const std::string& msg) const {
-        if (!ok) throw Error("config " + c.source_file + ": " + key + ": " + msg);
+        if (!ok) throw Error(config_origin(c, key) + ": " + key + ": " + msg);
     }
 };
 

@@ -27,6 +27,9 @@ struct ReadContext {
 [[noreturn]] void config_error(const ReadContext& cx, const YAML::Node& n, const std::string& path,
                                const std::string& msg);
 YAML::Node load_yaml_file(const std::string& path);                            // config.cpp
+// Throws naming file and line when a mapping anywhere under n holds a key twice (yaml-cpp keeps
+// the first, PyYAML the last: the same file would mean two configs).
+void check_unique_keys(const YAML::Node& n, const std::string& file);          // config.cpp
 std::string resolve_base_path(const ReadContext& cx, const std::string& rel);  // config.cpp
 std::string format_double(double x);  // shortest text that reads back to x
 

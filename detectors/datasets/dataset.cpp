@@ -7,6 +7,7 @@
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
+#include "detectors/config/config.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 
@@ -118,6 +119,10 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     const DataConfig& d = cfg.data_config;
     KittiDatasetOptions o;
     o.split = !split.empty() ? split : training ? d.data_split.train : d.data_split.test;
+    if (const std::string err = missing_split_error(root, o.split); !err.empty()) {
+        const std::string key = std::string("DATA_CONFIG.DATA_SPLIT.") + (training ? "train" : "test");
+        throw Error(split.empty() ? config_origin(cfg, key) + ": " + key + ": " + err : err);
+    }
     o.num_point_features = int(d.point_feature_encoding.src_feature_list.size());
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
@@ -125,10 +130,11 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     kitti_ = std::make_unique<KittiDataset>(root, o);
     used_columns_ = used_columns(cfg);
     if (!training) return;
-    global_ = global_aug(d.data_augmentor, cfg.source_file);  // fails early on unsupported augmentations
+    const std::string aug_where = config_origin(cfg, "DATA_CONFIG.DATA_AUGMENTOR");
+    global_ = global_aug(d.data_augmentor, aug_where);  // fails early on unsupported augmentations
     for (const AugmentorConfig& c : d.data_augmentor.aug_config_list) {
         if (c.name != "gt_sampling" || in(d.data_augmentor.disable_aug_list, c.name)) continue;
-        gt_cfg_ = gt_sampling_config(c, cfg.class_names, cfg.source_file);
+        gt_cfg_ = gt_sampling_config(c, cfg.class_names, aug_where);
         const std::string path = gt_database_path(c, root, o.split);
         LSF_CHECK(file_exists(path),
                   "%s: gt_sampling needs the database %s; build it with `lsf gt-database %s --split %s` "

@@ -5,6 +5,10 @@
 // optimizer, epoch, iteration, every RNG stream and the resolved config, so `resume` continues
 // exactly; a NaN or Inf loss stops with an error before the step (the last checkpoint stays good).
 // A metrics CSV gets one row per iteration. Progress is reported through a callback.
+// The run folder is locked for the run (lib/io/run_folder.h FolderLock); a fresh run refuses a
+// folder that holds an earlier run's checkpoints or metrics unless told to overwrite them; a run
+// cut short by max_iters ends with a checkpoint; resume falls back past damaged checkpoints and
+// trims metrics.csv to the resumed iteration (docs/reliability.md).
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -25,6 +29,9 @@ struct TrainOptions {
     bool resume = false;         // continue from the newest checkpoint in out_dir/ckpt
     int keep_last = 5;           // max_ckpt_save_num
     int64_t max_iters = -1;      // stop after this many iterations in total (smoke runs); -1 = all
+    bool overwrite = false;      // a fresh run may delete an earlier run's checkpoints and metrics
+    std::string resume_from;     // resume: this checkpoint ("" = resume_checkpoint(out_dir/ckpt))
+    std::function<void(const std::string&)> on_note;  // warnings and notes ("" = stderr)
 };
 
 struct IterReport {  // one optimisation step
@@ -49,7 +56,13 @@ TrainResult train_model(const DetectorConfig& cfg, const TrainOptions& opts,
                         const std::function<void(const IterReport&)>& on_iter = {},
                         const std::function<void(int epoch, const std::string& ckpt)>& on_epoch = {});
 
-// The newest checkpoint_epoch_N file in dir ("" if none).
+// Checkpoint names: checkpoint_epoch_N.lsf after epoch N, and checkpoint_epoch_N_iter_I.lsf when a
+// run stopped (max_iters) inside epoch N after I iterations in total. Newest first.
+std::vector<std::string> list_checkpoints(const std::string& ckpt_dir);
+// The newest checkpoint in dir ("" if none).
 std::string latest_checkpoint(const std::string& ckpt_dir);
+// The newest checkpoint that reads back valid (size, CRCs, records); every newer one that does not
+// is added to `damaged` as "PATH: reason". "" if none is valid.
+std::string resume_checkpoint(const std::string& ckpt_dir, std::vector<std::string>* damaged);
 
 }  // namespace lsf::det

@@ -31,6 +31,27 @@ std::vector<std::string> list_frame_ids(const std::string& dir, const std::strin
     return ids;
 }
 
+std::vector<std::string> list_splits(const std::string& root) {
+    std::vector<std::string> out;
+    std::error_code ec;
+    if (!fs::is_directory(root + "/ImageSets", ec)) return out;
+    for (const auto& e : fs::directory_iterator(root + "/ImageSets", ec))
+        if (e.path().extension() == ".txt" && e.path().filename().string().find(".tmp.") == std::string::npos)
+            out.push_back(e.path().stem().string());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+std::string missing_split_error(const std::string& root, const std::string& split) {
+    const std::string path = root + "/ImageSets/" + split + ".txt";
+    if (split.empty() || split == kAllFrames || file_exists(path)) return "";
+    std::string present;
+    for (const std::string& s : list_splits(root)) present += (present.empty() ? "" : ", ") + s;
+    return strprintf("split '%s': no split file %s (splits here: %s; '%s' = every frame of the velodyne folder)",
+                     split.c_str(), path.c_str(), present.empty() ? "none, no ImageSets/*.txt" : present.c_str(),
+                     kAllFrames);
+}
+
 std::array<int, 2> read_png_size(const std::string& path) {
     FILE* f = std::fopen(path.c_str(), "rb");
     LSF_CHECK(f, "%s: cannot open", path.c_str());
@@ -51,10 +72,12 @@ KittiDataset::KittiDataset(const std::string& root, KittiDatasetOptions opts) : 
     std::error_code ec;
     LSF_CHECK(fs::is_directory(base_, ec), "%s: not a KITTI root (no %s/ folder)", root_.c_str(),
               opts_.subset.c_str());
-    std::string split_file = root_ + "/ImageSets/" + opts_.split + ".txt";
+    const std::string split_file = root_ + "/ImageSets/" + opts_.split + ".txt";
     if (!opts_.split.empty() && file_exists(split_file)) {
         ids_ = read_image_set(split_file);
     } else {
+        const std::string err = missing_split_error(root_, opts_.split);
+        LSF_CHECK(err.empty(), "%s", err.c_str());
         ids_ = list_frame_ids(base_ + "/" + opts_.velodyne_dir, ".bin");
     }
     LSF_CHECK(opts_.num_point_features >= 4, "num_point_features must be >= 4, got %d", opts_.num_point_features);

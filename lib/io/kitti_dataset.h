@@ -1,6 +1,6 @@
 // A KITTI-format dataset root opened as an index of frames, loaded lazily (OpenPCDet
-// pcdet/datasets/kitti/kitti_dataset.py): the split file (ImageSets/<split>.txt, all frames of
-// the velodyne folder when there is none), class filtering, MIN_POINTS_OF_GT, the
+// pcdet/datasets/kitti/kitti_dataset.py): the split file (ImageSets/<split>.txt; a split name
+// without its file is an error listing the splits present, never "every frame"), class filtering, MIN_POINTS_OF_GT, the
 // POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY). Opening a 20k-frame root
 // reads only the split file (or one directory listing); each frame is read by load(i).
 #pragma once
@@ -15,8 +15,13 @@
 
 namespace lsf {
 
+// The split name that means every frame of the velodyne folder (unless ImageSets/all.txt exists:
+// then that file).
+constexpr const char* kAllFrames = "all";
+
 struct KittiDatasetOptions {
-    std::string split = "train";             // ImageSets/<split>.txt; missing file -> every frame
+    std::string split = "train";             // ImageSets/<split>.txt, which must exist; "" or kAllFrames:
+                                             // every frame of the velodyne folder
     std::string subset = "training";         // training/ or testing/
     std::string velodyne_dir = "velodyne";   // or velodyne_reduced, modes/16, ...
     int num_point_features = 4;              // floats per point in the .bin
@@ -65,6 +70,12 @@ private:
 
 // Width and height from a PNG's IHDR chunk (no libpng in lib/). Throws on a non-PNG.
 std::array<int, 2> read_png_size(const std::string& path);
+
+// The split names of a root: the stems of ROOT/ImageSets/*.txt, sorted (empty without the folder).
+std::vector<std::string> list_splits(const std::string& root);
+// "" when ROOT/ImageSets/<split>.txt exists or split is "" / kAllFrames, else the error text:
+// the missing file, the splits present and how to ask for every frame.
+std::string missing_split_error(const std::string& root, const std::string& split);
 
 // The ids of <root>/<subset>/<velodyne_dir>/*.bin, sorted.
 std::vector<std::string> list_frame_ids(const std::string& dir, const std::string& ext = ".bin");
