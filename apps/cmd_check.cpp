@@ -31,7 +31,7 @@ int run_check(int argc, char** argv) {
     o.velodyne_dir = a.str("--velodyne-dir", "velodyne");
     o.num_point_features = int(a.integer("--dim", 4, 3, 64));
     o.check_box_points = !a.has("--no-box-points");
-    LSF_CHECK(o.num_point_features >= 3 && o.num_point_features <= 64, "check: --dim must be 3..64");
+    const long long max_print = a.integer("--max-print", 200, 0, INT64_MAX);
     lsf::app::Progress bar("check", 0);
     o.progress = [&](int64_t done, int64_t total) {
         if (done == 1) bar = lsf::app::Progress("check", total);
@@ -40,7 +40,6 @@ int run_check(int argc, char** argv) {
     const std::string& root = a.positional()[0];
     lsf::KittiCheckReport r = lsf::check_kitti_dataset(root, o);
     if (r.frames > 0) bar.finish();
-    long long max_print = a.integer("--max-print", 200, 0, INT64_MAX);
     long long printed = 0;
     for (const lsf::CheckIssue& i : r.issues)
         if (printed++ < max_print) std::printf("%s\n", i.str().c_str());

@@ -60,9 +60,13 @@ int run_render(int argc, char** argv) {
     for (const char* in : {"--points", "--labels", "--results", "--calib"})  // by file identity
         if (a.has(in)) lsf::check_not_same(out, a.str(in), "render: --out");
     lsf::PointFormat fmt = lsf::point_format_from_name(a.str("--format", "auto"));
-    lsf::PointCloud pc = lsf::read_point_cloud(points_path, fmt, int(a.integer("--dim", 0, 3, 64)));
-
+    const int dim = int(a.integer("--dim", 0, 3, 64));  // the numeric options before any file is read
     lsf::app::BevOptions o;
+    o.resolution = a.positive("--resolution", 0.1, 1000);
+    o.min_score = a.number("--min-score", 0.0, 0, 1);
+    o.grid_step = a.number("--grid", 10.0, 0, 1e6);
+    lsf::PointCloud pc = lsf::read_point_cloud(points_path, fmt, dim);
+
     if (a.has("--range")) {
         std::vector<double> r = parse_list(a.str("--range"));
         LSF_CHECK(r.size() == 4 || r.size() == 6, "render: --range needs 4 or 6 numbers, got %zu", r.size());
@@ -70,16 +74,12 @@ int run_render(int argc, char** argv) {
         else o.x_min = r[0], o.y_min = r[1], o.z_min = r[2], o.x_max = r[3], o.y_max = r[4], o.z_max = r[5];
         LSF_CHECK(o.x_max > o.x_min && o.y_max > o.y_min && o.z_max > o.z_min, "render: empty --range");
     }
-    o.resolution = a.positive("--resolution", 0.1, 1000);
-    LSF_CHECK(o.resolution > 0, "render: --resolution must be > 0");
     std::string shade = a.str("--shade", "height");
     LSF_CHECK(shade == "height" || shade == "intensity", "render: --shade is height or intensity");
     o.shade = shade == "height" ? lsf::app::BevShade::Height : lsf::app::BevShade::Intensity;
     bool nuscenes = (fmt == lsf::PointFormat::Auto ? lsf::point_format_for_path(points_path) : fmt) ==
                     lsf::PointFormat::NuscenesBin;
     o.intensity_max = a.positive("--intensity-max", nuscenes ? 255.0 : 1.0, 1e30);
-    o.min_score = a.number("--min-score", 0.0, 0, 1);
-    o.grid_step = a.number("--grid", 10.0, 0, 1e6);
 
     std::vector<lsf::Box3D> gt, det;
     std::vector<double> scores;

@@ -25,8 +25,9 @@ const char* kTestUsage =
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
     "  DIR/eval.json (AP_R40) and DIR/bev/NNNNNN.png (the first N frames: ground truth green,\n"
     "  detections red). The config comes from the checkpoint unless --cfg is given. --split: an\n"
-    "  ImageSets name (default: the config's DATA_SPLIT.test). DIR default: next to the checkpoint,\n"
-    "  <ckpt dir>/../eval/<ckpt name>/<split>. OpenPCDet spelling --cfg_file accepted.\n";
+    "  ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
+    "  DATA_SPLIT.test). DIR default: next to the checkpoint, <ckpt dir>/../eval/<ckpt name>/<split>;\n"
+    "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n";
 
 void print_timings(const app::StageTimes& t) {
     const double n = double(std::max<int64_t>(t.frames, 1));
@@ -50,13 +51,14 @@ int run_test(int argc, char** argv) {
     app::set_threads(a);
     const std::string ckpt = a.str("--ckpt");
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
-    det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
-    const std::string root = a.str("--data", m.cfg.data_config.data_path);
-    const std::string split = a.str("--split", m.cfg.data_config.data_split.test);
-    const std::string out =
-        a.str("--out", (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string());
-    const int64_t render = a.integer("--render", 0, 0, 1000000000);
+    const int64_t render = a.integer("--render", 0, 0, 1000000000);  // every option before the checkpoint
     const double render_score = a.number("--render-score", 0.3, 0, 1);
+    const std::string data = a.str("--data", ""), split_opt = a.str("--split", ""), out_opt = a.str("--out", "");
+    det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
+    const std::string root = data.empty() ? m.cfg.data_config.data_path : data;
+    const std::string split = split_opt.empty() ? m.cfg.data_config.data_split.test : split_opt;
+    const std::string out = !out_opt.empty() ? out_opt :
+        (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string();
     // The result folders must not be input folders (by file identity: a symlink counts).
     for (const std::string& sub : {"/final_result/data", "/bev", ""})
         for (const char* in : {"training/label_2", "training/velodyne", "training/calib", "training/image_2", "ImageSets",

@@ -242,6 +242,19 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
     }
 }
 
+// eval_metrics.csv when a resumed run starts after `done` epochs: the header and the rows of epochs
+// <= done (a killed run validated epochs it trains again), rewritten atomically.
+void trim_eval_metrics(const std::string& path, int done) {
+    if (!file_exists(path)) return;
+    std::string kept;
+    for (const std::string& line : split_lines(read_file_text(path))) {
+        long long e = -1;
+        if (line.rfind("epoch,", 0) == 0 || (parse_int(line.substr(0, line.find(',')), &e) && e <= done))
+            kept += line + "\n";
+    }
+    write_file_atomic(path, kept);
+}
+
 }  // namespace
 
 det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOptions& o, RunLog& log) {
@@ -252,6 +265,7 @@ det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOpti
     auto on_iter = [&](const det::IterReport& r) {
         if (!bar) {
             first_iter = r.total_iter;
+            if (r.total_iter > 0) trim_eval_metrics(o.train.out_dir + "/eval_metrics.csv", r.epoch);
             bar = std::make_unique<Progress>("train", int64_t(r.num_epochs) * r.iters_per_epoch - r.total_iter);
             log.line(strprintf("training: %d epochs x %lld iterations, starting at epoch %d iteration %lld",
                                r.num_epochs, (long long)r.iters_per_epoch, r.epoch + 1, (long long)r.total_iter));

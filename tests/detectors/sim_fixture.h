@@ -7,16 +7,19 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "detectors/config/config.h"
 #include "lib/augment/gt_sampling.h"
+#include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
 
 namespace lsf::det::test {
 
 inline std::string cfg_path(const std::string& rel) { return std::string(LSF_SOURCE_DIR) + "/data/cfgs/" + rel; }
 
-// n frames (seed 17) of a 32-beam sensor, 3-4 cars and 1-2 pedestrians within 22 m in front.
+// n frames (seed 17) of a 32-beam sensor, 3-4 cars and 1-2 pedestrians within 22 m in front;
+// ImageSets/train.txt and val.txt both list every frame.
 inline std::string make_sim_root(const std::string& tag, int n = 2) {
     namespace fs = std::filesystem;
     const fs::path root = fs::temp_directory_path() / ("lsf_det_" + tag + "_" + std::to_string(::getpid()));
@@ -30,11 +33,17 @@ inline std::string make_sim_root(const std::string& tag, int n = 2) {
     p.scene.classes = {sim::default_class("Car"), sim::default_class("Pedestrian")};
     p.scene.classes[0].count = {3, 4};
     p.scene.classes[1].count = {1, 2};
+    std::vector<std::string> ids;
     for (int i = 0; i < n; ++i) {
         char id[8];
         std::snprintf(id, sizeof id, "%06d", i);
         sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 17, i));
+        ids.push_back(id);
     }
+    // The tests train and evaluate on the same frames: both splits list them all.
+    fs::create_directories(root / "ImageSets");
+    write_image_set((root / "ImageSets/train.txt").string(), ids);
+    write_image_set((root / "ImageSets/val.txt").string(), ids);
     // the gt_sampling database the sim/ configs train with (what `lsf gt-database ROOT` writes)
     augment::save_gt_database((root / "lsf_gt_database_train.bin").string(),
                               augment::build_gt_database(KittiDataset(root.string())));

@@ -1,9 +1,13 @@
 // Tests of the config system (detectors/config): every shipped file under data/cfgs loads and
 // validates; the schema defaults equal OpenPCDet's second.yaml; `_BASE_CONFIG_` merge semantics;
-// unknown keys / type mismatches name the file, line and key; --set overrides; YAML round trip.
+// unknown keys / type mismatches / duplicate keys name the file, line and key; --set overrides
+// (and errors they cause name them); YAML round trip.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "detectors/config/config.h"
@@ -247,4 +251,64 @@ TEST(Config, TagAndGroupPath) {
     EXPECT_EQ(config_exp_group_path("cfgs/top.yaml"), "");
     EXPECT_EQ(config_exp_group_path("/tmp/my.yaml"), "");
     EXPECT_EQ(config_exp_group_path("/tmp/mycfgs/a/my.yaml"), "");
+}
+
+// A key given twice in one mapping: yaml-cpp would keep the first value, OpenPCDet's PyYAML the
+// last, so the same file would train two different models. It is an error naming file and lines.
+TEST(Config, DuplicateKeysAreErrorsNamingFileAndLines) {
+    std::string e = error_of([] { from_text("OPTIMIZATION:\n    LR: 0.003\n    NUM_EPOCHS: 2\n    LR: 0.01\n"); });
+    EXPECT_NE(e.find("test.yaml:4"), std::string::npos) << e;
+    EXPECT_NE(e.find("'LR' given twice"), std::string::npos) << e;
+    EXPECT_NE(e.find("first at line 2"), std::string::npos) << e;
+    // top level, inside a list of mappings, in flow style
+    e = error_of([] { from_text("CLASS_NAMES: ['Car']\nCLASS_NAMES: ['Pedestrian']\n"); });
+    EXPECT_NE(e.find("test.yaml:2"), std::string::npos) << e;
+    e = error_of([] { from_text("DATA_CONFIG:\n  DATA_PROCESSOR:\n    - NAME: mask_points_and_boxes_outside_range\n"
+                                "      REMOVE_OUTSIDE_BOXES: True\n      REMOVE_OUTSIDE_BOXES: False\n"); });
+    EXPECT_NE(e.find("test.yaml:5"), std::string::npos) << e;
+    e = error_of([] { from_text("OPTIMIZATION: {LR: 0.1, LR: 0.2}\n"); });
+    EXPECT_NE(e.find("'LR' given twice"), std::string::npos) << e;
+    // in a file (and a base file) the error names that file
+    const std::string dir = (std::filesystem::temp_directory_path() / ("lsf_cfg_dup_" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(dir);
+    {
+        std::ofstream(dir + "/base.yaml") << "CLASS_NAMES: ['Car']\nOPTIMIZATION:\n    LR: 0.1\n    LR: 0.2\n";
+        std::ofstream(dir + "/top.yaml") << "_BASE_CONFIG_: " << dir << "/base.yaml\n";
+    }
+    e = error_of([&] { load_config(dir + "/top.yaml"); });
+    EXPECT_NE(e.find(dir + "/base.yaml:4"), std::string::npos) << e;
+    // different mappings may use the same key
+    EXPECT_NO_THROW(from_text("MODEL:\n    NAME: SECONDNet\n    VFE:\n        NAME: MeanVFE\n"));
+    std::filesystem::remove_all(dir);
+}
+
+// An error a --set override causes names the override, not the YAML file it was applied to.
+TEST(Config, ErrorsCausedBySetNameTheOverride) {
+    const std::string file = cfg_path("kitti_models/second_iou.yaml");
+    DetectorConfig c = load_config(file);
+    EXPECT_NO_THROW(validate_config(c));
+    DetectorConfig a = c;
+    apply_overrides(a, {"OPTIMIZATION.LR=-1"});
+    std::string e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set OPTIMIZATION.LR=-1"), std::string::npos) << e;
+    EXPECT_EQ(e.find(file), std::string::npos) << e;
+    a = c;
+    apply_overrides(a, {"DATA_CONFIG.DATA_PROCESSOR.2.VOXEL_SIZE", "[0.05, 0.05]"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set DATA_CONFIG.DATA_PROCESSOR.2.VOXEL_SIZE=[0.05, 0.05]"), std::string::npos) << e;
+    a = c;
+    apply_overrides(a, {"MODEL.NAME=PointPillar"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set MODEL.NAME=PointPillar"), std::string::npos) << e;
+    // a cross-key check failing after an unrelated-looking override names the file and the overrides
+    a = c;
+    apply_overrides(a, {"MODEL.BACKBONE_3D.NUM_FILTERS=16,32,64,64,64"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("NUM_BEV_FEATURES"), std::string::npos) << e;
+    EXPECT_NE(e.find(file + " (after --set MODEL.BACKBONE_3D.NUM_FILTERS=16,32,64,64,64)"), std::string::npos) << e;
+    // without overrides: the file, as before
+    a = c;
+    a.optimization.lr = -1;
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("config " + file + ": OPTIMIZATION"), std::string::npos) << e;
 }

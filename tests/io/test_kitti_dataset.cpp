@@ -45,10 +45,16 @@ bool in_fov(const Calib& c, const float* p, int w, int h) {
 
 }  // namespace
 
+KittiDatasetOptions all_frames() {
+    KittiDatasetOptions o;
+    o.split = kAllFrames;
+    return o;
+}
+
 TEST(KittiDataset, AllFramesWithoutSplitFileAndLazyLoad) {
     std::string root = lsf::test::real_dir("kitti_openpcdet_pr653");
     LSF_REQUIRE_REAL(root);
-    KittiDataset ds(root);
+    KittiDataset ds(root, all_frames());
     ASSERT_EQ(ds.size(), 6);
     EXPECT_EQ(ds.id(0), "000000");
     EXPECT_EQ(ds.id(5), "000005");
@@ -64,7 +70,7 @@ TEST(KittiDataset, AllFramesWithoutSplitFileAndLazyLoad) {
 TEST(KittiDataset, ClassFilterAndMinPointsOfGt) {
     std::string root = lsf::test::real_dir("kitti_openpcdet_pr653");
     LSF_REQUIRE_REAL(root);
-    KittiDatasetOptions o;
+    KittiDatasetOptions o = all_frames();
     o.classes = {"Car", "Cyclist"};
     KittiDataset ds(root, o);
     KittiFrame f = ds.load(1);
@@ -94,7 +100,7 @@ TEST(KittiDataset, RangeAndFovCropsWithRingFollowing) {
     write_kitti_ring(d / "training/ring/000000.bin", ring);
     Calib calib = read_kitti_calib(real + "/calib/000000.txt");
 
-    KittiDatasetOptions o;
+    KittiDatasetOptions o = all_frames();
     o.crop_range = true;
     o.fov_points_only = true;
     KittiFrame f = KittiDataset(d.path, o).load(0);
@@ -120,7 +126,7 @@ TEST(KittiDataset, RangeAndFovCropsWithRingFollowing) {
     // The FOV-cropped demo frame: every point of velodyne_reduced is already inside the FOV.
     std::string demo = lsf::test::real_dir("kitti_pointpillars_demo");
     LSF_REQUIRE_REAL(demo);
-    KittiDatasetOptions od;
+    KittiDatasetOptions od = all_frames();
     od.velodyne_dir = "velodyne_reduced";
     od.fov_points_only = true;
     KittiFrame g = KittiDataset(demo, od).load(0);
@@ -142,7 +148,9 @@ TEST(KittiDataset, SplitFileSelectsFramesAndTwentyThousandOpenLazily) {
     KittiDataset ds(d.path, o);
     EXPECT_EQ(ds.ids(), (std::vector<std::string>{"000002", "000000"}));
     EXPECT_EQ(ds.load(0).points.size(), 126891);
-    o.split = "train";  // no train.txt: every frame of velodyne/
+    o.split = "";  // "" and "all": every frame of velodyne/
+    EXPECT_EQ(KittiDataset(d.path, o).size(), 3);
+    o.split = kAllFrames;
     EXPECT_EQ(KittiDataset(d.path, o).size(), 3);
 
     std::vector<std::string> ids;
@@ -155,6 +163,34 @@ TEST(KittiDataset, SplitFileSelectsFramesAndTwentyThousandOpenLazily) {
     std::string e = error_of([&] { big.load(0); });
     EXPECT_NE(e.find("training/velodyne/000100.bin: cannot open"), std::string::npos) << e;
     EXPECT_NE(error_of([&] { KittiDataset(d / "nope"); }).find("not a KITTI root"), std::string::npos);
+}
+
+// A split name whose ImageSets file is missing is an error naming the file and the splits that
+// exist, never "every frame" (validation frames included).
+TEST(KittiDataset, MissingSplitFileIsAnErrorNotEveryFrame) {
+    std::string real = lsf::test::real_dir("kitti_openpcdet_pr653/training");
+    LSF_REQUIRE_REAL(real);
+    ScratchDir d;
+    link_frames(d.path, real, {"000000", "000001", "000002"});
+    KittiDatasetOptions o;  // default split: train
+    std::string e = error_of([&] { KittiDataset(d.path, o); });  // no ImageSets/ at all
+    EXPECT_NE(e.find(d / "ImageSets/train.txt"), std::string::npos) << e;
+    EXPECT_NE(e.find("splits here: none"), std::string::npos) << e;
+    fs::create_directories(d / "ImageSets");
+    write_image_set(d / "ImageSets/train.txt", {"000000", "000001"});
+    write_image_set(d / "ImageSets/val.txt", {"000002"});
+    for (const char* bad : {"trian", "nosuchsplit", "vall", "Train"}) {
+        o.split = bad;
+        e = error_of([&] { KittiDataset(d.path, o); });
+        EXPECT_NE(e.find(d / "ImageSets" + "/" + bad + ".txt"), std::string::npos) << e;
+        EXPECT_NE(e.find("splits here: train, val"), std::string::npos) << e;
+    }
+    o.split = "train";
+    EXPECT_EQ(KittiDataset(d.path, o).size(), 2);
+    EXPECT_EQ(list_splits(d.path), (std::vector<std::string>{"train", "val"}));
+    write_image_set(d / "ImageSets/all.txt", {"000001"});  // an all.txt file is read like any split
+    o.split = kAllFrames;
+    EXPECT_EQ(KittiDataset(d.path, o).size(), 1);
 }
 
 TEST(KittiDataset, PngSize) {

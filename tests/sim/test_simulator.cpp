@@ -323,6 +323,7 @@ TEST(Simulator, WrittenFramesLoadWithTheCameraFovCrop) {
     EXPECT_LT(png.size(), 1000u);
     EXPECT_EQ(read_png_size(root + "/training/image_2/000000.png"), (std::array<int, 2>{1242, 375}));
     KittiDatasetOptions o;
+    o.split = kAllFrames;  // no ImageSets here
     o.fov_points_only = true;
     KittiFrame k = KittiDataset(root, o).load(0);
     EXPECT_EQ(k.image_width, 1242);
