@@ -2,9 +2,9 @@
 // and simulated detector results (lib/eval/synthetic.h); prints min / median over repeats.
 // Default: 3,769 frames (the KITTI val split), classes Car, Pedestrian, Cyclist.
 // `lsf bench geometry` times the geometry kernels the detectors use (NMS, IoU matrix, points in boxes).
-#include <cstdint>
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <random>

@@ -5,8 +5,8 @@
 // way (checkpoint, reload into a fresh model and optimizer, restore the data RNG, continue) and
 // checks that it ends bit-identical to the uninterrupted run. Exit 0 only when the loss fell
 // (final < half the first) and the resumed run matched.
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>

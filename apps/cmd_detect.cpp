@@ -12,11 +12,11 @@
 #include "detectors/datasets/dataset.h"
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "lib/core/check.h"
-#include "lib/io/run_folder.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
 #include "lib/io/point_cloud.h"
+#include "lib/io/run_folder.h"
 
 using namespace lsf;
 

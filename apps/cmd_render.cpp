@@ -8,10 +8,10 @@
 #include "apps/cli.h"
 #include "apps/render_bev.h"
 #include "lib/core/check.h"
-#include "lib/io/run_folder.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
+#include "lib/io/run_folder.h"
 
 namespace {
 

@@ -1,18 +1,18 @@
 // `lsf simulate`: writes a KITTI-format dataset of simulated street scenes seen by one LiDAR
 // profile (docs/simulator.md): training/{velodyne,ring,label_2,calib,image_2}, ImageSets/{train,val}
 // and ROOT/profile.yaml (the exact profile and seed). Frames 0..N-1 are train, N..N+M-1 val.
-#include <cstdint>
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "lib/core/check.h"
-#include "lib/io/run_folder.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
+#include "lib/io/run_folder.h"
 #include "lib/sim/simulator.h"
 
 namespace fs = std::filesystem;

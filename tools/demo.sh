@@ -37,7 +37,7 @@ echo "== 2/3 train: $(basename "$CFG"), $EPOCHS epochs -> $RUN (log: $RUN/train.
     --eval-every 1 --eval-split val  # validation AP after every epoch: $RUN/eval_metrics.csv
 
 echo "== 3/3 test on the simulated validation split (AP table, BEV pictures of 4 frames)"
-CKPT=$(ls -1 "$RUN"/ckpt/checkpoint_epoch_*.lsf | sed 's/.*_\([0-9]*\)\.lsf/\1 &/' | sort -n | tail -1 | cut -d' ' -f2)
+CKPT=$(ls -1 "$RUN"/ckpt/checkpoint_epoch_*.lsf | grep -v _iter_ | sed 's/.*_\([0-9]*\)\.lsf/\1 &/' | sort -n | tail -1 | cut -d' ' -f2)
 "$LSF" test --ckpt "$CKPT" --data "$DATA" --split val --out "$OUT/test" --render 4
 
 end=$(date +%s)

@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <map>
 
+#include "detectors/config/config.h"
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
-#include "detectors/config/config.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -30,7 +29,8 @@ std::pair<int64_t, int64_t> checkpoint_key(const fs::path& p) {
     const std::pair<int64_t, int64_t> none{-1, -1};
     if (s.rfind(pre, 0) != 0 || s.size() <= pre.size() + suf.size() || s.substr(s.size() - suf.size()) != suf) return none;
     std::string n = s.substr(pre.size(), s.size() - pre.size() - suf.size()), i;
-    if (const size_t u = n.find("_iter_"); u != std::string::npos) i = n.substr(u + 6), n = n.substr(0, u);
+    const size_t u = n.find("_iter_");
+    if (u != std::string::npos) i = n.substr(u + 6), n = n.substr(0, u);
     auto number = [](const std::string& t, int64_t* v) {
         long long x = 0;
         const bool ok = !t.empty() && t.find_first_not_of("0123456789") == std::string::npos && parse_int(t, &x);
@@ -38,7 +38,7 @@ std::pair<int64_t, int64_t> checkpoint_key(const fs::path& p) {
         return ok;
     };
     int64_t e = 0, it = INT64_MAX;
-    if (!number(n, &e) || (!i.empty() && !number(i, &it))) return none;
+    if (!number(n, &e) || (u != std::string::npos && !number(i, &it))) return none;
     return {e, it};
 }
 bool is_partial(const fs::path& p) { return checkpoint_key(p).second != INT64_MAX; }
@@ -142,6 +142,32 @@ void write_csv_row(std::ostream& csv, const IterReport& r, bool header) {
     csv << "\n" << std::flush;
 }
 
+// --resume: loads the checkpoint to continue (o.resume_from, else the newest valid one, warning
+// about damaged newer ones) into det and opt; sets the epochs done, the iteration and, for a
+// partial checkpoint, the step inside the epoch. Returns its path ("" = none: from scratch).
+std::string resume_into(const TrainOptions& o, const std::string& ckpt_dir, int64_t per_epoch, Detector3D& det,
+                        nn::Optimizer& opt, int* start_epoch, int64_t* it, int64_t* first_k) {
+    std::vector<std::string> damaged;
+    const std::string last = !o.resume_from.empty() ? o.resume_from : resume_checkpoint(ckpt_dir, &damaged);
+    for (const std::string& d : damaged) note(o, "warning: --resume skips the damaged checkpoint " + d);
+    if (last.empty()) return last;
+    const nn::TrainState st = nn::load_checkpoint(last, det.module(), &opt);
+    *start_epoch = int(st.epoch);
+    *it = st.it;
+    for (auto& [name, rng] : run_rngs(det)) {
+        const RngState* s = st.find_rng(name);
+        LSF_CHECK(s != nullptr, "%s: no RNG state '%s'", last.c_str(), name.c_str());
+        rng->set_state(*s);
+    }
+    if (is_partial(last)) {
+        *first_k = *it - int64_t(*start_epoch) * per_epoch;
+        LSF_CHECK(*first_k > 0 && *first_k < per_epoch,
+                  "%s: iteration %lld is not inside epoch %d of %lld iterations (the training set or the batch "
+                  "size changed since)", last.c_str(), (long long)*it, *start_epoch + 1, (long long)per_epoch);
+    }
+    return last;
+}
+
 }  // namespace
 
 std::vector<std::string> list_checkpoints(const std::string& dir) {
@@ -200,29 +226,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     TrainResult res;
     int start_epoch = 0;
     int64_t it = 0, first_k = 0;  // first_k: where a partial checkpoint's epoch continues
-    if (o.resume) {
-        std::vector<std::string> damaged;
-        const std::string last = !o.resume_from.empty() ? o.resume_from : resume_checkpoint(ckpt_dir, &damaged);
-        for (const std::string& d : damaged) note(o, "warning: --resume skips the damaged checkpoint " + d);
-        if (!last.empty()) {
-            const nn::TrainState st = nn::load_checkpoint(last, model, opt.get());
-            start_epoch = int(st.epoch);
-            it = st.it;
-            for (auto& [name, rng] : run_rngs(*det)) {
-                const RngState* s = st.find_rng(name);
-                LSF_CHECK(s != nullptr, "%s: no RNG state '%s'", last.c_str(), name.c_str());
-                rng->set_state(*s);
-            }
-            if (is_partial(last)) {
-                first_k = it - int64_t(start_epoch) * per_epoch;
-                LSF_CHECK(first_k > 0 && first_k < per_epoch,
-                          "%s: iteration %lld is not inside epoch %d of %lld iterations (the training set or the "
-                          "batch size changed since)", last.c_str(), (long long)it, start_epoch + 1,
-                          (long long)per_epoch);
-            }
-            res.last_checkpoint = last;
-        }
-    }
+    if (o.resume) res.last_checkpoint = resume_into(o, ckpt_dir, per_epoch, *det, *opt, &start_epoch, &it, &first_k);
     res.start_epoch = start_epoch;
     res.num_epochs = E;
     const std::string csv_path = o.out_dir + "/metrics.csv";
