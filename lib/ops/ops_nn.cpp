@@ -1,8 +1,9 @@
 // softmax, log_softmax (over any axis) and seeded dropout, forward and backward side by side.
-// softmax/log_softmax save their output: the backward needs only y (see lib/kernels/nn.h).
+// softmax/log_softmax save their output: the backward needs only y
+// (see lib/kernels/norm_softmax_dropout.h).
 // dropout draws its mask from a counter-based hash of (seed, element index), so a given seed gives
 // the same mask for any thread count; the caller advances the seed per step (nn/ Dropout module).
-#include "lib/kernels/nn.h"
+#include "lib/kernels/norm_softmax_dropout.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
 
@@ -34,7 +35,7 @@ Tensor softmax_any(const Tensor& x, int64_t axis, bool log_out) {
         if (v.n > 0) kernels::softmax_mid(x.data<T>(), y.data<T>(), v.outer, v.n, v.inner, log_out);
     });
     if (needs_grad(x))
-        record(y, name, {x}, [v, ys = y.detach(), log_out](const Tensor& g) -> Grads {
+        record(y, log_out ? Op::log_softmax : Op::softmax, {x}, [v, ys = y.detach(), log_out](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(g.shape(), g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 if (v.n > 0)
@@ -59,7 +60,7 @@ Tensor dropout(const Tensor& x, double p, bool training, uint64_t seed) {
         kernels::dropout_forward(x.data<T>(), y.data<T>(), keep.data<uint8_t>(), x.numel(), p, seed);
     });
     if (needs_grad(x))
-        record(y, "dropout", {x}, [keep, p](const Tensor& g) -> Grads {
+        record(y, Op::dropout, {x}, [keep, p](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty(g.shape(), g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 kernels::dropout_backward(g.data<T>(), keep.data<uint8_t>(), dx.data<T>(), g.numel(), p);

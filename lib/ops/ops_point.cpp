@@ -133,7 +133,7 @@ Tensor group_gather(const Tensor& x, const Tensor& index) {
     LSF_DISPATCH_FLOAT(x.dtype(), T, { group_gather_forward<T>(x.data<T>(), idx, K, C, out.data<T>()); });
     if (needs_grad(x)) {
         Tensor keep = index.clone();
-        record(out, "group_gather", {x}, [keep, N, C](const Tensor& g) -> Grads {
+        record(out, Op::group_gather, {x}, [keep, N, C](const Tensor& g) -> Grads {
             Tensor dx = Tensor::empty({N, C}, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 group_gather_backward<T>(g.data<T>(), keep.data<int64_t>(), keep.numel(), N, C, dx.data<T>());
@@ -157,7 +157,7 @@ Tensor bilinear_interpolate(const Tensor& map, const Tensor& xy_in, const std::v
         bilinear_forward<T>(map.data<T>(), xy.data<T>(), frame.data(), N, C, H, W, out.data<T>());
     });
     if (needs_grad(map))
-        record(out, "bilinear_interpolate", {map}, [xy, frame, shape = map.shape()](const Tensor& g) -> Grads {
+        record(out, Op::bilinear_interpolate, {map}, [xy, frame, shape = map.shape()](const Tensor& g) -> Grads {
             Tensor dmap = Tensor::empty(shape, g.dtype());
             LSF_DISPATCH_FLOAT(g.dtype(), T, {
                 bilinear_backward<T>(g.data<T>(), xy.data<T>(), frame.data(), int64_t(frame.size()), shape[0],

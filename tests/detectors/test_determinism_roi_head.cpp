@@ -31,7 +31,8 @@ HeadRun run_head(int threads) {
     cfg.shared_fc = {128, 128};
     cfg.iou_fc = {128, 128};
     Rng rng(3);
-    SECONDHead head(cfg, BevGrid{}, rng);  // 0.4 m BEV pixels from (0, 0)
+    const sparse::GridInfo grid = sparse::make_grid_info({0, 0, -3, 12.8, 12.8, 1}, {0.05, 0.05, 0.1}, 8);
+    SECONDHead head(cfg, grid, rng);  // a 32 x 32 map of 0.4 m BEV pixels from (0, 0)
     const Tensor features = test::randn({1, 256, 32, 32}, 7, DType::f32);
     Rois rois;
     rois.batch = 1;
@@ -45,7 +46,7 @@ HeadRun run_head(int threads) {
             rois.boxes.push_back(float(v));
     const RoiHeadOutput o = head.forward(features, rois);
     const Tensor w = test::randn({128}, 5, DType::f32);
-    sum(reshape(o.rcnn_iou, {128}) * w).backward();
+    backward(sum(reshape(o.rcnn_iou, {128}) * w));
     HeadRun run{o.pooled_features.to_vector<float>(), o.rcnn_iou.to_vector<float>(), {}, {}};
     for (const auto& p : head.named_parameters()) {
         if (p.name == "shared_fc_layer.0.weight") run.grad_fc0 = p.tensor.grad().to_vector<float>();

@@ -21,33 +21,26 @@ using lsf::test::randn;
 namespace {
 
 // 1 m pixels (voxel 0.125 m, stride 8), map origin (0, -2): exact pixel bounds in float.
-BevGrid unit_grid() {
-    BevGrid g;
-    g.min_x = 0;
-    g.min_y = -2;
-    g.voxel_x = g.voxel_y = 0.125;
-    g.downsample = 8;
-    return g;
-}
+sparse::GridInfo unit_grid() { return sparse::make_grid_info({0, -2, -3, 8, 4, 1}, {0.125, 0.125, 0.125}, 8); }
 
 }  // namespace
 
 TEST(Fca, SafeSqrtHasZeroGradientAtZero) {
     Tensor x = Tensor::zeros({5}, DType::f64);
     x.set_requires_grad(true);
-    safe_sqrt(sum(mul(x, x))).backward();
+    lsf::backward(safe_sqrt(sum(mul(x, x))));
     EXPECT_TRUE(all_finite_and_zero(x.grad()));
     // The plain composite gives 0 * inf = NaN there: what safe_sqrt exists to avoid.
     Tensor y = Tensor::zeros({5}, DType::f64);
     y.set_requires_grad(true);
-    sqrt(sum(mul(y, y))).backward();
+    lsf::backward(sqrt(sum(mul(y, y))));
     EXPECT_FALSE(std::isfinite(y.grad().data<double>()[0]));
     // Away from 0 it is the ordinary norm: value and gradient x / |x|.
     Tensor z = Tensor::from_vector<double>({3, -4}, {2});
     z.set_requires_grad(true);
     Tensor n = safe_sqrt(sum(mul(z, z)));
     EXPECT_DOUBLE_EQ(n.item(), 5.0);
-    n.backward();
+    lsf::backward(n);
     EXPECT_DOUBLE_EQ(z.grad().data<double>()[0], 0.6);
     EXPECT_DOUBLE_EQ(z.grad().data<double>()[1], -0.8);
 }
@@ -82,7 +75,7 @@ TEST(Fca, RoiPooledTeacherEqualsStudent) {
     ps.set_requires_grad(true);
     Tensor loss = fca_roi_pooled(pt, ps, B);
     EXPECT_EQ(loss.item(), 0.0);
-    loss.backward();
+    lsf::backward(loss);
     EXPECT_TRUE(all_finite_and_zero(ps.grad()));
     // Central differences agree there (|+e| = |-e|), and with one ROI equal and the others not.
     gradcheck("fca_roi_pooled_equal", [&](const std::vector<Tensor>& in) { return fca_roi_pooled(pt, in[0], B); },
@@ -94,7 +87,7 @@ TEST(Fca, RoiPooledTeacherEqualsStudent) {
     // f32 too: no NaN, gradient exactly 0.
     Tensor pt32 = pt.to(DType::f32), ps32 = pt.to(DType::f32);
     ps32.set_requires_grad(true);
-    fca_roi_pooled(pt32, ps32, B).backward();
+    lsf::backward(fca_roi_pooled(pt32, ps32, B));
     EXPECT_TRUE(all_finite_and_zero(ps32.grad()));
 }
 
@@ -102,7 +95,7 @@ TEST(Fca, TeacherGetsNoGradient) {
     Tensor pt = randn({2, 3}, 7), ps = randn({2, 3}, 8);
     pt.set_requires_grad(true);
     ps.set_requires_grad(true);
-    fca_roi_pooled(pt, ps, 1).backward();
+    lsf::backward(fca_roi_pooled(pt, ps, 1));
     EXPECT_FALSE(pt.grad().defined());
     EXPECT_TRUE(ps.grad().defined());
 }
@@ -128,7 +121,7 @@ TEST(Fca, RoiMaskValueAndGradcheck) {
     const int64_t B = 2, C = 3, H = 6, W = 8;
     Rois rois = make_rois(B, 2, {2, 0.5f, 0, 2, 1, 1, 0,   4, 1, 0, 3.2f, 2.4f, 1, 0.3f,
                                  7.5f, -2, 0, 3, 1, 1, 0,  1, 2, 0, 1.5f, 3, 1, 0});
-    const BevGrid g = unit_grid();
+    const sparse::GridInfo g = unit_grid();
     Tensor ft = randn({B, C, H, W}, 9), fs = randn({B, C, H, W}, 10);
     const std::vector<double> m = fca_roi_footprints(rois, g, H, W);
     double expect = 0;
@@ -149,7 +142,7 @@ TEST(Fca, RoiMaskValueAndGradcheck) {
     same.set_requires_grad(true);
     Tensor loss = fca_roi_mask(ft, same, rois, g);
     EXPECT_EQ(loss.item(), 0.0);
-    loss.backward();
+    lsf::backward(loss);
     EXPECT_TRUE(all_finite_and_zero(same.grad()));
     gradcheck("fca_roi_mask_equal", [&](const std::vector<Tensor>& in) { return fca_roi_mask(ft, in[0], rois, g); },
               {ft.clone()});
