@@ -122,9 +122,8 @@ int run_bench_point(int argc, char** argv) {
                     "  FPS and ball query (lib/point) on the real KITTI frame and a 150k-point stress frame\n");
         return 0;
     }
-    const int repeats = int(a.integer("--repeats", 5));
-    LSF_CHECK(repeats >= 1, "--repeats must be >= 1, got %d", repeats);
-    app::set_threads(int(a.integer("--threads", 0)));
+    const int repeats = int(a.integer("--repeats", 5, 1, 1000000));
+    app::set_threads(a);
     int threads = 1;
 #ifdef _OPENMP
     threads = omp_get_max_threads();
