@@ -94,7 +94,26 @@ void read_sensor(const Ctx& c, const YAML::Node& n, sim::SensorSpec* s) {
 }
 
 void read_scene(const Ctx& c, const YAML::Node& n, sim::SceneSpec* s) {
-    check_keys(c, n, "scene", {"label_fov_deg", "label_max_range", "classes", "clutter", "parked_fraction", "ground"});
+    check_keys(c, n, "scene",
+               {"label_fov_deg", "label_max_range", "classes", "clutter", "parked_fraction", "ground", "model",
+                "vehicles", "road"});
+    if (n["model"]) s->model = n["model"].as<std::string>();
+    if (const YAML::Node v = n["vehicles"]) {
+        check_keys(c, v, "scene.vehicles", {"model", "glass_dropout", "mix"});
+        if (v["model"]) s->vehicle_model = v["model"].as<std::string>();
+        if (v["glass_dropout"]) s->glass_dropout = get_number(c, v["glass_dropout"], "glass_dropout");
+        if (const YAML::Node m = v["mix"]) {
+            check_keys(c, m, "scene.vehicles.mix", {"sedan", "hatchback", "suv", "van"});
+            const char* names[4] = {"sedan", "hatchback", "suv", "van"};
+            for (int i = 0; i < 4; ++i) s->vehicle_mix[size_t(i)] = m[names[i]] ? get_number(c, m[names[i]], names[i]) : 0.0;
+        }
+    }
+    if (const YAML::Node r = n["road"]) {
+        check_keys(c, r, "scene.road", {"curvature_max", "junction_probability"});
+        if (r["curvature_max"]) s->curvature_max = get_number(c, r["curvature_max"], "curvature_max");
+        if (r["junction_probability"])
+            s->junction_probability = get_number(c, r["junction_probability"], "junction_probability");
+    }
     if (n["label_fov_deg"]) s->label_fov_deg = get_pair<double>(c, n["label_fov_deg"], "label_fov_deg");
     if (n["label_max_range"]) s->label_max_range = get_number(c, n["label_max_range"], "label_max_range");
     if (const YAML::Node cl = n["classes"]) {
@@ -203,6 +222,16 @@ std::string sim_profile_to_yaml(const SimProfile& p, uint64_t seed, int64_t fram
          ", trees: " + pair(c.trees) + "}\n";
     y += "  parked_fraction: " + num(c.parked_fraction) + "\n";
     y += "  ground: {slope_deg_max: " + num(c.slope_deg_max) + ", roughness: " + num(c.roughness) + "}\n";
+    // The scene and vehicle models only when they differ from the original generator, so that
+    // profiles without them write the same profile.yaml as before the keys existed.
+    if (c.model != "simple" || c.vehicle_model != "boxes") {
+        y += "  model: " + c.model + "\n";
+        y += "  vehicles: {model: " + c.vehicle_model + ", glass_dropout: " + num(c.glass_dropout) +
+             ", mix: {sedan: " + num(c.vehicle_mix[0]) + ", hatchback: " + num(c.vehicle_mix[1]) +
+             ", suv: " + num(c.vehicle_mix[2]) + ", van: " + num(c.vehicle_mix[3]) + "}}\n";
+        y += "  road: {curvature_max: " + num(c.curvature_max) +
+             ", junction_probability: " + num(c.junction_probability) + "}\n";
+    }
     y += "generated: {seed: " + std::to_string(seed) + ", frames: " + std::to_string(frames) +
          ", val_frames: " + std::to_string(val_frames) + "}\n";
     return y;

@@ -188,8 +188,10 @@ void RayCaster::crossed_objects(const Ray& r, double t_max, std::vector<int32_t>
         const Cull& c = cull_[size_t(i)];
         if (c.rho_min > t_max * horiz) break;
         if (r.tan_el < c.tan_lo || r.tan_el > c.tan_hi) continue;
+        int32_t o = scene_.prims[size_t(i)].object;
+        if (std::find(out->begin(), out->end(), o) != out->end()) continue;  // already crossed
         double t, ci;
-        if (intersect(i, r, &t, &ci) && t <= t_max) out->push_back(scene_.prims[size_t(i)].object);
+        if (intersect(i, r, &t, &ci) && t <= t_max) out->push_back(o);
     }
     std::sort(out->begin(), out->end());
     out->erase(std::unique(out->begin(), out->end()), out->end());

@@ -10,37 +10,16 @@
 #include <cmath>
 
 #include "lib/core/rng.h"
+#include "lib/sim/scene_build.h"
+#include "lib/sim/vehicle.h"
 
 namespace lsf::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-// An occupied footprint: oriented rectangle (centre, half sizes, yaw) over a height range.
-struct Footprint {
-    double cx, cy, hx, hy, yaw, z0, z1;
-};
-
-bool rects_overlap(const Footprint& a, const Footprint& b, double margin) {
-    if (a.z1 <= b.z0 || b.z1 <= a.z0) return false;
-    double dx = b.cx - a.cx, dy = b.cy - a.cy;
-    double r2 = std::hypot(a.hx, a.hy) + std::hypot(b.hx, b.hy) + 2 * margin;
-    if (dx * dx + dy * dy > r2 * r2) return false;
-    const Footprint* f[2] = {&a, &b};
-    for (int i = 0; i < 2; ++i) {  // separating axes: the two axes of each rectangle
-        for (int k = 0; k < 2; ++k) {
-            double ang = f[i]->yaw + k * kPi / 2;
-            double ax = std::cos(ang), ay = std::sin(ang);
-            double proj_a = std::fabs(a.hx * (std::cos(a.yaw) * ax + std::sin(a.yaw) * ay)) +
-                            std::fabs(a.hy * (-std::sin(a.yaw) * ax + std::cos(a.yaw) * ay));
-            double proj_b = std::fabs(b.hx * (std::cos(b.yaw) * ax + std::sin(b.yaw) * ay)) +
-                            std::fabs(b.hy * (-std::sin(b.yaw) * ax + std::cos(b.yaw) * ay));
-            if (std::fabs(dx * ax + dy * ay) > proj_a + proj_b + 2 * margin) return false;
-        }
-    }
-    return true;
-}
+using detail::Footprint;
+using detail::kPi;
+using detail::rects_overlap;
 
 // Cross-section of the road at one frame.
 struct RoadLayout {
@@ -85,6 +64,7 @@ private:
     RoadLayout road_;
     Scene scene_;
     std::vector<Footprint> occupied_;
+    VehicleShape vehicle_;  // parametric vehicles: the shape sampled for the car being placed
 };
 
 void SceneBuilder::make_road() {
@@ -116,33 +96,11 @@ bool SceneBuilder::in_label_fov(double x, double y) const {
 
 void SceneBuilder::add_box(int obj, float refl, double cx, double cy, double yaw, double lx0, double lx1, double ly0,
                            double ly1, double z0, double z1) {
-    Primitive q;
-    q.kind = Primitive::kBox;
-    q.object = obj;
-    q.reflectivity = refl;
-    q.cos_yaw = std::cos(yaw);
-    q.sin_yaw = std::sin(yaw);
-    double mx = 0.5 * (lx0 + lx1), my = 0.5 * (ly0 + ly1);
-    q.cx = cx + mx * q.cos_yaw - my * q.sin_yaw;
-    q.cy = cy + mx * q.sin_yaw + my * q.cos_yaw;
-    q.hx = 0.5 * (lx1 - lx0);
-    q.hy = 0.5 * (ly1 - ly0);
-    q.z0 = z0;
-    q.z1 = z1;
-    scene_.prims.push_back(q);
+    detail::add_box(&scene_, obj, refl, cx, cy, yaw, lx0, lx1, ly0, ly1, z0, z1);
 }
 
 void SceneBuilder::add_cylinder(int obj, float refl, double cx, double cy, double r, double z0, double z1) {
-    Primitive q;
-    q.kind = Primitive::kCylinder;
-    q.object = obj;
-    q.reflectivity = refl;
-    q.cx = cx;
-    q.cy = cy;
-    q.radius = r;
-    q.z0 = z0;
-    q.z1 = z1;
-    scene_.prims.push_back(q);
+    detail::add_cylinder(&scene_, obj, refl, cx, cy, r, z0, z1);
 }
 
 // Buildings and walls behind the sidewalks, poles and trees on them.
@@ -235,6 +193,11 @@ bool SceneBuilder::place_object(const ClassSpec& c, bool labelled) {
     double l = std::max(0.3, rng_.normal(c.length[0], c.length[1]));
     double w = std::max(0.2, rng_.normal(c.width[0], c.width[1]));
     double h = std::max(0.5, rng_.normal(c.height[0], c.height[1]));
+    bool parametric = c.name == "Car" && p_.scene.vehicle_model == "parametric";
+    if (parametric) {
+        vehicle_ = sample_vehicle(p_.scene, c, rng_);
+        l = vehicle_.l, w = vehicle_.w, h = vehicle_.h;
+    }
     double u = rng_.uniform(-R, R), v = 0, heading = 0;
     double road_w = road_.edge_left - road_.edge_right;
     if (c.name == "Car") {
@@ -281,51 +244,13 @@ bool SceneBuilder::place_object(const ClassSpec& c, bool labelled) {
     return true;
 }
 
-// The solids of one object, all inside its box (local frame: x along the heading).
+// The solids of one object, all inside its box (scene_build.cpp).
 void SceneBuilder::build_shape(int obj) {
     const SceneObject& o = scene_.objects[size_t(obj)];
-    const Box3D& b = o.box;
-    double l = b.l, w = b.w, h = b.h, zb = b.z - h / 2, yaw = b.yaw;
-    auto local = [&](double lx, double ly, double* x, double* y) {
-        *x = b.x + lx * std::cos(yaw) - ly * std::sin(yaw);
-        *y = b.y + lx * std::sin(yaw) + ly * std::cos(yaw);
-    };
-    if (o.type == "Car") {
-        float paint = float(rng_.uniform(0.15, 0.9));
-        add_box(obj, paint, b.x, b.y, yaw, -l / 2, l / 2, -w / 2, w / 2, zb + 0.15 * h, zb + 0.6 * h);
-        // The cabin sits toward the rear as on real cars (trunk 0-22 % of the length, hood 25-38 %):
-        // front and back differ, which is what a direction classifier learns from.
-        double c0 = -l / 2 + rng_.uniform(0.0, 0.22) * l, c1 = l / 2 - rng_.uniform(0.25, 0.38) * l;
-        add_box(obj, 0.1f, b.x, b.y, yaw, c0, c1, -0.44 * w, 0.44 * w, zb + 0.6 * h, zb + h);
-        double wl = std::min(0.7, 0.18 * l), ww = 0.2 * w;
-        for (double sx : {-1.0, 1.0})
-            for (double sy : {-1.0, 1.0}) {
-                double mx = sx * 0.32 * l, my = sy * (w / 2 - ww / 2);
-                add_box(obj, 0.05f, b.x, b.y, yaw, mx - wl / 2, mx + wl / 2, my - ww / 2, my + ww / 2, zb,
-                        zb + 0.2 * h);
-            }
-    } else if (o.type == "Pedestrian") {
-        float cloth = float(rng_.uniform(0.2, 0.6));
-        for (double s : {-1.0, 1.0}) {  // legs, one forward, one back
-            double mx = s * rng_.uniform(0.0, 0.15) * l, my = s * 0.22 * w;
-            add_box(obj, cloth, b.x, b.y, yaw, mx - 0.17 * l, mx + 0.17 * l, my - 0.14 * w, my + 0.14 * w, zb,
-                    zb + 0.47 * h);
-        }
-        add_box(obj, cloth, b.x, b.y, yaw, -0.2 * l, 0.2 * l, -0.45 * w, 0.45 * w, zb + 0.47 * h, zb + 0.85 * h);
-        double hx, hy;
-        local(0, 0, &hx, &hy);
-        add_cylinder(obj, 0.3f, hx, hy, std::min(0.11, 0.2 * w), zb + 0.85 * h, zb + h);
-    } else {
-        float paint = float(rng_.uniform(0.3, 0.8));
-        add_box(obj, paint, b.x, b.y, yaw, -l / 2, l / 2, -0.06, 0.06, zb, zb + 0.55 * h);  // bike
-        add_box(obj, 0.4f, b.x, b.y, yaw, -0.05 * l, 0.15 * l, -0.35 * w, 0.35 * w, zb + 0.25 * h,
-                zb + 0.55 * h);  // legs
-        add_box(obj, 0.4f, b.x, b.y, yaw, -0.15 * l, 0.12 * l, -0.45 * w, 0.45 * w, zb + 0.55 * h,
-                zb + 0.88 * h);  // torso
-        double hx, hy;
-        local(0.0, 0, &hx, &hy);
-        add_cylinder(obj, 0.3f, hx, hy, std::min(0.11, 0.2 * w), zb + 0.88 * h, zb + h);
-    }
+    if (o.type == "Car" && p_.scene.vehicle_model == "parametric")
+        add_vehicle(&scene_, obj, o.box, vehicle_, p_.scene.glass_dropout);
+    else
+        detail::add_object_shape(&scene_, obj, rng_);
 }
 
 void SceneBuilder::add_class_objects(const ClassSpec& c) {
@@ -355,6 +280,9 @@ Scene SceneBuilder::build() {
 
 }  // namespace
 
-Scene generate_scene(const SimProfile& profile, uint64_t seed) { return SceneBuilder(profile, seed).build(); }
+Scene generate_scene(const SimProfile& profile, uint64_t seed) {
+    if (profile.scene.model == "urban") return generate_urban_scene(profile, seed);
+    return SceneBuilder(profile, seed).build();
+}
 
 }  // namespace lsf::sim

@@ -23,6 +23,10 @@ struct Primitive {
     double hx = 0, hy = 0;      // box: half length along cos/sin yaw, half width across
     double cos_yaw = 1, sin_yaw = 0;
     double radius = 0;  // cylinder
+    // Porous or transparent surfaces (glass, tree crowns, fences; "urban" scenes and parametric
+    // vehicles only): a ray that hits the solid is lost with probability `drop`, and a kept
+    // return lies up to `scatter` metres deeper along the ray (foliage).
+    float drop = 0, scatter = 0;
 };
 
 struct SceneObject {
@@ -40,7 +44,9 @@ struct Scene {
     double ground_z(double x, double y) const { return ground_a * x + ground_b * y + ground_c; }
 };
 
-// The scene of one frame; depends only on the profile and the seed.
+// The scene of one frame; depends only on the profile and the seed. scene.model selects the
+// generator: "simple" (scene.cpp) or "urban" (scene_urban.cpp).
 Scene generate_scene(const SimProfile& profile, uint64_t seed);
+Scene generate_urban_scene(const SimProfile& profile, uint64_t seed);
 
 }  // namespace lsf::sim

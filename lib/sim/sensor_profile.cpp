@@ -112,6 +112,22 @@ void validate_profile(const SimProfile& p, const std::string& where) {
               w, c.parked_fraction);
     LSF_CHECK(c.slope_deg_max >= 0 && c.slope_deg_max <= 10,
               "%s: scene.ground.slope_deg_max must be in [0, 10], got %g", w, c.slope_deg_max);
+    LSF_CHECK(c.model == "simple" || c.model == "urban", "%s: scene.model must be simple or urban, got '%s'", w,
+              c.model.c_str());
+    LSF_CHECK(c.vehicle_model == "boxes" || c.vehicle_model == "parametric",
+              "%s: scene.vehicles.model must be boxes or parametric, got '%s'", w, c.vehicle_model.c_str());
+    LSF_CHECK(c.glass_dropout >= 0 && c.glass_dropout <= 1, "%s: scene.vehicles.glass_dropout must be in [0, 1], got %g",
+              w, c.glass_dropout);
+    double mix = 0;
+    for (double v : c.vehicle_mix) {
+        LSF_CHECK(v >= 0, "%s: scene.vehicles.mix weights must be >= 0, got %g", w, v);
+        mix += v;
+    }
+    LSF_CHECK(mix > 0, "%s: scene.vehicles.mix needs a positive weight", w);
+    LSF_CHECK(c.curvature_max >= 0 && c.curvature_max <= 0.03,
+              "%s: scene.road.curvature_max must be in [0, 0.03] 1/m, got %g", w, c.curvature_max);
+    LSF_CHECK(c.junction_probability >= 0 && c.junction_probability <= 1,
+              "%s: scene.road.junction_probability must be in [0, 1], got %g", w, c.junction_probability);
     LSF_CHECK(c.roughness >= 0 && c.roughness <= 0.5, "%s: scene.ground.roughness must be in [0, 0.5] m, got %g", w,
               c.roughness);
 }

@@ -40,6 +40,15 @@ struct SceneSpec {
     double parked_fraction = 0.4;  // cars in parked rows rather than driving lanes
     double slope_deg_max = 2.0;    // ground plane tilt, uniform in [-max, max] per axis
     double roughness = 0.03;       // std of the ground height per return, m
+    // Scene and vehicle models (docs/simulator.md). The defaults are the original generator;
+    // "urban" adds curved roads, junctions, kerbs, parked rows, facades, porous vegetation and
+    // fences; "parametric" cars have rounded bodies, a glass greenhouse and wheels.
+    std::string model = "simple";         // simple | urban
+    std::string vehicle_model = "boxes";  // boxes | parametric
+    double glass_dropout = 0.8;           // parametric: probability a ray hitting glass is lost
+    std::array<double, 4> vehicle_mix{0.45, 0.25, 0.22, 0.08};  // sedan, hatchback, SUV, van weights
+    double curvature_max = 0.012;         // urban: |road curvature| <= this, 1/m
+    double junction_probability = 0.5;    // urban: a cross street in the frame
 };
 
 struct SimProfile {

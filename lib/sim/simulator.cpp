@@ -72,6 +72,11 @@ void cast_beam(const RayCaster& caster, const Scene& scene, const SensorSpec& s,
             if (obj >= 0) ++out->hit[size_t(obj)];
         }
         if (s.dropout > 0 && rng.uniform() < s.dropout) continue;
+        if (h.prim >= 0) {  // glass and foliage (never in the "simple"/"boxes" models: no draws there)
+            const Primitive& q = scene.prims[size_t(h.prim)];
+            if (q.drop > 0 && rng.uniform() < q.drop) continue;
+            if (q.scatter > 0) h.t += q.scatter * rng.uniform();
+        }
         double t = h.t + (s.range_noise_std > 0 ? s.range_noise_std * approx_normal(rng) : 0.0);
         if (t < s.min_range || t > s.max_range) continue;
         double refl = h.prim >= 0 ? scene.prims[size_t(h.prim)].reflectivity : scene.ground_reflectivity;

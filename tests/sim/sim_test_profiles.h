@@ -54,4 +54,12 @@ inline SimProfile exact(SimProfile p) {
     return p;
 }
 
+// The urban scene model with parametric vehicles on a profile (as data/sensors/*-urban.yaml).
+inline SimProfile urban(SimProfile p) {
+    p.scene.model = "urban";
+    p.scene.vehicle_model = "parametric";
+    p.scene.trees = {15, 40};
+    return p;
+}
+
 }  // namespace lsf::sim::profiles

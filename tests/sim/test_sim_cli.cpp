@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <array>
 #include <map>
 #include <unistd.h>
 #include <sstream>
@@ -79,6 +80,60 @@ TEST(SimulateCli, ShippedProfilesWriteConsistentFrames) {
         EXPECT_FALSE(lsf::read_kitti_label(d + "/training/label_2/000000.txt").empty()) << name;
         lsf::read_kitti_calib(d + "/training/calib/000000.txt");
         fs::remove_all(d);
+    }
+}
+
+// FNV-1a 64 of a file's bytes.
+uint64_t fnv1a(const std::string& path) {
+    uint64_t h = 0xcbf29ce484222325ull;
+    for (uint8_t c : lsf::read_file_bytes(path)) h = (h ^ c) * 0x100000001b3ull;
+    return h;
+}
+
+// The shipped profiles produce the bytes they produced before the urban scene model and the
+// parametric vehicles existed (pinned hashes of frame 000002, seed 5): the new models are
+// selected by profile keys and the default generator is unchanged.
+TEST(SimulateCli, ShippedProfilesKeepTheirBytes) {
+    REQUIRE_LSF();
+    const std::map<std::string, std::array<uint64_t, 3>> pinned = {
+        {"kitti-like", {0x792d33d94bb35283ull, 0x6f2f11ed473e082eull, 0x1291c38f010c7e7dull}},
+        {"waymo-like", {0x87822c7bbb705bb9ull, 0x5f3169903c1c35e5ull, 0x552f45870c484006ull}},
+        {"nuscenes-like", {0x714df17ade2d8180ull, 0x6f45246dbba5c0a9ull, 0x151772c54ebe120dull}}};
+    for (const auto& [name, h] : pinned) {
+        std::string d = tmp_dir("pin_" + name);
+        CmdResult r = run_lsf("simulate --profile " + name + " --frames 3 --seed 5 --out " + d + " --threads 2");
+        ASSERT_EQ(r.code, 0) << r.out;
+        EXPECT_EQ(fnv1a(d + "/training/velodyne/000002.bin"), h[0]) << name;
+        EXPECT_EQ(fnv1a(d + "/training/label_2/000002.txt"), h[1]) << name;
+        EXPECT_EQ(fnv1a(d + "/training/ring/000002.bin"), h[2]) << name;
+        EXPECT_EQ(lsf::read_file_text(d + "/profile.yaml").find("model:"), std::string::npos) << name;
+        fs::remove_all(d);
+    }
+}
+
+// The urban domains: 1 and 2 threads give the same bytes, ROOT/profile.yaml (which now carries
+// the model keys) reproduces the dataset, and sim-stats reads it.
+TEST(SimulateCli, UrbanProfilesAreReproducible) {
+    REQUIRE_LSF();
+    for (const char* name : {"kitti-like-urban", "waymo-like-urban", "nuscenes-like-urban"}) {
+        std::string a = tmp_dir(std::string(name) + "a"), b = tmp_dir(std::string(name) + "b"),
+                    c = tmp_dir(std::string(name) + "c");
+        CmdResult ra = run_lsf(std::string("simulate --profile ") + name + " --frames 2 --seed 3 --out " + a +
+                               " --threads 1");
+        ASSERT_EQ(ra.code, 0) << ra.out;
+        CmdResult rb = run_lsf(std::string("simulate --profile ") + name + " --frames 2 --seed 3 --out " + b +
+                               " --threads 2");
+        ASSERT_EQ(rb.code, 0) << rb.out;
+        auto ta = tree(a);
+        EXPECT_TRUE(ta == tree(b)) << name << ": thread count changed the dataset";
+        EXPECT_NE(lsf::read_file_text(a + "/profile.yaml").find("model: urban"), std::string::npos);
+        CmdResult rc = run_lsf("simulate --profile " + a + "/profile.yaml --frames 2 --seed 3 --out " + c);
+        ASSERT_EQ(rc.code, 0) << rc.out;
+        EXPECT_TRUE(ta == tree(c)) << name << ": ROOT/profile.yaml does not reproduce the dataset";
+        CmdResult rs = run_lsf("sim-stats --root " + a);
+        ASSERT_EQ(rs.code, 0) << rs.out;
+        EXPECT_NE(rs.out.find("frames 2,"), std::string::npos) << rs.out;
+        for (const std::string& d : {a, b, c}) fs::remove_all(d);
     }
 }
 
