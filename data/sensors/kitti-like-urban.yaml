@@ -2,7 +2,8 @@
 # "urban" scene model (curved roads, junctions, kerbs, parked rows, facades, porous trees,
 # fences, the ego roof) and parametric vehicles. Differences from kitti-like.yaml, tuned
 # against the real KITTI scans with `lsf sim-stats`: 2083 azimuth steps per beam (the HDL-64E's
-# 0.173 deg at 10 Hz, as in the real scans), 1 % random dropout, denser clutter.
+# 0.173 deg at 10 Hz, as in the real scans), 1 % random dropout, denser clutter, a smoother road
+# (ground roughness 4 mm: the rings of real scans are sharp) and glass that keeps 40 % of its rays.
 sensor:
   name: kitti-like-urban
   beams: 64
@@ -29,7 +30,7 @@ scene:
     Cyclist:    {count: [0, 2],  length: [1.76, 0.20], width: [0.60, 0.10], height: [1.73, 0.10]}
   clutter: {buildings: [4, 10], walls: [0, 4], poles: [8, 20], trees: [15, 40]}
   parked_fraction: 0.5
-  ground: {slope_deg_max: 2.0, roughness: 0.03}
+  ground: {slope_deg_max: 2.0, roughness: 0.004}
   model: urban
-  vehicles: {model: parametric, glass_dropout: 0.8, mix: {sedan: 0.5, hatchback: 0.3, suv: 0.12, van: 0.08}}
+  vehicles: {model: parametric, glass_dropout: 0.6, mix: {sedan: 0.5, hatchback: 0.3, suv: 0.12, van: 0.08}}
   road: {curvature_max: 0.012, junction_probability: 0.5}
