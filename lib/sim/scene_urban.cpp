@@ -327,7 +327,9 @@ Scene UrbanBuilder::build() {
     occ_.push_back(Footprint{0, 0, 2.6, 1.2, 0, -100, 100});  // the ego vehicle
     // The ego vehicle's own roof and bonnet below the sensor: it shadows the lowest beams toward
     // the rear and sides as in real scans; its returns are always discarded (drop = 1).
-    add_box(&scene_, -1, 0.3f, 0, 0, 0, -1.9, 1.0, -0.75, 0.75, scene_.ground_c + 0.3, -0.42).drop = 1.0f;
+    // Low enough that the lowest beam still passes beside it (no beam is ever empty).
+    double ego_top = -std::max(0.42, 0.9 * std::tan(-beam_elevations(p_.sensor).back()));
+    add_box(&scene_, -1, 0.3f, 0, 0, 0, -1.9, 1.0, -0.75, 0.75, scene_.ground_c + 0.3, ego_top).drop = 1.0f;
     add_sidewalks();
     add_buildings(false);
     add_buildings(true);

@@ -63,33 +63,32 @@ int64_t count_ground_points(const PointCloud& pc, double band, std::vector<doubl
     return count;
 }
 
-DatasetStats dataset_stats(const std::string& root, int max_frames, const std::string& velodyne_dir) {
-    namespace fs = std::filesystem;
-    const std::string base = root + "/training/";
-    std::vector<std::string> ids = list_frame_ids(base + velodyne_dir);
-    LSF_CHECK(!ids.empty(), "sim-stats: no frames in %s%s", base.c_str(), velodyne_dir.c_str());
-    if (max_frames > 0 && int(ids.size()) > max_frames) ids.resize(size_t(max_frames));
+namespace {
+
+int bin_of(const std::vector<double>& e, double v) {
+    for (size_t k = 0; k + 1 < e.size(); ++k)
+        if (v >= e[k] && v < e[k + 1]) return int(k);
+    return -1;
+}
+
+// Running sums of DatasetStats (finish() turns them into means and fractions).
+struct Accumulator {
     DatasetStats s;
-    s.range_edges = {0, 5, 10, 15, 20, 30, 40, 50, 60, 80, 1000};
-    s.car_edges = {0, 10, 20, 30, 40, 50, 70};
-    s.range_fraction.assign(s.range_edges.size() - 1, 0);
-    s.cars.assign(s.car_edges.size() - 1, 0);
-    s.car_points.assign(s.car_edges.size() - 1, 0);
     int64_t total = 0, ground = 0;
-    auto bin_of = [](const std::vector<double>& e, double v) {
-        for (size_t k = 0; k + 1 < e.size(); ++k)
-            if (v >= e[k] && v < e[k + 1]) return int(k);
-        return -1;
-    };
-    for (const std::string& id : ids) {
-        std::string vpath = base + velodyne_dir + "/" + id + ".bin", rpath = base + "ring/" + id + ".bin";
-        PointCloud pc = read_kitti_velodyne(vpath);
-        if (fs::exists(rpath)) pc.ring = read_kitti_ring(rpath, pc.size());
+    Accumulator() {
+        s.range_edges = {0, 5, 10, 15, 20, 30, 40, 50, 60, 80, 1000};
+        s.car_edges = {0, 10, 20, 30, 40, 50, 70};
+        s.range_fraction.assign(s.range_edges.size() - 1, 0);
+        s.cars.assign(s.car_edges.size() - 1, 0);
+        s.car_points.assign(s.car_edges.size() - 1, 0);
+    }
+    // One cloud (ring set or not) and its Car boxes (LiDAR frame); where names it in errors.
+    void add(const PointCloud& pc, const std::vector<Box3D>& cars, const std::string& where) {
         beams::BeamLabels bl;
         try {
             bl = beams::label_beams(pc);
         } catch (const Error& e) {
-            LSF_FAIL("%s: %s", vpath.c_str(), e.what());
+            LSF_FAIL("%s: %s", where.c_str(), e.what());
         }
         if (s.beam_source.empty()) s.beam_source = beams::beam_method_name(bl.method);
         if (int(s.points_per_beam.size()) < bl.beams) s.points_per_beam.resize(size_t(bl.beams), 0);
@@ -101,32 +100,60 @@ DatasetStats dataset_stats(const std::string& root, int max_frames, const std::s
         }
         total += pc.size();
         ground += count_ground_points(pc);
+        for (const Box3D& b : cars) {
+            int k = bin_of(s.car_edges, std::hypot(b.x, b.y));
+            if (k < 0) continue;
+            int64_t in = 0;
+            for (int64_t i = 0; i < pc.size(); ++i) {
+                const float* p = pc.point(i);
+                in += point_in_box(b, p[0], p[1], p[2]);
+            }
+            ++s.cars[size_t(k)];
+            s.car_points[size_t(k)] += double(in);
+        }
+        ++s.frames;
+    }
+    DatasetStats finish() {
+        LSF_CHECK(s.frames > 0, "sim-stats: no frames");
+        s.points_per_frame = double(total) / s.frames;
+        for (double& v : s.points_per_beam) v /= s.frames;
+        for (double& v : s.range_fraction) v /= double(std::max<int64_t>(1, total));
+        s.ground_fraction = double(ground) / double(std::max<int64_t>(1, total));
+        for (size_t k = 0; k < s.cars.size(); ++k)
+            if (s.cars[k] > 0) s.car_points[k] /= double(s.cars[k]);
+        return s;
+    }
+};
+
+}  // namespace
+
+DatasetStats dataset_stats(const std::string& root, int max_frames, const std::string& velodyne_dir) {
+    namespace fs = std::filesystem;
+    const std::string base = root + "/training/";
+    std::vector<std::string> ids = list_frame_ids(base + velodyne_dir);
+    LSF_CHECK(!ids.empty(), "sim-stats: no frames in %s%s", base.c_str(), velodyne_dir.c_str());
+    if (max_frames > 0 && int(ids.size()) > max_frames) ids.resize(size_t(max_frames));
+    Accumulator acc;
+    for (const std::string& id : ids) {
+        std::string vpath = base + velodyne_dir + "/" + id + ".bin", rpath = base + "ring/" + id + ".bin";
+        PointCloud pc = read_kitti_velodyne(vpath);
+        if (fs::exists(rpath)) pc.ring = read_kitti_ring(rpath, pc.size());
+        std::vector<Box3D> cars;
         std::string lpath = base + "label_2/" + id + ".txt", cpath = base + "calib/" + id + ".txt";
         if (fs::exists(lpath) && fs::exists(cpath)) {
             Calib calib = read_kitti_calib(cpath);
-            for (const KittiObject& o : read_kitti_label(lpath)) {
-                if (o.type != "Car") continue;
-                Box3D b = camera_to_lidar(o.box, calib);
-                int k = bin_of(s.car_edges, std::hypot(b.x, b.y));
-                if (k < 0) continue;
-                int64_t in = 0;
-                for (int64_t i = 0; i < pc.size(); ++i) {
-                    const float* p = pc.point(i);
-                    in += point_in_box(b, p[0], p[1], p[2]);
-                }
-                ++s.cars[size_t(k)];
-                s.car_points[size_t(k)] += double(in);
-            }
+            for (const KittiObject& o : read_kitti_label(lpath))
+                if (o.type == "Car") cars.push_back(camera_to_lidar(o.box, calib));
         }
+        acc.add(pc, cars, vpath);
     }
-    s.frames = int(ids.size());
-    s.points_per_frame = double(total) / s.frames;
-    for (double& v : s.points_per_beam) v /= s.frames;
-    for (double& v : s.range_fraction) v /= std::max<int64_t>(1, total);
-    s.ground_fraction = double(ground) / std::max<int64_t>(1, total);
-    for (size_t k = 0; k < s.cars.size(); ++k)
-        if (s.cars[k] > 0) s.car_points[k] /= double(s.cars[k]);
-    return s;
+    return acc.finish();
+}
+
+DatasetStats cloud_stats(const std::vector<PointCloud>& clouds) {
+    Accumulator acc;
+    for (size_t i = 0; i < clouds.size(); ++i) acc.add(clouds[i], {}, "cloud " + std::to_string(i));
+    return acc.finish();
 }
 
 std::string format_stats(const DatasetStats& s, const std::string& title) {

@@ -34,6 +34,9 @@ int64_t count_ground_points(const PointCloud& pc, double band = 0.2, std::vector
 // Statistics over the first max_frames frames (all when <= 0) of root/training/<velodyne_dir>.
 DatasetStats dataset_stats(const std::string& root, int max_frames = 0, const std::string& velodyne_dir = "velodyne");
 
+// The same statistics of loose clouds without labels (e.g. a nuScenes sweep with its ring field).
+DatasetStats cloud_stats(const std::vector<PointCloud>& clouds);
+
 // A plain-text report (the format `lsf sim-stats` prints).
 std::string format_stats(const DatasetStats& s, const std::string& title);
 

@@ -127,6 +127,13 @@ TEST(SimulateCli, UrbanProfilesAreReproducible) {
         auto ta = tree(a);
         EXPECT_TRUE(ta == tree(b)) << name << ": thread count changed the dataset";
         EXPECT_NE(lsf::read_file_text(a + "/profile.yaml").find("model: urban"), std::string::npos);
+        for (const char* id : {"000000", "000001"}) {  // every beam returns points (ego roof shadow)
+            std::vector<uint8_t> ring = lsf::read_kitti_ring(a + "/training/ring/" + id + ".bin");
+            std::vector<int> per(64, 0);
+            for (uint8_t v : ring) ++per[v];
+            int beams = std::string(name) == "nuscenes-like-urban" ? 32 : 64;
+            for (int b = 0; b < beams; ++b) EXPECT_GT(per[size_t(b)], 50) << name << " frame " << id << " beam " << b;
+        }
         CmdResult rc = run_lsf("simulate --profile " + a + "/profile.yaml --frames 2 --seed 3 --out " + c);
         ASSERT_EQ(rc.code, 0) << rc.out;
         EXPECT_TRUE(ta == tree(c)) << name << ": ROOT/profile.yaml does not reproduce the dataset";
