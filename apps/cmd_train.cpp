@@ -11,6 +11,7 @@
 #include "apps/cli.h"
 #include "apps/trainer.h"
 #include "detectors/config/config.h"
+#include "detectors/lsf/lsf_trainer.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
 
@@ -22,13 +23,17 @@ const char* kTrainUsage =
     "usage: lsf train --cfg CFG [--data ROOT] [--out RUN_DIR] [--set K=V ... | --set K V K V ...]\n"
     "                 [--resume] [--epochs N] [--batch-size N] [--seed 666] [--ckpt-keep 5]\n"
     "                 [--eval-every N] [--eval-split SPLIT] [--max-iters N] [--threads N] [--no-progress]\n"
-    "                 [--extra_tag T]\n"
+    "                 [--extra_tag T] [--pretrained_model CKPT] [--teacher CKPT]\n"
     "  CFG: an OpenPCDet-style YAML (data/cfgs/...). ROOT: a KITTI-format root (default: the config's\n"
     "  DATA_PATH). RUN_DIR default: output/<EXP_GROUP_PATH>/<TAG>/<extra_tag>.\n"
     "  Writes RUN_DIR/ckpt/checkpoint_epoch_N.lsf (every epoch; the newest --ckpt-keep kept),\n"
     "  RUN_DIR/metrics.csv (per iteration), RUN_DIR/train.log, RUN_DIR/<TAG>.yaml and, with\n"
     "  --eval-every N, RUN_DIR/eval_metrics.csv. Exit code 3: the loss became NaN / Inf.\n"
-    "  OpenPCDet spellings accepted: --cfg_file, --batch_size, --max_ckpt_save_num, --max_iters.\n";
+    "  OpenPCDet spellings accepted: --cfg_file, --batch_size, --max_ckpt_save_num, --max_iters.\n"
+    "  --pretrained_model CKPT: initial weights (non-strict; the names not loaded are logged).\n"
+    "  A config with an LSF section trains the LSF method (docs/lsf.md): stage 1 with LSF.FCA.WEIGHT and\n"
+    "  LSF.GERA.WEIGHT 0, stage 2 with --teacher CKPT (the stage-1 checkpoint) and usually\n"
+    "  --pretrained_model CKPT (the same one).\n";
 
 std::string timestamp() {
     char buf[32];
@@ -87,7 +92,7 @@ int run_train(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--cfg", "--cfg_file", "--data", "--out", "--set", "--epochs", "--batch-size", "--batch_size",
                  "--seed", "--ckpt-keep", "--max_ckpt_save_num", "--extra_tag", "--max-iters", "--max_iters",
-                 "--eval-every", "--eval-split", "--threads"},
+                 "--eval-every", "--eval-split", "--threads", "--pretrained_model", "--teacher"},
                 {"--resume", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTrainUsage, stdout);
@@ -124,6 +129,27 @@ int run_train(int argc, char** argv) {
                        cfg.tag.c_str(), o.train.data_root.c_str(), o.train.out_dir.c_str(),
                        o.train.resume ? " (resume)" : ""));
     log_resume(cfg, o.train, log);
+    o.train.pretrained_model = a.str("--pretrained_model", "");
+    if (!o.train.pretrained_model.empty()) {
+        o.train.on_pretrained = [&log, &o](const std::vector<std::string>& skipped) {
+            std::string names;
+            for (size_t i = 0; i < skipped.size() && i < 20; ++i) names += (i ? ", " : "") + skipped[i];
+            log.line(strprintf("--pretrained_model %s: loaded; %zu entries not loaded%s%s%s",
+                               o.train.pretrained_model.c_str(), skipped.size(), skipped.empty() ? "" : ": ",
+                               names.c_str(), skipped.size() > 20 ? ", ..." : ""));
+        };
+    }
+    LSF_CHECK(cfg.lsf || !a.has("--teacher"), "train: --teacher needs a config with an LSF section (docs/lsf.md)");
+    if (cfg.lsf) {
+        det::LsfTrainOptions lo;
+        lo.teacher_ckpt = a.str("--teacher", "");
+        lo.log = [&log](const std::string& s) { log.line(s); };
+        o.train.step = det::lsf_step_factory(lo);
+        log.line(strprintf("LSF training: candidates %zu, selection %s, FCA %g (%s), GERA %g, teacher %s (%s)",
+                           cfg.lsf->candidates.size(), cfg.lsf->selection.c_str(), cfg.lsf->fca.weight,
+                           cfg.lsf->fca.mode.c_str(), cfg.lsf->gera.weight,
+                           lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str()));
+    }
     try {
         app::run_training(cfg, o, log);
     } catch (const Error& e) {

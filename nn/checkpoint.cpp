@@ -12,6 +12,7 @@ namespace {
 const char* kModel = "model_state/";
 const char* kOptim = "optimizer_state/";
 const char* kRng = "rng/";
+const char* kExtra = "extra/";
 
 bool starts_with(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
 
@@ -60,6 +61,7 @@ void save_checkpoint(const std::string& path, const Module& model, const Optimiz
         std::memcpy(words.data(), s.data(), sizeof(RngState));
         d.tensors.push_back({kRng + name, Tensor::from_vector<int64_t>(words, {4})});
     }
+    for (const NamedTensor& t : st.extra) d.tensors.push_back({kExtra + t.name, t.tensor});
     d.texts.push_back({"config", st.config});
     checkpoint_write(path, d);
 }
@@ -90,6 +92,8 @@ TrainState load_checkpoint(const std::string& path, Module& model, Optimizer* op
                   t.name.c_str());
         st.rngs.push_back({t.name.substr(std::strlen(kRng)), s});
     }
+    for (const NamedTensor& t : d.tensors)
+        if (starts_with(t.name, kExtra)) st.extra.push_back({t.name.substr(std::strlen(kExtra)), t.tensor});
     if (const std::string* c = d.find_text("config")) st.config = *c;
     // Everything checked: now modify.
     copy_matching(model, ms);

@@ -38,11 +38,12 @@ struct TrainState {
     int64_t it = 0;                                      // accumulated iterations = the LR schedule step
     std::vector<std::pair<std::string, RngState>> rngs;  // e.g. {"sampler", rng.state()}
     std::string config;                                  // the resolved config text
+    std::vector<NamedTensor> extra;                      // a trainer's own state (e.g. LSF selection counts)
     const RngState* find_rng(const std::string& name) const;
 };
 
 // Entries: "model_state/<key>", "optimizer_state/<key>" (when opt), "epoch", "it", "rng/<name>",
-// text "config".
+// "extra/<name>" (none when extra is empty), text "config".
 void save_checkpoint(const std::string& path, const Module& model, const Optimizer* opt, const TrainState& state);
 // Strict: the model's state_dict and the file's model_state must have the same names, dtypes and
 // shapes (and the same for the optimizer when opt is given). Nothing is modified unless all match.

@@ -48,6 +48,8 @@ template <class V> void visit(LsfGeraConfig& c, V& v) {
 struct LsfConfig {
     std::vector<std::string> candidates{"64", "32", "16^"};  // KITTI: 64, 32, 32^, 16, 16^
     std::string beam_label = "auto";      // auto | ring | scan | kmeans (lib/beams)
+    std::string candidate_gt = "recount"; // recount: a sparse view drops boxes left without a point (KITTI) |
+                                          // teacher: every view keeps the full scan's GT (Waymo)
     std::string selection = "confidence"; // confidence | random
     double selection_iou_thresh = 0.7;    // strict >, 3-D IoU
     std::string teacher_init = "augmented";  // augmented (stage-1 checkpoint) | source_only
@@ -58,6 +60,7 @@ struct LsfConfig {
 template <class V> void visit(LsfConfig& c, V& v) {
     v("CANDIDATES", c.candidates);
     v("BEAM_LABEL", c.beam_label);
+    v("CANDIDATE_GT", c.candidate_gt);
     v("SELECTION", c.selection);
     v("SELECTION_IOU_THRESH", c.selection_iou_thresh);
     v("TEACHER_INIT", c.teacher_init);

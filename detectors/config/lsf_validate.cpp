@@ -28,6 +28,8 @@ void validate_lsf_config(const LsfConfig& c, const std::string& file) {
     }
     check(one_of(c.beam_label, {"auto", "ring", "scan", "kmeans"}), file, "BEAM_LABEL",
           "'" + c.beam_label + "' is not one of auto, ring, scan, kmeans");
+    check(one_of(c.candidate_gt, {"recount", "teacher"}), file, "CANDIDATE_GT",
+          "'" + c.candidate_gt + "' is not one of recount, teacher");
     check(one_of(c.selection, {"confidence", "random"}), file, "SELECTION",
           "'" + c.selection + "' is not one of confidence, random");
     check(c.selection_iou_thresh >= 0 && c.selection_iou_thresh < 1, file, "SELECTION_IOU_THRESH", "must be in [0, 1)");

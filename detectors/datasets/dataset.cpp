@@ -7,6 +7,7 @@
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
+#include "lib/beams/beams.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 
@@ -122,6 +123,14 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
+    if (training && cfg.lsf) {  // LSF candidate views: beam labels of the raw scan, before the crops
+        const beams::BeamMethod m = beams::beam_method_from_name(cfg.lsf->beam_label);
+        o.label_beams = [m](PointCloud& pc) {
+            beams::BeamLabels l = beams::label_beams(pc, m);
+            pc.ring = std::move(l.ring);
+            return l.beams;
+        };
+    }
     kitti_ = std::make_unique<KittiDataset>(root, o);
     used_columns_ = used_columns(cfg);
     if (!training) return;
@@ -140,22 +149,25 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     }
 }
 
-FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
+augment::AugFrame DetectionDataset::load_frame(int64_t i, int* beams) const {
     KittiFrame k = kitti_->load(i);
+    if (beams) *beams = k.beams;
     augment::AugFrame a;
     a.points = std::move(k.points);
     a.boxes = std::move(k.boxes);
     for (const KittiObject& o : k.objects) a.names.push_back(o.type);
+    return a;
+}
+
+FrameData DetectionDataset::finish_frame(augment::AugFrame a, Rng& rng, const std::string& what) const {
     if (training_) {
-        if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
-        augment::apply_global(augment::draw_global(global_, rng), &a);
         std::vector<uint8_t> keep(a.boxes.size());
         for (size_t j = 0; j < a.boxes.size(); ++j) keep[j] = in(cfg_.class_names, a.names[j]);
         augment::filter_boxes(&a, keep);
     }
     FrameData f;
     f.num_point_features = int(used_columns_.size());
-    f.points = used_points(a.points, used_columns_, "frame " + k.id);
+    f.points = used_points(a.points, used_columns_, what);
     for (size_t j = 0; j < a.boxes.size(); ++j) {
         const Box3D& b = a.boxes[j];
         f.gt.boxes.insert(f.gt.boxes.end(), {float(b.x), float(b.y), float(b.z), float(b.l), float(b.w), float(b.h),
@@ -167,8 +179,21 @@ FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
     return f;
 }
 
+FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
+    augment::AugFrame a = load_frame(i);
+    if (training_) {
+        if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
+        augment::apply_global(augment::draw_global(global_, rng), &a);
+    }
+    return finish_frame(std::move(a), rng, "frame " + frame_id(i));
+}
+
+Rng DetectionDataset::item_rng(int64_t i, uint64_t seed, int64_t epoch) {
+    return Rng::from_stream(seed, uint64_t(epoch) * 0x100000000ull + uint64_t(i));
+}
+
 FrameData DetectionDataset::get_item(int64_t i, uint64_t seed, int64_t epoch) const {
-    Rng rng = Rng::from_stream(seed, uint64_t(epoch) * 0x100000000ull + uint64_t(i));
+    Rng rng = item_rng(i, seed, epoch);
     return get_item(i, rng);
 }
 

@@ -31,6 +31,17 @@ public:
     // One processed frame; rng seeds augmentation and shuffling.
     FrameData get_item(int64_t i, Rng& rng) const;
     FrameData get_item(int64_t i, uint64_t seed, int64_t epoch) const;
+    // The RNG stream get_item(i, seed, epoch) draws from.
+    static Rng item_rng(int64_t i, uint64_t seed, int64_t epoch);
+
+    // The two halves of get_item, for callers that make several views of one frame (LSF
+    // candidates): frame i as loaded (crops, MIN_POINTS_OF_GT; with an LSF section in a training
+    // config, points.ring holds beam labels made before the crops and *beams their count), and one
+    // view's finish: class filter (training), used features, GT rows, DATA_PROCESSOR drawing from rng.
+    augment::AugFrame load_frame(int64_t i, int* beams = nullptr) const;
+    FrameData finish_frame(augment::AugFrame a, Rng& rng, const std::string& what) const;
+    const augment::GlobalAugConfig& global_augmentation() const { return global_; }
+    bool gt_sampling() const { return gt_db_ != nullptr; }
 
 private:
     DetectorConfig cfg_;

@@ -27,21 +27,23 @@ int checkpoint_epoch(const fs::path& p) {  // checkpoint_epoch_N.lsf -> N, else 
     return n.find_first_not_of("0123456789") == std::string::npos ? std::stoi(n) : -1;
 }
 
-// Every RNG stream of a run: the model's (ROI sampling) and each Dropout's.
-std::vector<std::pair<std::string, Rng*>> run_rngs(Detector3D& det) {
+// Every RNG stream of a run: the model's (ROI sampling), each Dropout's and the step's.
+std::vector<std::pair<std::string, Rng*>> run_rngs(Detector3D& det, TrainStep& step) {
     std::vector<std::pair<std::string, Rng*>> r = det.rngs();
     for (auto& [name, m] : det.module().named_modules())
         if (auto* d = dynamic_cast<nn::Dropout*>(m)) r.push_back({"dropout/" + name, &d->rng});
+    for (auto& s : step.rngs()) r.push_back(s);
     return r;
 }
 
 // One checkpoint (weights, optimizer, epoch, iteration, RNG streams, config); keeps the newest keep_last.
 std::string save_epoch(const std::string& dir, int epoch, int64_t it, const DetectorConfig& cfg, Detector3D& det,
-                       nn::Optimizer& opt, int keep_last) {
+                       nn::Optimizer& opt, int keep_last, TrainStep& step) {
     nn::TrainState st;
     st.epoch = epoch;
     st.it = it;
-    for (auto& [name, rng] : run_rngs(det)) st.rngs.push_back({name, rng->state()});
+    for (auto& [name, rng] : run_rngs(det, step)) st.rngs.push_back({name, rng->state()});
+    st.extra = step.state();
     st.config = config_to_yaml(cfg);
     const std::string path = dir + "/checkpoint_epoch_" + std::to_string(epoch) + ".lsf";
     nn::save_checkpoint(path, det.module(), &opt, st);
@@ -65,6 +67,12 @@ void write_csv_row(std::ostream& csv, const IterReport& r, bool header) {
 }
 
 }  // namespace
+
+StepOutput PlainStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t) {
+    Batch batch;
+    for (int64_t i : indices) batch.frames.push_back(data_.get_item(i, seed_, epoch));
+    return {model_.training_loss(batch), {}};
+}
 
 std::string latest_checkpoint(const std::string& dir) {
     std::string best;
@@ -98,6 +106,12 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     nn::ParamStore store(model);
     std::unique_ptr<nn::Optimizer> opt = nn::build_optimizer(store, cfg.optimization);
     std::unique_ptr<nn::LrSchedule> sched = nn::build_scheduler(cfg.optimization, per_epoch);
+    if (!o.pretrained_model.empty()) {
+        const std::vector<std::string> skipped = nn::load_model_state(o.pretrained_model, model, false);
+        if (o.on_pretrained) o.on_pretrained(skipped);
+    }
+    const StepContext ctx{cfg, o, data, *det};
+    std::unique_ptr<TrainStep> step = o.step ? o.step(ctx) : std::make_unique<PlainStep>(ctx, o.seed);
 
     TrainResult res;
     int start_epoch = 0;
@@ -108,11 +122,12 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             const nn::TrainState st = nn::load_checkpoint(last, model, opt.get());
             start_epoch = int(st.epoch);
             it = st.it;
-            for (auto& [name, rng] : run_rngs(*det)) {
+            for (auto& [name, rng] : run_rngs(*det, *step)) {
                 const RngState* s = st.find_rng(name);
                 LSF_CHECK(s != nullptr, "%s: no RNG state '%s'", last.c_str(), name.c_str());
                 rng->set_state(*s);
             }
+            step->load_state(st.extra, last);
             res.last_checkpoint = last;
         }
     }
@@ -127,12 +142,12 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
         for (int64_t k = 0; k < per_epoch; ++k) {
             if (o.max_iters >= 0 && it >= o.max_iters) return res;
             const auto t0 = std::chrono::steady_clock::now();
-            Batch batch;
-            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j)
-                batch.frames.push_back(data.get_item(order[size_t(j)], o.seed, epoch));
+            std::vector<int64_t> frames;
+            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j) frames.push_back(order[size_t(j)]);
             sched->step(it, *opt);
             opt->zero_grad();
-            LossTerms l = det->training_loss(batch);
+            StepOutput so = step->loss(frames, epoch, it);
+            LossTerms& l = so.loss;
             const double loss = l.total.item();
             if (!std::isfinite(loss))
                 throw Error(strprintf("training stopped: the loss is %s at epoch %d iteration %lld; the last good "
@@ -140,9 +155,12 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                                       res.last_checkpoint.empty() ? "(none)" : res.last_checkpoint.c_str()));
             l.total.backward();
             const double gn = nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
+            step->before_update();
             opt->step();
+            step->after_update();
             IterReport r{epoch, E, k, per_epoch, it, opt->lr(), gn,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), l.terms};
+            r.terms.insert(r.terms.end(), so.metrics.begin(), so.metrics.end());
             write_csv_row(csv, r, header);
             header = false;
             ++it;
@@ -150,7 +168,8 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             res.last_loss = loss;
             if (on_iter) on_iter(r);
         }
-        const std::string path = save_epoch(ckpt_dir, epoch + 1, it, cfg, *det, *opt, o.keep_last);
+        step->end_epoch(epoch);
+        const std::string path = save_epoch(ckpt_dir, epoch + 1, it, cfg, *det, *opt, o.keep_last, *step);
         res.last_checkpoint = path;
         res.epochs_done = epoch + 1;
         if (on_epoch) on_epoch(epoch + 1, path);

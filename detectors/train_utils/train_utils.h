@@ -4,7 +4,8 @@
 // one checkpoint per epoch (atomic, the newest `keep_last` kept) that carries the weights, the
 // optimizer, epoch, iteration, every RNG stream and the resolved config, so `resume` continues
 // exactly; a NaN or Inf loss stops with an error before the step (the last checkpoint stays good).
-// A metrics CSV gets one row per iteration. Progress is reported through a callback.
+// A metrics CSV gets one row per iteration. Progress is reported through a callback. What one
+// iteration computes is a TrainStep (train_step.h): plain training by default, LSF's through `step`.
 #pragma once
 #include <cstdint>
 #include <functional>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "detectors/config/schema.h"
+#include "detectors/train_utils/train_step.h"
 
 namespace lsf::det {
 
@@ -25,13 +27,16 @@ struct TrainOptions {
     bool resume = false;         // continue from the newest checkpoint in out_dir/ckpt
     int keep_last = 5;           // max_ckpt_save_num
     int64_t max_iters = -1;      // stop after this many iterations in total (smoke runs); -1 = all
+    std::string pretrained_model;  // initial weights (OpenPCDet --pretrained_model): non-strict, before resume
+    std::function<void(const std::vector<std::string>&)> on_pretrained;  // the names it did not load
+    StepFactory step;            // empty: PlainStep
 };
 
 struct IterReport {  // one optimisation step
     int epoch = 0, num_epochs = 0;
     int64_t iter_in_epoch = 0, iters_per_epoch = 0, total_iter = 0;
     double lr = 0, grad_norm = 0, seconds = 0;  // seconds: data + forward + backward + step
-    std::vector<std::pair<std::string, double>> terms;
+    std::vector<std::pair<std::string, double>> terms;  // the loss terms, then the step's side metrics
 };
 
 struct TrainResult {

@@ -109,6 +109,7 @@ KittiFrame KittiDataset::load(int64_t i) const {
     f.id = id(i);
     f.points = read_points_bin(velodyne_path(f.id), opts_.num_point_features);
     if (opts_.load_ring && file_exists(ring_path(f.id))) f.points.ring = read_kitti_ring(ring_path(f.id), f.points.size());
+    if (opts_.label_beams) f.beams = opts_.label_beams(f.points);
     f.calib = read_kitti_calib(calib_path(f.id));
     int64_t n = f.points.size();
     if (opts_.crop_range) {

@@ -6,6 +6,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,10 @@ struct KittiDatasetOptions {
     bool crop_range = false;                 // keep points inside point_cloud_range
     std::array<double, 6> point_cloud_range{0, -40, -3, 70.4, 40, 1};  // x0 y0 z0 x1 y1 z1
     bool fov_points_only = false;            // keep points projecting into image_2 (needs the PNG)
+    // Called on each file's points (ring file read) before any crop; may set pc.ring to beam labels
+    // (0 = highest beam) and returns their beam count (KittiFrame::beams). Beam labelling needs the
+    // raw scan (LSF candidate views).
+    std::function<int(PointCloud&)> label_beams;
 };
 
 struct KittiFrame {
@@ -37,6 +42,7 @@ struct KittiFrame {
     std::vector<int> num_points_in_box;   // points inside each box (after the crops)
     Calib calib;
     int image_width = 0, image_height = 0;  // from image_2/NNNNNN.png when read (FOV crop)
+    int beams = 0;                        // beam count of points.ring from label_beams (0 = not labelled)
 };
 
 class KittiDataset {

@@ -1,0 +1,25 @@
+# LSF stage 1 on KITTI (docs/lsf.md; 3DOD-LSF tools/cfgs/kitti_models/second_iou_car.yaml):
+# SECOND-IoU, Car, trained on the CBS-selected copy among 64, 32, 32^, 16, 16^ (beams labelled by
+# scan order of the raw velodyne files) with L_det alone; x, y, z only, no gt_sampling, 80 epochs,
+# LR 0.003, as the reference's KITTI configs.
+_BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml
+
+CLASS_NAMES: ['Car']
+
+DATA_CONFIG:
+    DATA_AUGMENTOR:
+        DISABLE_AUG_LIST: ['gt_sampling']
+
+    POINT_FEATURE_ENCODING: {
+        encoding_type: absolute_coordinates_encoding,
+        used_feature_list: ['x', 'y', 'z'],
+        src_feature_list: ['x', 'y', 'z', 'intensity'],
+    }
+
+LSF:
+    CANDIDATES: ['64', '32', '32^', '16', '16^']
+    BEAM_LABEL: auto
+    CANDIDATE_GT: recount
+    SELECTION: confidence
+    FCA: {WEIGHT: 0.0}
+    GERA: {WEIGHT: 0.0}

@@ -1,0 +1,271 @@
+// LSF training through det::train_model with the LSF step (detectors/lsf/lsf_trainer.h) on a tiny
+// simulated 64-beam root: the method switched off equals plain training bit for bit; stage 2
+// (frozen teacher, FCA + GERA, CBS over 3 candidates) resumes exactly, selection counts, teacher
+// RNG and EMA teacher included; a frozen teacher does not change; the selection and every loss
+// term reach metrics.csv and the total is L_det + alpha FCA + beta GERA; the loader item's views.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "detectors/config/config.h"
+#include "detectors/detector.h"
+#include "detectors/lsf/lsf_data.h"
+#include "detectors/lsf/lsf_trainer.h"
+#include "detectors/train_utils/train_utils.h"
+#include "lib/io/io_util.h"
+#include "lib/sim/simulator.h"
+#include "nn/checkpoint.h"
+
+using namespace lsf;
+using namespace lsf::det;
+namespace fs = std::filesystem;
+
+namespace {
+
+// n frames of a 64-beam sensor (512 azimuth steps), 3-4 cars within 22 m in front; ring files.
+std::string make_root(const std::string& tag, int n) {
+    const fs::path root = fs::temp_directory_path() / ("lsf_train_" + tag + "_" + std::to_string(::getpid()));
+    fs::remove_all(root);
+    for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
+    sim::SimProfile p;
+    p.sensor.beams = 64;
+    p.sensor.points_per_beam = 512;
+    p.scene.label_max_range = 22;
+    p.scene.label_fov_deg = {-60, 60};
+    p.scene.classes = {sim::default_class("Car")};
+    p.scene.classes[0].count = {3, 4};
+    for (int i = 0; i < n; ++i) {
+        char id[8];
+        std::snprintf(id, sizeof id, "%06d", i);
+        sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 23, i));
+    }
+    return root.string();
+}
+
+DetectorConfig tiny_iou() {
+    return load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml");
+}
+
+DetectorConfig with_lsf(DetectorConfig c, std::vector<std::string> cands, const std::string& selection, double alpha,
+                        double beta) {
+    c.lsf = LsfConfig{};
+    c.lsf->candidates = std::move(cands);
+    c.lsf->selection = selection;
+    c.lsf->fca.weight = alpha;
+    c.lsf->gera.weight = beta;
+    validate_config(c);
+    return c;
+}
+
+std::vector<std::string> lines_of(const std::string& path) { return split_lines(read_file_text(path)); }
+
+std::vector<std::string> cells(const std::string& line) {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
+    return v;
+}
+
+// metrics.csv as rows of cells with the timing column ("seconds") removed.
+std::vector<std::vector<std::string>> metrics_without_time(const std::string& path) {
+    std::vector<std::vector<std::string>> rows;
+    int drop = -1;
+    for (const std::string& l : lines_of(path)) {
+        std::vector<std::string> c = cells(l);
+        if (rows.empty())
+            for (size_t i = 0; i < c.size(); ++i)
+                if (c[i] == "seconds") drop = int(i);
+        if (drop >= 0 && size_t(drop) < c.size()) c.erase(c.begin() + drop);
+        rows.push_back(c);
+    }
+    return rows;
+}
+
+std::map<std::string, std::vector<uint8_t>> records(const std::string& ckpt) {
+    std::map<std::string, std::vector<uint8_t>> m;
+    for (const auto& t : nn::checkpoint_read(ckpt).tensors) {
+        const uint8_t* p = static_cast<const uint8_t*>(t.tensor.raw());
+        m[t.name] = std::vector<uint8_t>(p, p + t.tensor.numel() * dtype_size(t.tensor.dtype()));
+    }
+    return m;
+}
+
+TrainOptions options(const std::string& root, const std::string& out, int epochs) {
+    TrainOptions o;
+    o.data_root = root;
+    o.out_dir = out;
+    o.epochs = epochs;
+    o.batch_size = 1;
+    o.keep_last = 1;
+    return o;
+}
+
+class LsfTrain : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        root_ = make_root("suite", 2);
+        // the teacher / warm start: 2 plain epochs of the tiny SECOND-IoU
+        source_ = train_model(tiny_iou(), options(root_, root_ + "/source", 2)).last_checkpoint;
+    }
+    static void TearDownTestSuite() { fs::remove_all(root_); }
+    static std::string root_, source_;
+};
+std::string LsfTrain::root_, LsfTrain::source_;
+
+}  // namespace
+
+TEST_F(LsfTrain, MethodOffEqualsPlainTraining) {
+    const TrainResult plain = train_model(tiny_iou(), options(root_, root_ + "/plain", 2));
+    TrainOptions o = options(root_, root_ + "/off", 2);
+    o.step = lsf_step_factory({});
+    const TrainResult off = train_model(with_lsf(tiny_iou(), {"64"}, "random", 0, 0), o);
+    ASSERT_EQ(plain.iterations, 4);
+    ASSERT_EQ(off.iterations, 4);
+    EXPECT_EQ(plain.last_loss, off.last_loss);
+    // metrics.csv: the plain columns are a prefix of the LSF ones, equal cell for cell.
+    const auto a = metrics_without_time(root_ + "/plain/metrics.csv"), b = metrics_without_time(root_ + "/off/metrics.csv");
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t r = 0; r < a.size(); ++r) {
+        ASSERT_GE(b[r].size(), a[r].size());
+        EXPECT_EQ(a[r], std::vector<std::string>(b[r].begin(), b[r].begin() + long(a[r].size()))) << "row " << r;
+    }
+    EXPECT_EQ(b[0].back(), "lsf_tie");
+    // the checkpoint: every record of plain training is in the LSF one with the same bytes; the LSF
+    // run adds its selection stream and counts (the config text differs by its LSF section).
+    const auto pa = records(plain.last_checkpoint), pb = records(off.last_checkpoint);
+    for (const auto& [name, bytes] : pa) {
+        ASSERT_TRUE(pb.count(name)) << name;
+        EXPECT_TRUE(pb.at(name) == bytes) << name;
+    }
+    EXPECT_EQ(pb.size(), pa.size() + 2);
+    ASSERT_TRUE(pb.count("extra/lsf/selection_counts"));
+    const Tensor counts = *nn::checkpoint_read(off.last_checkpoint).find_tensor("extra/lsf/selection_counts");
+    EXPECT_EQ(counts.to_vector<int64_t>(), std::vector<int64_t>{4});
+}
+
+TEST_F(LsfTrain, StageTwoResumesExactly) {
+    DetectorConfig c = with_lsf(tiny_iou(), {"64", "32", "16^"}, "confidence", 1.0, 5.0);
+    c.lsf->teacher.mode = "ema";
+    c.lsf->teacher.ema_momentum = 0.9;
+    LsfTrainOptions lo;
+    lo.teacher_ckpt = source_;
+    TrainOptions o = options(root_, root_ + "/s2_full", 2);
+    o.pretrained_model = source_;
+    o.step = lsf_step_factory(lo);
+    const TrainResult full = train_model(c, o);
+    o.out_dir = root_ + "/s2_cut";
+    o.max_iters = 2;  // stopped after epoch 1's checkpoint
+    train_model(c, o);
+    o.max_iters = -1;
+    o.resume = true;
+    const TrainResult resumed = train_model(c, o);
+    EXPECT_EQ(resumed.iterations, 4);
+    EXPECT_EQ(read_file_text(full.last_checkpoint), read_file_text(resumed.last_checkpoint));
+    EXPECT_EQ(metrics_without_time(root_ + "/s2_full/metrics.csv"), metrics_without_time(root_ + "/s2_cut/metrics.csv"));
+    const auto rec = records(full.last_checkpoint);
+    for (const char* k : {"rng/lsf/selection", "rng/lsf/teacher_roi_sampler", "extra/lsf/selection_counts"})
+        EXPECT_TRUE(rec.count(k)) << k;
+    EXPECT_GT(std::count_if(rec.begin(), rec.end(), [](const auto& e) { return e.first.rfind("extra/lsf/teacher/", 0) == 0; }),
+              10);
+}
+
+TEST_F(LsfTrain, FrozenTeacherStageTwoLogsSelectionAndTerms) {
+    const DetectorConfig c = with_lsf(tiny_iou(), {"64", "32", "16^"}, "confidence", 1.0, 5.0);
+    LsfStep* step = nullptr;
+    std::vector<std::string> log;
+    LsfTrainOptions lo;
+    lo.teacher_ckpt = source_;
+    lo.log = [&](const std::string& s) { log.push_back(s); };
+    TrainOptions o = options(root_, root_ + "/s2_frozen", 2);
+    o.pretrained_model = source_;
+    const StepFactory make = lsf_step_factory(lo);
+    o.step = [&](const StepContext& ctx) {
+        std::unique_ptr<TrainStep> s = make(ctx);
+        step = dynamic_cast<LsfStep*>(s.get());
+        return s;
+    };
+    const auto source = records(source_);
+    int epochs_checked = 0;
+    std::vector<int64_t> counts;
+    const TrainResult r = train_model(c, o, {}, [&](int, const std::string&) {
+        ASSERT_NE(step, nullptr);
+        counts = step->counts();
+        ASSERT_TRUE(step->uses_teacher());
+        for (const nn::NamedTensor& t : step->teacher()->module().state_dict()) {
+            const uint8_t* p = static_cast<const uint8_t*>(t.tensor.raw());
+            const std::vector<uint8_t> now(p, p + t.tensor.numel() * dtype_size(t.tensor.dtype()));
+            EXPECT_TRUE(source.at("model_state/" + t.name) == now) << t.name;
+        }
+        ++epochs_checked;
+    });
+    EXPECT_EQ(epochs_checked, 2);
+    // the student did train (its weights left the teacher's)
+    EXPECT_FALSE(records(r.last_checkpoint).at("model_state/roi_head.shared_fc_layer.0.weight") ==
+                 source.at("model_state/roi_head.shared_fc_layer.0.weight"));
+    // metrics.csv: selection and loss terms, finite; lsf_loss = loss + FCA + 5 GERA
+    const auto rows = metrics_without_time(root_ + "/s2_frozen/metrics.csv");
+    ASSERT_EQ(rows.size(), 5u);
+    std::map<std::string, size_t> col;
+    for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
+    for (const char* k : {"loss", "rcnn_loss_iou", "lsf_fca", "lsf_gera", "lsf_loss", "lsf_selected", "lsf_tie",
+                          "lsf_conf_64", "lsf_conf_32", "lsf_conf_16^"})
+        ASSERT_TRUE(col.count(k)) << k;
+    for (size_t r2 = 1; r2 < rows.size(); ++r2) {
+        auto v = [&](const char* k) { return std::stod(rows[r2][col[k]]); };
+        for (const auto& [name, i] : col) EXPECT_TRUE(std::isfinite(std::stod(rows[r2][i]))) << name;
+        EXPECT_GT(v("lsf_fca"), 0.0);
+        EXPECT_GE(v("lsf_selected"), 0.0);
+        EXPECT_LT(v("lsf_selected"), 3.0);
+        EXPECT_NEAR(v("lsf_loss"), v("loss") + v("lsf_fca") + 5 * v("lsf_gera"), 1e-4 * (1 + std::fabs(v("lsf_loss"))));
+    }
+    // train.log's per-epoch summary: the histogram adds up to the epoch's iterations
+    ASSERT_EQ(log.size(), 2u);
+    EXPECT_NE(log[0].find("LSF epoch 1: selected 64 "), std::string::npos) << log[0];
+    EXPECT_NE(log[0].find("iterations decided by a tie"), std::string::npos) << log[0];
+    int64_t total = 0;
+    for (int64_t n : counts) total += n;
+    EXPECT_EQ(total, 4);
+}
+
+TEST_F(LsfTrain, StageTwoWithoutTeacherIsAnError) {
+    TrainOptions o = options(root_, root_ + "/no_teacher", 2);
+    o.step = lsf_step_factory({});
+    try {
+        train_model(with_lsf(tiny_iou(), {"64", "32"}, "confidence", 1.0, 0.0), o);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("--teacher"), std::string::npos) << e.what();
+    }
+}
+
+TEST_F(LsfTrain, LoaderItemViews) {
+    const DetectorConfig c = with_lsf(tiny_iou(), {"64", "32", "16^"}, "confidence", 0, 0);
+    const DetectionDataset data(c, root_, true);
+    const LsfItem it = lsf_item(data, 1, 7, 3, parse_candidates(c.lsf->candidates), true, true);
+    ASSERT_EQ(it.candidates.size(), 3u);
+    const FrameData plain = data.get_item(1, 7, 3);
+    EXPECT_EQ(it.candidates[0].points, plain.points);  // '64' of a 64-beam scan = the plain item
+    EXPECT_EQ(it.candidates[0].gt.boxes, plain.gt.boxes);
+    // the teacher is the full scan, with the same transform and GT as the full candidate
+    EXPECT_EQ(it.teacher.gt.boxes, plain.gt.boxes);
+    EXPECT_EQ(it.teacher.points.size(), plain.points.size());
+    // sparser views: fewer points (32: ~1/2, 16^: ~1/8), the boxes they keep are the teacher's
+    const double n0 = double(plain.points.size());
+    EXPECT_NEAR(double(it.candidates[1].points.size()) / n0, 0.5, 0.1);
+    EXPECT_NEAR(double(it.candidates[2].points.size()) / n0, 0.125, 0.06);
+    for (size_t k = 1; k < 3; ++k) {
+        const auto& g = it.candidates[k].gt.boxes;
+        for (size_t b = 0; b < g.size(); b += 7) {
+            bool found = false;
+            for (size_t t = 0; t < plain.gt.boxes.size(); t += 7)
+                found = found || std::equal(g.begin() + long(b), g.begin() + long(b + 7), plain.gt.boxes.begin() + long(t));
+            EXPECT_TRUE(found) << "view " << k << " box " << b / 7;
+        }
+    }
+}
