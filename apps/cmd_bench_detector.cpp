@@ -18,6 +18,7 @@
 
 #include "apps/bench/bench_util.h"
 #include "apps/bench/fma_peak.h"
+#include "apps/bench/lsf_bench.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "detectors/config/config.h"
@@ -28,6 +29,7 @@
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
 #include "lib/io/kitti.h"
+#include "lib/io/kitti_dataset.h"
 #include "lib/sim/simulator.h"
 #include "nn/param_store.h"
 
@@ -41,6 +43,9 @@ namespace {
 const char* kUsage =
     "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
+    "                          [--lsf [--candidates 64,32,16^]]\n"
+    "  --lsf: the plain, LSF stage-1 and stage-2 training steps on the same frame, split into data,\n"
+    "  selection, teacher, student forward and backward (docs/lsf.md)\n"
     "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n"
     "  peak memory of inference is measured in a child process (this program with --inference-child)\n"
     "  that only builds the model, reads the frame and runs the forward passes\n";
@@ -255,8 +260,8 @@ std::vector<double> inference_memory_child(const app::Args& a, const std::string
 }
 
 int run_bench_detector(int argc, char** argv) {
-    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python"},
-                {"--no-backward", "--no-torch", "--inference-child", "--help"});
+    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates"},
+                {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(int(a.integer("--threads", 0)));
     const int reps = int(a.integer("--reps", 3));
@@ -269,6 +274,15 @@ int run_bench_detector(int argc, char** argv) {
     std::string what;
     const std::string root = input_root(a, &what);
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
+    if (a.has("--lsf")) {
+        KittiDatasetOptions ko;
+        ko.split = "none";
+        const KittiDataset frames(root, ko);
+        int64_t i = 0;
+        while (a.has("--frame") && i < frames.size() && frames.id(i) != a.str("--frame")) ++i;
+        LSF_CHECK(i < frames.size(), "bench detector: frame %s not in %s", a.str("--frame", "").c_str(), root.c_str());
+        return app::run_lsf_bench(cfg, root, what, i, reps, a.str("--candidates", "64,32,16^"));
+    }
     const std::vector<double> child_mem = inference_memory_child(a, root, reps);
     const double fma0 = bench::fma_peak_gflops(0.5);
 

@@ -191,6 +191,11 @@ void LsfStep::end_epoch(int epoch) {
         opts_.log(strprintf("LSF epoch %d: selected %s (run total %s); %lld of %lld iterations decided by a tie%s",
                             epoch + 1, hist.c_str(), total.c_str(), (long long)epoch_ties_, (long long)epoch_steps_,
                             selection_ == SelectionMode::Random ? " (random selection)" : ""));
+        if (selection_ == SelectionMode::Confidence && epoch_steps_ > 0 && epoch_ties_ == epoch_steps_)
+            opts_.log(strprintf("LSF epoch %d: warning: every selection was a tie (no prediction matched a GT box at "
+                                "3-D IoU > %g), so CBS kept the first candidate '%s' and this epoch was Source Only "
+                                "training; warm-start from a Source Only checkpoint (--pretrained_model CKPT)",
+                                epoch + 1, lsf_.selection_iou_thresh, cands_[0].name.c_str()));
     }
     epoch_counts_.assign(cands_.size(), 0);
     epoch_ties_ = epoch_steps_ = 0;

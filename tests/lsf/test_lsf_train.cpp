@@ -224,10 +224,21 @@ TEST_F(LsfTrain, FrozenTeacherStageTwoLogsSelectionAndTerms) {
         EXPECT_LT(v("lsf_selected"), 3.0);
         EXPECT_NEAR(v("lsf_loss"), v("loss") + v("lsf_fca") + 5 * v("lsf_gera"), 1e-4 * (1 + std::fabs(v("lsf_loss"))));
     }
-    // train.log's per-epoch summary: the histogram adds up to the epoch's iterations
-    ASSERT_EQ(log.size(), 2u);
-    EXPECT_NE(log[0].find("LSF epoch 1: selected 64 "), std::string::npos) << log[0];
-    EXPECT_NE(log[0].find("iterations decided by a tie"), std::string::npos) << log[0];
+    // train.log's per-epoch summary: the ties it reports are the lsf_tie column's; all ties warn
+    std::vector<std::string> summary, warnings;
+    for (const std::string& l : log) (l.find(": selected ") != std::string::npos ? summary : warnings).push_back(l);
+    ASSERT_EQ(summary.size(), 2u);
+    for (int e = 0; e < 2; ++e) {
+        int ties = 0;
+        for (size_t r2 = 1 + 2 * size_t(e); r2 < 3 + 2 * size_t(e); ++r2) ties += std::stoi(rows[r2][col["lsf_tie"]]);
+        EXPECT_NE(summary[size_t(e)].find(strprintf("LSF epoch %d: selected 64 ", e + 1)), std::string::npos);
+        EXPECT_NE(summary[size_t(e)].find(strprintf("; %d of 2 iterations decided by a tie", ties)), std::string::npos)
+            << summary[size_t(e)];
+        const bool warned = std::any_of(warnings.begin(), warnings.end(), [&](const std::string& w) {
+            return w.find(strprintf("LSF epoch %d: warning: every selection was a tie", e + 1)) == 0;
+        });
+        EXPECT_EQ(warned, ties == 2);
+    }
     int64_t total = 0;
     for (int64_t n : counts) total += n;
     EXPECT_EQ(total, 4);
@@ -268,4 +279,29 @@ TEST_F(LsfTrain, LoaderItemViews) {
             EXPECT_TRUE(found) << "view " << k << " box " << b / 7;
         }
     }
+}
+
+TEST_F(LsfTrain, PretrainedModelLoadsNonStrictAndReportsTheRest) {
+    // same architecture: nothing skipped, and the first step starts from the checkpoint's weights
+    std::vector<std::string> skipped{"unset"};
+    TrainOptions o = options(root_, root_ + "/pre_same", 2);
+    o.max_iters = 1;
+    o.pretrained_model = source_;
+    o.on_pretrained = [&](const std::vector<std::string>& s) { skipped = s; };
+    train_model(tiny_iou(), o);
+    EXPECT_TRUE(skipped.empty());
+    TrainOptions scratch = options(root_, root_ + "/pre_none", 2);
+    scratch.max_iters = 1;
+    train_model(tiny_iou(), scratch);
+    EXPECT_NE(lines_of(root_ + "/pre_same/metrics.csv").at(1), lines_of(root_ + "/pre_none/metrics.csv").at(1));
+    // a narrower ROI head: its shared layers are not loaded and are named
+    DetectorConfig narrow = tiny_iou();
+    apply_overrides(narrow, {"MODEL.ROI_HEAD.SHARED_FC=32,32"});
+    o.out_dir = root_ + "/pre_narrow";
+    train_model(narrow, o);
+    ASSERT_FALSE(skipped.empty());
+    EXPECT_TRUE(std::any_of(skipped.begin(), skipped.end(),
+                            [](const std::string& s) { return s.find("shared_fc_layer") != std::string::npos; }));
+    EXPECT_FALSE(std::any_of(skipped.begin(), skipped.end(),
+                             [](const std::string& s) { return s.find("backbone_2d") != std::string::npos; }));
 }
