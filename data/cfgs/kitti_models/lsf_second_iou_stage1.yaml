@@ -16,6 +16,21 @@ DATA_CONFIG:
         src_feature_list: ['x', 'y', 'z', 'intensity'],
     }
 
+MODEL:
+    DENSE_HEAD:
+        ANCHOR_GENERATOR_CONFIG: [
+            {
+                'class_name': 'Car',
+                'anchor_sizes': [[3.9, 1.6, 1.56]],
+                'anchor_rotations': [0, 1.57],
+                'anchor_bottom_heights': [-1.78],
+                'align_center': False,
+                'feature_map_stride': 8,
+                'matched_threshold': 0.6,
+                'unmatched_threshold': 0.45
+            }
+        ]
+
 LSF:
     CANDIDATES: ['64', '32', '32^', '16', '16^']
     BEAM_LABEL: auto
