@@ -21,7 +21,9 @@
 #include "apps/bench/lsf_bench.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
+#include "detectors/backbones_3d/spconv_backbone.h"
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/detector.h"
 #include "lib/autograd/autograd.h"
@@ -31,6 +33,7 @@
 #include "lib/io/kitti.h"
 #include "lib/io/kitti_dataset.h"
 #include "lib/sim/simulator.h"
+#include "nn/fused/fused_sequential.h"
 #include "nn/param_store.h"
 
 namespace fs = std::filesystem;
@@ -148,10 +151,10 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
         const double t1 = now_s();
         if (r == 0) {
             BackwardProfile warm_up;  // kept out of `prof`
-            l.total.backward();
+            backward(l.total);
             continue;
         }
-        l.total.backward();
+        backward(l.total);
         const double t2 = now_s();
         t[0].s.push_back(t1 - t0), t[1].s.push_back(t2 - t1), t[2].s.push_back(t2 - t0);
         faults->push_back(double(minor_faults() - f0));
@@ -161,8 +164,8 @@ std::array<Timer, 3> time_train(det::Detector3D& model, const det::Batch& batch,
     return t;
 }
 
-// The same-run dense ceiling: the BEV backbone + head MACs (map = grid / 8, anchors per location x
-// (classes + 7 + direction bins) head outputs) at the best oneDNN 3x3-conv rate of this run (the
+// The same-run dense ceiling: the BEV backbone + head MACs (map = VoxelBackBone8x's output, anchors per
+// location x (classes + 7 + direction bins) head outputs) at the best oneDNN 3x3-conv rate of this run (the
 // samples interleaved with the timings and one more measurement now).
 struct Ceiling {
     int64_t H = 0, W = 0, head_out = 0;
@@ -171,8 +174,8 @@ struct Ceiling {
 };
 Ceiling dense_ceiling(const det::DetectorConfig& cfg, int reps, const RateSamples& rates) {
     Ceiling c;
-    const sparse::VoxelConfig vc = det::voxel_config(cfg);
-    c.H = vc.grid_size()[1] / 8, c.W = vc.grid_size()[0] / 8;
+    const sparse::Int3 map = det::VoxelBackBone8x::output_shape(det::grid_info(cfg).sparse_shape());  // (z, y, x)
+    c.H = map[1], c.W = map[2];
     int64_t anchors = 0;
     for (const auto& g : cfg.model.dense_head.anchor_generator_config)
         anchors += int64_t(g.anchor_sizes.size() * g.anchor_rotations.size() * g.anchor_bottom_heights.size());
@@ -226,7 +229,7 @@ int run_inference_child(const det::DetectorConfig& cfg, const std::string& root,
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
     model->module().eval();
-    det::DetectionDataset test_set(cfg, root, false, "none");
+    det::DetectionDataset test_set(cfg, root, false, lsf::kAllFrames);
     int64_t idx = 0;
     while (!frame.empty() && idx < test_set.size() && test_set.frame_id(idx) != frame) ++idx;
     LSF_CHECK(idx < test_set.size(), "bench detector: frame %s not in %s", frame.c_str(), root.c_str());
@@ -263,8 +266,8 @@ int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates"},
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
-    app::set_threads(int(a.integer("--threads", 0)));
-    const int reps = int(a.integer("--reps", 3));
+    app::set_threads(a);
+    const int reps = int(a.integer("--reps", 3, 1, 1000000));
     LSF_CHECK(reps >= 1, "bench detector: --reps must be >= 1");
     det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
     // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
@@ -289,7 +292,7 @@ int run_bench_detector(int argc, char** argv) {
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
     nn::ParamStore store(model->module());  // parameters in one arena, gradients in its mirror (as training)
-    det::DetectionDataset test_set(cfg, root, false, "none"), train_set(cfg, root, true, "none");
+    det::DetectionDataset test_set(cfg, root, false, lsf::kAllFrames), train_set(cfg, root, true, lsf::kAllFrames);
     int64_t idx = 0;
     if (a.has("--frame"))
         for (idx = 0; idx < test_set.size() && test_set.frame_id(idx) != a.str("--frame"); ++idx) {
@@ -386,6 +389,10 @@ int run_bench_detector(int argc, char** argv) {
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
 
+    const nn::FusedPathStats fp = nn::fused_path_stats();  // every forward of this process (warm-ups included)
+    std::printf("fused paths (nn/fused): inference chain %lld, training chain %lld, fallback (layer by layer) %lld\n",
+                (long long)fp.fused_inference, (long long)fp.fused_training, (long long)fp.fallback);
+
     if (a.has("--json")) {
         bench::Report rep;
         rep.begin();
@@ -411,6 +418,8 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("bev_head_forward_ms", bev_head_ms);
         rep.kv("fma_start_gflops", fma0);
         rep.kv("fma_end_gflops", fma1);
+        rep.kv("fused_inference", double(fp.fused_inference)), rep.kv("fused_training", double(fp.fused_training));
+        rep.kv("fused_fallback", double(fp.fallback));
         rep.write(a.str("--json"));
     }
     if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);

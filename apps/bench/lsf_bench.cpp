@@ -59,7 +59,7 @@ Parts time_steps(const det::DetectorConfig& cfg, Mode mode, const std::string& r
             l = model->training_loss(b);
         }
         const double t1 = now_s();
-        l.total.backward();
+        backward(l.total);
         nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
         opt->step();
         if (step) step->after_update();

@@ -7,6 +7,7 @@
 #include <chrono>
 
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/lsf/fca.h"
 #include "detectors/lsf/gera.h"
 #include "detectors/lsf/lsf_data.h"
@@ -57,10 +58,7 @@ LsfStep::LsfStep(const StepContext& ctx, const LsfTrainOptions& opts)
     gera_ = gera_options(lsf_);
     counts_.assign(cands_.size(), 0);
     epoch_counts_.assign(cands_.size(), 0);
-    const std::vector<double>& r = cfg_.data_config.point_cloud_range;
-    grid_.min_x = r.at(0), grid_.min_y = r.at(1);
-    grid_.voxel_x = voxel_processor(cfg_).voxel_size.at(0), grid_.voxel_y = voxel_processor(cfg_).voxel_size.at(1);
-    if (cfg_.model.roi_head) grid_.downsample = cfg_.model.roi_head->roi_grid_pool.downsample_ratio;
+    grid_ = grid_info(cfg_);
     if (lsf_.fca.weight == 0 && lsf_.gera.weight == 0) return;  // stage 1: no teacher
     LSF_CHECK(student_.two_stage() != nullptr, "LSF alignment (LSF.FCA.WEIGHT / LSF.GERA.WEIGHT > 0) needs a "
               "two-stage detector (SECONDNetIoU); %s is one-stage", cfg_.model.name.c_str());

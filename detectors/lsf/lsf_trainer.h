@@ -15,7 +15,7 @@
 
 #include "detectors/lsf/options.h"
 #include "detectors/lsf/views.h"
-#include "detectors/roi_heads/roi_grid_pool.h"
+#include "lib/sparse/grid_info.h"
 #include "detectors/train_utils/train_step.h"
 
 namespace lsf::det {
@@ -60,7 +60,7 @@ private:
     FcaMode fca_mode_;
     TeacherMode teacher_mode_;
     GeraOptions gera_;
-    BevGrid grid_;
+    sparse::GridInfo grid_;  // the BEV map's geometry (FCA roi_mask footprints)
     std::unique_ptr<Detector3D> teacher_;
     Rng selection_rng_, teacher_rng_;
     std::vector<int64_t> counts_, epoch_counts_;

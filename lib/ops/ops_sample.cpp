@@ -28,7 +28,7 @@ Tensor bilinear_sample(const Tensor& x, const std::vector<int64_t>& frame, const
         kernels::bilinear_sample_forward(x.data<T>(), C, H * W, frame.data(), N, P, idx->data(), w->data(),
                                          out.data<T>());
         if (needs_grad(x))
-            record(out, "bilinear_sample", {x}, [idx, w, frame, shape = x.shape(), N, P](const Tensor& g) -> Grads {
+            record(out, Op::bilinear_sample, {x}, [idx, w, frame, shape = x.shape(), N, P](const Tensor& g) -> Grads {
                 Tensor dx = Tensor::empty(shape, g.dtype());
                 kernels::bilinear_sample_backward(g.data<T>(), shape[0], shape[1], shape[2] * shape[3],
                                                   frame.data(), N, P, idx->data(), w->data(), dx.data<T>());

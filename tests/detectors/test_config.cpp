@@ -1,12 +1,19 @@
 // Tests of the config system (detectors/config): every shipped file under data/cfgs loads and
 // validates; the schema defaults equal OpenPCDet's second.yaml; `_BASE_CONFIG_` merge semantics;
-// unknown keys / type mismatches name the file, line and key; --set overrides; YAML round trip.
+// unknown keys / type mismatches / duplicate keys name the file, line and key; --set overrides
+// (and errors they cause name them); YAML round trip; the grid geometry (voxel size divides the
+// range, enormous grids, BEV strides) and GridInfo.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
+#include "detectors/second_net.h"
 #include "lib/core/check.h"
 #include "tests/test_util.h"
 
@@ -240,6 +247,99 @@ TEST(Config, ValidateCatchesInconsistencies) {
     EXPECT_NE(error_of([&] { validate_config(a); }).find("same resolution"), std::string::npos);
 }
 
+// The transform_points_to_voxels entry's VOXEL_SIZE, for editing.
+std::vector<double>& voxel_size_of(DetectorConfig& c) {
+    for (DataProcessorConfig& p : c.data_config.data_processor)
+        if (p.name == "transform_points_to_voxels") return p.voxel_size;
+    throw Error("no transform_points_to_voxels");
+}
+
+TEST(Config, VoxelSizeThatDoesNotDivideTheRangeFailsAtValidation) {
+    const DetectorConfig c = load_config(cfg_path("kitti_models/second.yaml"));
+    DetectorConfig a = c;
+    voxel_size_of(a) = {0.06, 0.05, 0.1};  // x: 70.4 / 0.06 = 1173.33 voxels
+    std::string e = error_of([&] { validate_config(a); });
+    for (const char* want : {"kitti_models/second.yaml", "DATA_CONFIG.POINT_CLOUD_RANGE", "DATA_PROCESSOR.VOXEL_SIZE",
+                             "x: the range 0 .. 70.4", "1173.33 voxels of 0.06 m", "must divide"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    // The model refuses it in its constructor, before the BEV backbone or the anchors exist.
+    Rng rng(0);
+    EXPECT_NE(error_of([&] { SECONDNet net(a, rng); }).find("must divide"), std::string::npos);
+    a = c;
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70.4,40,1.05"});  // z: 4.05 / 0.1
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("z: the range -3 .. 1.05"), std::string::npos) << e;
+    a = c;
+    voxel_size_of(a) = {0.1, 0.1, 0.1};  // divides: 704 x 800 x 40 (the BEV map 88 x 100)
+    EXPECT_NO_THROW(validate_config(a));
+}
+
+TEST(Config, EnormousGridIsRefusedWithTheEstimate) {
+    DetectorConfig a = load_config(cfg_path("kitti_models/second.yaml"));
+    voxel_size_of(a) = {0.001, 0.001, 0.1};
+    const std::string e = error_of([&] { validate_config(a); });
+    // 8800 x 10000 BEV pixels x 256 features x 4 bytes = 90.1 GB
+    for (const char* want : {"kitti_models/second.yaml", "DATA_PROCESSOR.VOXEL_SIZE", "grid 70400 x 80000 x 40 cells",
+                             "BEV map 8800 x 10000 x 256 features needs ~90.1 GB per frame", "at most 2 GB"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    voxel_size_of(a) = {1e-9, 1e-9, 0.1};  // 7e10 voxels per axis: refused before any int32 grid exists
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("grid 70400000000 x 80000000000 x 40 cells"),
+              std::string::npos);
+    voxel_size_of(a) = {0.0125, 0.0125, 0.1};  // 4x KITTI's resolution: 577 MB, allowed
+    EXPECT_NO_THROW(validate_config(a));
+}
+
+TEST(Config, BevBackboneStridesMustMatchTheGrid) {
+    const DetectorConfig c = load_config(cfg_path("kitti_models/second.yaml"));
+    DetectorConfig a = c;
+    // 1400 voxels in x: VoxelBackBone8x gives 175 columns, level 1 (stride 2) 88, its deblock 176.
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70,40,1"});
+    std::string e = error_of([&] { validate_config(a); });
+    for (const char* want : {"kitti_models/second.yaml", "MODEL.BACKBONE_2D.LAYER_STRIDES", "a 175 x 200 BEV map",
+                             "deblock 1 gives 176 x 200", "grid / 8 = 175 x 200", "multiples of 16"})
+        EXPECT_NE(e.find(want), std::string::npos) << want << " in: " << e;
+    a = c;
+    // 1404 voxels: the 3-D backbone's map has 176 columns (ceil), the anchors' 175 (floor).
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70.2,40,1"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("deblock 0 gives 176 x 200"), std::string::npos) << e;
+    a = c;  // the same grid with one level of stride 1 runs
+    apply_overrides(a, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-40,-3,70,40,1", "MODEL.BACKBONE_2D.LAYER_NUMS=5",
+                        "MODEL.BACKBONE_2D.LAYER_STRIDES=1", "MODEL.BACKBONE_2D.NUM_FILTERS=128",
+                        "MODEL.BACKBONE_2D.UPSAMPLE_STRIDES=1", "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=256"});
+    a.model.roi_head.reset();
+    EXPECT_NO_THROW(validate_config(a));
+    a = c;
+    a.model.backbone_2d.upsample_strides = {1, 4};
+    EXPECT_NE(error_of([&] { validate_config(a); }).find("does not divide the stride 2"), std::string::npos);
+}
+
+TEST(Config, GridInfoOfTheShippedConfigs) {
+    DetectorConfig k = load_config(cfg_path("kitti_models/second_iou.yaml"));
+    sparse::GridInfo g = grid_info(k);
+    EXPECT_EQ(g.grid_size, (std::array<int32_t, 3>{1408, 1600, 40}));
+    EXPECT_EQ(g.bev_stride, 8);  // VoxelBackBone8x's 8 x (LAYER_STRIDES 1, 2 / UPSAMPLE_STRIDES 1, 2)
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{176, 200}));
+    EXPECT_DOUBLE_EQ(g.bev_pixel_x(), 0.4);
+    EXPECT_EQ(g.point_cloud_range, (std::array<double, 6>{0, -40, -3, 70.4, 40, 1}));
+    g = grid_info(load_config(cfg_path("waymo/second_iou.yaml")));
+    EXPECT_EQ(g.grid_size, (std::array<int32_t, 3>{1504, 1504, 40}));
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{188, 188}));
+    apply_overrides(k, {"MODEL.BACKBONE_2D.LAYER_STRIDES=2,2"});  // both levels at 1/16
+    g = grid_info(k);
+    EXPECT_EQ(g.bev_stride, 16);
+    EXPECT_EQ(g.bev_size, (std::array<int32_t, 2>{88, 100}));
+    EXPECT_DOUBLE_EQ(g.bev_pixel_y(), 0.8);
+    // and validation then asks the anchors and the ROI pooling for that stride
+    EXPECT_NE(error_of([&] { validate_config(k); }).find("feature_map_stride must equal the BEV stride 16"),
+              std::string::npos);
+    std::string why;
+    EXPECT_EQ(bev_backbone_factor(k.model.backbone_2d, &why), 2);
+    k.model.backbone_2d.upsample_strides = {1, 1};
+    EXPECT_EQ(bev_backbone_factor(k.model.backbone_2d, &why), 0);
+    EXPECT_NE(why.find("same resolution"), std::string::npos) << why;
+}
+
 TEST(Config, TagAndGroupPath) {
     EXPECT_EQ(config_tag("data/cfgs/kitti_models/pv_rcnn.yaml"), "pv_rcnn");
     EXPECT_EQ(config_exp_group_path("data/cfgs/kitti_models/pv_rcnn.yaml"), "kitti_models");
@@ -247,4 +347,64 @@ TEST(Config, TagAndGroupPath) {
     EXPECT_EQ(config_exp_group_path("cfgs/top.yaml"), "");
     EXPECT_EQ(config_exp_group_path("/tmp/my.yaml"), "");
     EXPECT_EQ(config_exp_group_path("/tmp/mycfgs/a/my.yaml"), "");
+}
+
+// A key given twice in one mapping: yaml-cpp would keep the first value, OpenPCDet's PyYAML the
+// last, so the same file would train two different models. It is an error naming file and lines.
+TEST(Config, DuplicateKeysAreErrorsNamingFileAndLines) {
+    std::string e = error_of([] { from_text("OPTIMIZATION:\n    LR: 0.003\n    NUM_EPOCHS: 2\n    LR: 0.01\n"); });
+    EXPECT_NE(e.find("test.yaml:4"), std::string::npos) << e;
+    EXPECT_NE(e.find("'LR' given twice"), std::string::npos) << e;
+    EXPECT_NE(e.find("first at line 2"), std::string::npos) << e;
+    // top level, inside a list of mappings, in flow style
+    e = error_of([] { from_text("CLASS_NAMES: ['Car']\nCLASS_NAMES: ['Pedestrian']\n"); });
+    EXPECT_NE(e.find("test.yaml:2"), std::string::npos) << e;
+    e = error_of([] { from_text("DATA_CONFIG:\n  DATA_PROCESSOR:\n    - NAME: mask_points_and_boxes_outside_range\n"
+                                "      REMOVE_OUTSIDE_BOXES: True\n      REMOVE_OUTSIDE_BOXES: False\n"); });
+    EXPECT_NE(e.find("test.yaml:5"), std::string::npos) << e;
+    e = error_of([] { from_text("OPTIMIZATION: {LR: 0.1, LR: 0.2}\n"); });
+    EXPECT_NE(e.find("'LR' given twice"), std::string::npos) << e;
+    // in a file (and a base file) the error names that file
+    const std::string dir = (std::filesystem::temp_directory_path() / ("lsf_cfg_dup_" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(dir);
+    {
+        std::ofstream(dir + "/base.yaml") << "CLASS_NAMES: ['Car']\nOPTIMIZATION:\n    LR: 0.1\n    LR: 0.2\n";
+        std::ofstream(dir + "/top.yaml") << "_BASE_CONFIG_: " << dir << "/base.yaml\n";
+    }
+    e = error_of([&] { load_config(dir + "/top.yaml"); });
+    EXPECT_NE(e.find(dir + "/base.yaml:4"), std::string::npos) << e;
+    // different mappings may use the same key
+    EXPECT_NO_THROW(from_text("MODEL:\n    NAME: SECONDNet\n    VFE:\n        NAME: MeanVFE\n"));
+    std::filesystem::remove_all(dir);
+}
+
+// An error a --set override causes names the override, not the YAML file it was applied to.
+TEST(Config, ErrorsCausedBySetNameTheOverride) {
+    const std::string file = cfg_path("kitti_models/second_iou.yaml");
+    DetectorConfig c = load_config(file);
+    EXPECT_NO_THROW(validate_config(c));
+    DetectorConfig a = c;
+    apply_overrides(a, {"OPTIMIZATION.LR=-1"});
+    std::string e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set OPTIMIZATION.LR=-1"), std::string::npos) << e;
+    EXPECT_EQ(e.find(file), std::string::npos) << e;
+    a = c;
+    apply_overrides(a, {"DATA_CONFIG.DATA_PROCESSOR.2.VOXEL_SIZE", "[0.05, 0.05]"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set DATA_CONFIG.DATA_PROCESSOR.2.VOXEL_SIZE=[0.05, 0.05]"), std::string::npos) << e;
+    a = c;
+    apply_overrides(a, {"MODEL.NAME=PointPillar"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("--set MODEL.NAME=PointPillar"), std::string::npos) << e;
+    // a cross-key check failing after an unrelated-looking override names the file and the overrides
+    a = c;
+    apply_overrides(a, {"MODEL.BACKBONE_3D.NUM_FILTERS=16,32,64,64,64"});
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("NUM_BEV_FEATURES"), std::string::npos) << e;
+    EXPECT_NE(e.find(file + " (after --set MODEL.BACKBONE_3D.NUM_FILTERS=16,32,64,64,64)"), std::string::npos) << e;
+    // without overrides: the file, as before
+    a = c;
+    a.optimization.lr = -1;
+    e = error_of([&] { validate_config(a); });
+    EXPECT_NE(e.find("config " + file + ": OPTIMIZATION"), std::string::npos) << e;
 }

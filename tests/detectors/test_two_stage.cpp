@@ -11,6 +11,7 @@
 
 #include "../test_util.h"
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
 #include "detectors/datasets/processor/data_processor.h"
 #include "detectors/detector.h"
 #include "detectors/roi_heads/roi_grid_pool.h"
@@ -37,7 +38,7 @@ Batch one_frame(const DetectorConfig& c, bool training) {
     f.gt.boxes = {10, 0, -0.95f, 3.9f, 1.6f, 1.56f, 0};
     f.gt.labels = {1};
     Rng data_rng(1);
-    process_frame(c, training, data_rng, f);
+    process_frame(c, voxel_config(c, grid_info(c)), training, data_rng, f);
     Batch b;
     b.frames.push_back(std::move(f));
     return b;
@@ -207,7 +208,7 @@ TEST(TwoStage, PoolingOnTheNonDetachedMapReachesTheBevBackbone) {
         det->module().zero_grad();
         const Tensor pooled = ts->pool_roi_features(t, p, detach);
         if (!pooled.requires_grad()) return 0.0;
-        sum(mul(pooled, test::randn(pooled.shape(), 7, DType::f32))).backward();
+        lsf::backward(sum(mul(pooled, test::randn(pooled.shape(), 7, DType::f32))));
         double n = 0;
         for (const nn::NamedTensor& q : det->module().named_parameters())
             if (q.name.rfind("backbone_2d.", 0) == 0 && q.tensor.grad().defined())
@@ -220,8 +221,7 @@ TEST(TwoStage, PoolingOnTheNonDetachedMapReachesTheBevBackbone) {
 
 TEST(RoiGridPool, GradientIntoTheMapMatchesFiniteDifferences) {
     // Rotated, partly outside, and two frames: d(sum(probe * pool(map)))/d map in float64.
-    BevGrid g;
-    g.min_x = 0, g.min_y = -1.6, g.voxel_x = g.voxel_y = 0.1, g.downsample = 4;  // 0.4 m BEV pixels
+    const sparse::GridInfo g = sparse::make_grid_info({0, -1.6, -3, 2.8, 1.6, 1}, {0.1, 0.1, 0.1}, 4);  // 0.4 m pixels
     Rois r;
     r.batch = 2;
     r.num_rois = 2;
