@@ -14,6 +14,7 @@
 #include "detectors/detector.h"
 #include "detectors/lsf/lsf_trainer.h"
 #include "detectors/train_utils/train_utils.h"
+#include "lib/autograd/autograd.h"
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
 #include "nn/checkpoint.h"
@@ -59,7 +60,7 @@ Parts time_steps(const det::DetectorConfig& cfg, Mode mode, const std::string& r
             l = model->training_loss(b);
         }
         const double t1 = now_s();
-        backward(l.total);
+        lsf::backward(l.total);
         nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
         opt->step();
         if (step) step->after_update();
