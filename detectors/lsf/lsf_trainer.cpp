@@ -115,7 +115,8 @@ int LsfStep::select(const std::vector<Batch>& cand, std::vector<std::pair<std::s
     epoch_ties_ += s.tie;
     metrics->push_back({"lsf_selected", double(s.selected)});
     metrics->push_back({"lsf_tie", s.tie ? 1.0 : 0.0});
-    for (size_t k = 0; k < s.confidence.size(); ++k) metrics->push_back({"lsf_conf_" + cands_[k].name, s.confidence[k]});
+    for (size_t k = 0; k < s.confidence.size(); ++k)
+        metrics->push_back({"lsf_conf_" + cands_[k].name, s.confidence[k]});
     return s.selected;
 }
 
@@ -235,7 +236,9 @@ void LsfStep::load_state(const std::vector<nn::NamedTensor>& extra, const std::s
 }
 
 StepFactory lsf_step_factory(const LsfTrainOptions& opts) {
-    return [opts](const StepContext& ctx) -> std::unique_ptr<TrainStep> { return std::make_unique<LsfStep>(ctx, opts); };
+    return [opts](const StepContext& ctx) -> std::unique_ptr<TrainStep> {
+        return std::make_unique<LsfStep>(ctx, opts);
+    };
 }
 
 }  // namespace lsf::det

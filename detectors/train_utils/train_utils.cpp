@@ -264,7 +264,8 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             }
             const auto t0 = std::chrono::steady_clock::now();
             std::vector<int64_t> frames;
-            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j) frames.push_back(order[size_t(j)]);
+            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j)
+                frames.push_back(order[size_t(j)]);
             sched->step(it, *opt);
             opt->zero_grad();
             StepOutput so = step->loss(frames, epoch, it);
