@@ -28,7 +28,7 @@ static int run_sim_stats(int argc, char** argv) {
     }
     std::string root = a.str("--root");
     lsf::sim::DatasetStats s =
-        lsf::sim::dataset_stats(root, int(a.integer("--frames", 0)), a.str("--velodyne-dir", "velodyne"));
+        lsf::sim::dataset_stats(root, int(a.integer("--frames", 0, 0, 100000000)), a.str("--velodyne-dir", "velodyne"));
     std::fputs(lsf::sim::format_stats(s, root).c_str(), stdout);
     return 0;
 }
