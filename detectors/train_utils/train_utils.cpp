@@ -44,22 +44,25 @@ std::pair<int64_t, int64_t> checkpoint_key(const fs::path& p) {
 }
 bool is_partial(const fs::path& p) { return checkpoint_key(p).second != INT64_MAX; }
 
-// Every RNG stream of a run: the model's (ROI sampling) and each Dropout's.
-std::vector<std::pair<std::string, Rng*>> run_rngs(Detector3D& det) {
+// Every RNG stream of a run: the model's (ROI sampling), each Dropout's and the step's.
+std::vector<std::pair<std::string, Rng*>> run_rngs(Detector3D& det, TrainStep& step) {
     std::vector<std::pair<std::string, Rng*>> r = det.rngs();
     for (auto& [name, m] : det.module().named_modules())
         if (auto* d = dynamic_cast<nn::Dropout*>(m)) r.push_back({"dropout/" + name, &d->rng});
+    for (auto& s : step.rngs()) r.push_back(s);
     return r;
 }
 
-// One checkpoint (weights, optimizer, epoch, iteration, RNG streams, config) at `path`; then the
-// partial checkpoints it supersedes go, and the newest keep_last are kept.
+// One checkpoint (weights, optimizer, epoch, iteration, RNG streams, the step's state, config) at
+// `path`; then the partial checkpoints it supersedes go, and the newest keep_last are kept.
 std::string save_checkpoint_at(const std::string& dir, const std::string& name, int epoch, int64_t it,
-                               const DetectorConfig& cfg, Detector3D& det, nn::Optimizer& opt, int keep_last) {
+                               const DetectorConfig& cfg, Detector3D& det, nn::Optimizer& opt, int keep_last,
+                               TrainStep& step) {
     nn::TrainState st;
     st.epoch = epoch;
     st.it = it;
-    for (auto& [rname, rng] : run_rngs(det)) st.rngs.push_back({rname, rng->state()});
+    for (auto& [rname, rng] : run_rngs(det, step)) st.rngs.push_back({rname, rng->state()});
+    st.extra = step.state();
     st.config = config_to_yaml(cfg);
     const std::string path = dir + "/" + name;
     nn::save_checkpoint(path, det.module(), &opt, st);
@@ -76,9 +79,9 @@ std::string save_checkpoint_at(const std::string& dir, const std::string& name, 
     return path;
 }
 std::string save_epoch(const std::string& dir, int epoch, int64_t it, const DetectorConfig& cfg, Detector3D& det,
-                       nn::Optimizer& opt, int keep_last) {
+                       nn::Optimizer& opt, int keep_last, TrainStep& step) {
     return save_checkpoint_at(dir, "checkpoint_epoch_" + std::to_string(epoch) + ".lsf", epoch, it, cfg, det, opt,
-                              keep_last);
+                              keep_last, step);
 }
 
 void note(const TrainOptions& o, const std::string& s) {
@@ -147,7 +150,7 @@ void write_csv_row(std::ostream& csv, const IterReport& r, bool header) {
 // about damaged newer ones) into det and opt; sets the epochs done, the iteration and, for a
 // partial checkpoint, the step inside the epoch. Returns its path ("" = none: from scratch).
 std::string resume_into(const TrainOptions& o, const std::string& ckpt_dir, int64_t per_epoch, Detector3D& det,
-                        nn::Optimizer& opt, int* start_epoch, int64_t* it, int64_t* first_k) {
+                        nn::Optimizer& opt, TrainStep& step, int* start_epoch, int64_t* it, int64_t* first_k) {
     std::vector<std::string> damaged;
     const std::string last = !o.resume_from.empty() ? o.resume_from : resume_checkpoint(ckpt_dir, &damaged);
     for (const std::string& d : damaged) note(o, "warning: --resume skips the damaged checkpoint " + d);
@@ -155,11 +158,12 @@ std::string resume_into(const TrainOptions& o, const std::string& ckpt_dir, int6
     const nn::TrainState st = nn::load_checkpoint(last, det.module(), &opt);
     *start_epoch = int(st.epoch);
     *it = st.it;
-    for (auto& [name, rng] : run_rngs(det)) {
+    for (auto& [name, rng] : run_rngs(det, step)) {
         const RngState* s = st.find_rng(name);
         LSF_CHECK(s != nullptr, "%s: no RNG state '%s'", last.c_str(), name.c_str());
         rng->set_state(*s);
     }
+    step.load_state(st.extra, last);
     if (is_partial(last)) {
         *first_k = *it - int64_t(*start_epoch) * per_epoch;
         LSF_CHECK(*first_k > 0 && *first_k < per_epoch,
@@ -170,6 +174,12 @@ std::string resume_into(const TrainOptions& o, const std::string& ckpt_dir, int6
 }
 
 }  // namespace
+
+StepOutput PlainStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t) {
+    Batch batch;
+    for (int64_t i : indices) batch.frames.push_back(data_.get_item(i, seed_, epoch));
+    return {model_.training_loss(batch), {}};
+}
 
 std::vector<std::string> list_checkpoints(const std::string& dir) {
     std::vector<std::pair<std::pair<int64_t, int64_t>, std::string>> all;
@@ -223,11 +233,18 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     nn::ParamStore store(model);
     std::unique_ptr<nn::Optimizer> opt = nn::build_optimizer(store, cfg.optimization);
     std::unique_ptr<nn::LrSchedule> sched = nn::build_scheduler(cfg.optimization, per_epoch);
+    if (!o.pretrained_model.empty()) {
+        const std::vector<std::string> skipped = nn::load_model_state(o.pretrained_model, model, false);
+        if (o.on_pretrained) o.on_pretrained(skipped);
+    }
+    const StepContext ctx{cfg, o, data, *det};
+    std::unique_ptr<TrainStep> step = o.step ? o.step(ctx) : std::make_unique<PlainStep>(ctx, o.seed);
 
     TrainResult res;
     int start_epoch = 0;
     int64_t it = 0, first_k = 0;  // first_k: where a partial checkpoint's epoch continues
-    if (o.resume) res.last_checkpoint = resume_into(o, ckpt_dir, per_epoch, *det, *opt, &start_epoch, &it, &first_k);
+    if (o.resume)
+        res.last_checkpoint = resume_into(o, ckpt_dir, per_epoch, *det, *opt, *step, &start_epoch, &it, &first_k);
     res.start_epoch = start_epoch;
     res.num_epochs = E;
     const std::string csv_path = o.out_dir + "/metrics.csv";
@@ -242,16 +259,17 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                 if (trained > 0 && k > 0)  // stopped inside an epoch: keep what was trained
                     res.last_checkpoint = save_checkpoint_at(
                         ckpt_dir, strprintf("checkpoint_epoch_%d_iter_%lld.lsf", epoch + 1, (long long)it), epoch, it,
-                        cfg, *det, *opt, o.keep_last);
+                        cfg, *det, *opt, o.keep_last, *step);
                 return res;
             }
             const auto t0 = std::chrono::steady_clock::now();
-            Batch batch;
+            std::vector<int64_t> frames;
             for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j)
-                batch.frames.push_back(data.get_item(order[size_t(j)], o.seed, epoch));
+                frames.push_back(order[size_t(j)]);
             sched->step(it, *opt);
             opt->zero_grad();
-            LossTerms l = det->training_loss(batch);
+            StepOutput so = step->loss(frames, epoch, it);
+            LossTerms& l = so.loss;
             const double loss = l.total.item();
             if (!std::isfinite(loss))
                 throw Error(strprintf("training stopped: the loss is %s at epoch %d iteration %lld; the last good "
@@ -259,9 +277,12 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                                       res.last_checkpoint.empty() ? "(none)" : res.last_checkpoint.c_str()));
             backward(l.total);
             const double gn = nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
+            step->before_update();
             opt->step();
+            step->after_update();
             IterReport r{epoch, E, k, per_epoch, it, opt->lr(), gn,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), l.terms};
+            r.terms.insert(r.terms.end(), so.metrics.begin(), so.metrics.end());
             write_csv_row(csv, r, header);
             header = false;
             ++it;
@@ -270,7 +291,8 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             res.last_loss = loss;
             if (on_iter) on_iter(r);
         }
-        const std::string path = save_epoch(ckpt_dir, epoch + 1, it, cfg, *det, *opt, o.keep_last);
+        step->end_epoch(epoch);
+        const std::string path = save_epoch(ckpt_dir, epoch + 1, it, cfg, *det, *opt, o.keep_last, *step);
         res.last_checkpoint = path;
         res.epochs_done = epoch + 1;
         if (on_epoch) on_epoch(epoch + 1, path);

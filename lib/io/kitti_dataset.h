@@ -6,6 +6,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct KittiDatasetOptions {
     bool crop_range = false;                 // keep points inside point_cloud_range (set it)
     std::array<double, 6> point_cloud_range{};  // x0 y0 z0 x1 y1 z1, e.g. a config's POINT_CLOUD_RANGE
     bool fov_points_only = false;            // keep points projecting into image_2 (needs the PNG)
+    // Called on each file's points (ring file read) before any crop; may set pc.ring to beam labels
+    // (0 = highest beam) and returns their beam count (KittiFrame::beams). Beam labelling needs the
+    // raw scan (LSF candidate views).
+    std::function<int(PointCloud&)> label_beams;
 };
 
 struct KittiFrame {
@@ -42,6 +47,7 @@ struct KittiFrame {
     std::vector<int> num_points_in_box;   // points inside each box (after the crops)
     Calib calib;
     int image_width = 0, image_height = 0;  // from image_2/NNNNNN.png when read (FOV crop)
+    int beams = 0;                        // beam count of points.ring from label_beams (0 = not labelled)
 };
 
 class KittiDataset {
