@@ -12,15 +12,19 @@ namespace {
 const char* kUsage =
     "usage: lsf check ROOT [--split NAME] [--subset training|testing] [--velodyne-dir DIR]\n"
     "                 [--dim N] [--no-box-points] [--strict] [--max-print N]\n"
+    "                 [--max-abs-xyz 1000] [--intensity-range 0,1e6]\n"
     "  Validates ROOT/<subset>/{velodyne,label_2,calib}/ (and ring/ when present) for the frames of\n"
     "  ImageSets/<split>.txt (default: every frame of the velodyne folder, and every split file).\n"
     "  --dim N          floats per point (default 4)\n"
     "  --no-box-points  skip the 'box contains no LiDAR points' warnings\n"
     "  --strict         warnings also make the exit code non-zero\n"
-    "  --max-print N    print at most N issues (default 200; the summary counts all)\n";
+    "  --max-print N    print at most N issues (default 200; the summary counts all)\n"
+    "  --max-abs-xyz M, --intensity-range LO,HI  plausible point values (column 3 = intensity);\n"
+    "                   points outside are errors, as the training loaders' default\n";
 
 int run_check(int argc, char** argv) {
-    lsf::app::Args a(argc, argv, {"--split", "--subset", "--velodyne-dir", "--dim", "--max-print"},
+    lsf::app::Args a(argc, argv, {"--split", "--subset", "--velodyne-dir", "--dim", "--max-print", "--max-abs-xyz",
+                      "--intensity-range"},
                      {"--no-box-points", "--strict", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     LSF_CHECK(a.positional().size() == 1, "check: expected one dataset root\n%s", kUsage);
@@ -31,6 +35,17 @@ int run_check(int argc, char** argv) {
     o.num_point_features = int(a.integer("--dim", 4));
     o.check_box_points = !a.has("--no-box-points");
     LSF_CHECK(o.num_point_features >= 3 && o.num_point_features <= 64, "check: --dim must be 3..64");
+    o.point_limits.max_abs_xyz = a.number("--max-abs-xyz", o.point_limits.max_abs_xyz);
+    if (a.has("--intensity-range")) {
+        double lo = 0, hi = 0;
+        char end = 0;
+        LSF_CHECK(std::sscanf(a.str("--intensity-range").c_str(), "%lf,%lf%c", &lo, &hi, &end) == 2,
+                  "check: --intensity-range wants LO,HI (got '%s')", a.str("--intensity-range").c_str());
+        o.point_limits.intensity_min = lo;
+        o.point_limits.intensity_max = hi;
+    }
+    if (o.num_point_features < 4) o.point_limits.intensity_column = -1;
+    lsf::validate_point_limits(o.point_limits, "check");
     lsf::app::Progress bar("check", 0);
     o.progress = [&](int64_t done, int64_t total) {
         if (done == 1) bar = lsf::app::Progress("check", total);

@@ -3,8 +3,10 @@
 // The cloud goes through the test-time pipeline (frame_from_cloud; the camera-FOV crop first
 // when the config has FOV_POINTS_ONLY), one line per detection is printed (LiDAR frame), --out
 // writes a KITTI result file (with --calib, else the nominal KITTI calibration) and --render a
-// BEV picture.
+// BEV picture. Points outside DATA_CONFIG.POINT_VALUE_LIMITS are refused (or clipped / dropped, as
+// configured), a singular --calib is an error, and a detection with a NaN / Inf is never printed.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "apps/cli.h"
@@ -16,6 +18,7 @@
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
 #include "lib/io/point_cloud.h"
+#include "lib/io/point_limits.h"
 
 using namespace lsf;
 
@@ -51,6 +54,19 @@ PointCloud fov_crop(const PointCloud& pc, const Calib& calib, std::array<int, 2>
     return out;
 }
 
+// A detection with a NaN / Inf number is never printed or written: the model or its input is broken.
+void check_finite_detections(const det::Detections& d, const std::string& points, const std::string& ckpt) {
+    size_t bad = 0, first = 0;
+    for (size_t i = 0; i < d.boxes.size(); ++i) {
+        const Box3D& x = d.boxes[i];
+        const double v[8] = {x.x, x.y, x.z, x.l, x.w, x.h, x.yaw, d.scores[i]};
+        if (!std::all_of(v, v + 8, [](double e) { return std::isfinite(e); }) && bad++ == 0) first = i;
+    }
+    LSF_CHECK(bad == 0, "detect: %s: %zu of %zu detections hold non-finite numbers (first: detection %zu); nothing "
+              "printed or written: the model of %s is broken for this input", points.c_str(), bad, d.boxes.size(),
+              first, ckpt.c_str());
+}
+
 int run_detect(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--points", "--format", "--calib", "--image-size", "--out", "--render", "--render-score",
@@ -66,6 +82,7 @@ int run_detect(int argc, char** argv) {
     det::LoadedDetector m = det::load_detector(a.str("--ckpt"), cfg_path, a.all("--set"));
     const std::string points = a.str("--points");
     PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
+    enforce_point_limits(pc, det::point_limits(m.cfg), det::out_of_limits_policy(m.cfg), points);
     const Calib calib = a.has("--calib") ? read_kitti_calib(a.str("--calib")) : app::nominal_calib();
     const std::array<int, 2> wh = parse_image_size(a.str("--image-size", "1242,375"));
     if (m.cfg.data_config.fov_points_only) {
@@ -77,7 +94,11 @@ int run_detect(int argc, char** argv) {
     }
     det::Batch b;
     b.frames.push_back(det::frame_from_cloud(m.cfg, pc));
+    if (b.frames[0].voxels.num_voxels == 0)
+        std::fprintf(stderr, "warning: %s: no point inside POINT_CLOUD_RANGE; the detections come from the "
+                     "network's biases alone\n", points.c_str());
     const det::Detections d = m.det->predict(b).at(0);
+    check_finite_detections(d, points, a.str("--ckpt"));
 
     for (size_t i = 0; i < d.boxes.size(); ++i) {
         const Box3D& x = d.boxes[i];

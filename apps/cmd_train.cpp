@@ -3,7 +3,8 @@
 // accepted too), resolves the config (+ --set), and hands over to app::run_training
 // (apps/trainer.h: progress bar, RUN/train.log, RUN/metrics.csv, validation every --eval-every
 // epochs) around det::train_model (checkpoints every epoch, atomic, newest K kept; exact --resume).
-// A NaN / Inf loss exits with code 3 naming the last good checkpoint, which stays untouched.
+// Divergence (NaN / Inf / exploding loss, NaN / Inf weights; detectors/train_utils/divergence.h)
+// exits with code 3 naming the last good checkpoint, which stays untouched.
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -27,7 +28,8 @@ const char* kTrainUsage =
     "  DATA_PATH). RUN_DIR default: output/<EXP_GROUP_PATH>/<TAG>/<extra_tag>.\n"
     "  Writes RUN_DIR/ckpt/checkpoint_epoch_N.lsf (every epoch; the newest --ckpt-keep kept),\n"
     "  RUN_DIR/metrics.csv (per iteration), RUN_DIR/train.log, RUN_DIR/<TAG>.yaml and, with\n"
-    "  --eval-every N, RUN_DIR/eval_metrics.csv. Exit code 3: the loss became NaN / Inf.\n"
+    "  --eval-every N, RUN_DIR/eval_metrics.csv. Exit code 3: training diverged (NaN / Inf or\n"
+    "  exploding loss, NaN / Inf weights).\n"
     "  OpenPCDet spellings accepted: --cfg_file, --batch_size, --max_ckpt_save_num, --max_iters.\n";
 
 std::string timestamp() {
@@ -128,7 +130,7 @@ int run_train(int argc, char** argv) {
         app::run_training(cfg, o, log);
     } catch (const Error& e) {
         const std::string msg = e.what();
-        if (msg.find("training stopped: the loss is") == std::string::npos) throw;
+        if (msg.find("training stopped: ") == std::string::npos) throw;  // det::DivergedError
         log.line("lsf train: " + msg);  // run_training logged it as an error too
         return 3;
     }

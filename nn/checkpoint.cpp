@@ -2,6 +2,7 @@
 // mapped onto checkpoint entries (see checkpoint.h), with strict name/shape matching.
 #include "nn/checkpoint.h"
 
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <set>
@@ -66,7 +67,41 @@ void copy_matching(Module& model, const std::vector<NamedTensor>& file) {
             m.tensor.copy_from(*it->second);  // in place: ParamStore views stay valid
     }
 }
+// Refuses a state with NaN / Inf values (`what` says where it comes from or goes to).
+void check_finite(const std::vector<NamedTensor>& state, const std::string& what) {
+    const NonFiniteReport r = find_non_finite(state);
+    LSF_CHECK(!r.any(), "%s: %s", what.c_str(), r.str().c_str());
+}
 }  // namespace
+
+NonFiniteReport find_non_finite(const std::vector<NamedTensor>& tensors) {
+    NonFiniteReport r;
+    for (const NamedTensor& t : tensors) {
+        int64_t bad = 0;
+        const int64_t n = t.tensor.numel();
+        if (t.tensor.dtype() == DType::f32) {
+            const float* p = t.tensor.data<float>();
+            for (int64_t i = 0; i < n; ++i) bad += !std::isfinite(p[i]);
+        } else if (t.tensor.dtype() == DType::f64) {
+            const double* p = t.tensor.data<double>();
+            for (int64_t i = 0; i < n; ++i) bad += !std::isfinite(p[i]);
+        }
+        if (bad == 0) continue;
+        if (r.tensors++ == 0) {
+            r.name = t.name;
+            r.count = bad;
+        }
+    }
+    return r;
+}
+
+std::string NonFiniteReport::str() const {
+    if (!any()) return "all values finite";
+    std::string s = strprintf("'%s' holds %lld non-finite value%s (NaN/Inf)", name.c_str(), (long long)count,
+                              count == 1 ? "" : "s");
+    if (tensors > 1) s += strprintf(" (+%lld more tensor%s)", (long long)(tensors - 1), tensors == 2 ? "" : "s");
+    return s;
+}
 
 const RngState* TrainState::find_rng(const std::string& name) const {
     for (const auto& r : rngs)
@@ -87,6 +122,7 @@ void save_checkpoint(const std::string& path, const Module& model, const Optimiz
         d.tensors.push_back({kRng + name, Tensor::from_vector<int64_t>(words, {4})});
     }
     d.texts.push_back({"config", st.config});
+    check_finite(d.tensors, "checkpoint '" + path + "' not written");
     checkpoint_write(path, d);
 }
 
@@ -96,11 +132,13 @@ TrainState load_checkpoint(const std::string& path, Module& model, Optimizer* op
     std::vector<std::string> problems = compare(ms, model.state_dict());
     LSF_CHECK(problems.empty(), "checkpoint '%s': model_state does not match the model: %s", path.c_str(),
               join_problems(problems).c_str());
+    check_finite(ms, "checkpoint '" + path + "': model_state");
     if (opt) {
         LSF_CHECK(!os.empty(), "checkpoint '%s' has no optimizer_state (saved without an optimizer)", path.c_str());
         std::vector<std::string> op = compare(os, opt->state());
         LSF_CHECK(op.empty(), "checkpoint '%s': optimizer_state does not match the optimizer: %s", path.c_str(),
                   join_problems(op).c_str());
+        check_finite(os, "checkpoint '" + path + "': optimizer_state");
     }
     TrainState st;
     st.epoch = scalar_i64(d, "epoch", path);
@@ -128,6 +166,7 @@ std::vector<std::string> load_state_dict(Module& model, const std::vector<NamedT
     std::vector<std::string> problems = compare(state, model.state_dict());
     LSF_CHECK(!strict || problems.empty(), "%s: model_state does not match the model: %s", what.c_str(),
               join_problems(problems).c_str());
+    check_finite(state, what + ": model_state");
     copy_matching(model, state);
     return problems;
 }

@@ -3,7 +3,8 @@
 // NAME.tmp.PID, fsync'ed and renamed, so a crash never leaves a half-written checkpoint under the
 // real name. The reader checks magic, version, size, a CRC-32 per record, every length and shape,
 // and the loaders check the names and shapes against the model/optimizer before changing anything;
-// every error names the file and, where it applies, the byte offset. Mirrors OpenPCDet's
+// every error names the file and, where it applies, the byte offset. A model or optimizer state
+// holding NaN / Inf is never written and never loaded (find_non_finite). Mirrors OpenPCDet's
 // {model_state, optimizer_state, epoch, it} dict plus what resuming needs (USERS.md §3.3, #586).
 #pragma once
 #include <cstdint>
@@ -58,6 +59,18 @@ std::vector<std::string> load_model_state(const CheckpointData& data, const std:
 // PyTorch dump): `what` names the source in errors.
 std::vector<std::string> load_state_dict(Module& model, const std::vector<NamedTensor>& state, bool strict,
                                          const std::string& what);
+
+// Float tensors holding NaN / Inf: the name of the first such tensor and the count of its
+// non-finite values (name empty when every value is finite). save_checkpoint refuses to write such
+// a model or optimizer state, and every loader refuses to load one, naming the tensor.
+struct NonFiniteReport {
+    std::string name;
+    int64_t count = 0;
+    int64_t tensors = 0;  // how many tensors hold non-finite values
+    bool any() const { return tensors > 0; }
+    std::string str() const;  // "'backbone.bn.running_var' holds 16 non-finite values (NaN/Inf) (+2 more tensors)"
+};
+NonFiniteReport find_non_finite(const std::vector<NamedTensor>& tensors);
 
 uint32_t crc32_update(uint32_t crc, const void* data, size_t n);  // IEEE 802.3, reflected 0xEDB88320
 

@@ -1,6 +1,7 @@
 // The checkpoint file format: CRC-32, writer and validating reader (layout in docs/checkpoint.md).
 // Little-endian only (x86-64, aarch64); the header carries the total size so truncation is caught
 // before any record is parsed, and each record carries its own CRC so corruption names the record.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -146,6 +147,11 @@ void checkpoint_write(const std::string& path, const CheckpointData& data) {
 
 namespace {
 std::vector<uint8_t> read_file(const std::string& path) {
+    struct stat st {};
+    LSF_CHECK(::stat(path.c_str(), &st) == 0, "checkpoint '%s': cannot open: %s", path.c_str(), std::strerror(errno));
+    LSF_CHECK(!S_ISDIR(st.st_mode), "checkpoint '%s' is a directory, not a checkpoint file (give one of its files, "
+              "e.g. %s/checkpoint_epoch_N.lsf)", path.c_str(), path.c_str());
+    LSF_CHECK(S_ISREG(st.st_mode), "checkpoint '%s' is not a regular file", path.c_str());
     FILE* f = std::fopen(path.c_str(), "rb");
     LSF_CHECK(f, "checkpoint '%s': cannot open: %s", path.c_str(), std::strerror(errno));
     std::vector<uint8_t> bytes;

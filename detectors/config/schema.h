@@ -149,6 +149,19 @@ inline std::vector<DataProcessorConfig> kitti_default_processors() {
     return {mask, shuffle, voxels};
 }
 
+// lsf3d extension: plausible point values (lib/io/point_limits.h). OpenPCDet has no such check; a
+// finite absurd value (intensity 1e30) silently poisons BatchNorm statistics.
+struct PointValueLimitsConfig {
+    double max_abs_xyz = 1000.0;                      // metres
+    std::vector<double> intensity_range{0.0, 1e6};    // [min, max] of the 'intensity' feature
+    std::string on_violation = "error";               // error | clip | drop
+};
+template <class V> void visit(PointValueLimitsConfig& c, V& v) {
+    v("MAX_ABS_XYZ", c.max_abs_xyz);
+    v("INTENSITY_RANGE", c.intensity_range);
+    v("ON_VIOLATION", c.on_violation);
+}
+
 struct DataConfig {
     std::string dataset = "KittiDataset";
     std::string data_path = "../data/kitti";
@@ -164,6 +177,7 @@ struct DataConfig {
     DataAugmentorConfig data_augmentor;
     PointFeatureEncodingConfig point_feature_encoding;
     std::vector<DataProcessorConfig> data_processor = kitti_default_processors();
+    PointValueLimitsConfig point_value_limits;
 };
 template <class V> void visit(DataConfig& c, V& v) {
     v("DATASET", c.dataset);                         v("DATA_PATH", c.data_path);
@@ -174,6 +188,7 @@ template <class V> void visit(DataConfig& c, V& v) {
     v("FOV_POINTS_ONLY", c.fov_points_only);         v("DATA_AUGMENTOR", c.data_augmentor);
     v("POINT_FEATURE_ENCODING", c.point_feature_encoding);
     v("DATA_PROCESSOR", c.data_processor);
+    v("POINT_VALUE_LIMITS", c.point_value_limits);
 }
 
 // ---------------- MODEL ----------------

@@ -48,6 +48,18 @@ void check_data(const DetectorConfig& c, const Checker& check) {
               "DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list", "'" + f + "' is not in src_feature_list");
 }
 
+// DATA_CONFIG.POINT_VALUE_LIMITS (lib/io/point_limits.h): finite, non-empty, a known policy.
+void check_point_limits(const DetectorConfig& c, const Checker& check) {
+    const PointValueLimitsConfig& l = c.data_config.point_value_limits;
+    const char* key = "DATA_CONFIG.POINT_VALUE_LIMITS";
+    check(std::isfinite(l.max_abs_xyz) && l.max_abs_xyz > 0, key, "MAX_ABS_XYZ must be a finite number > 0");
+    check(l.intensity_range.size() == 2 && std::isfinite(l.intensity_range[0]) && std::isfinite(l.intensity_range[1]) &&
+              l.intensity_range[0] <= l.intensity_range[1],
+          key, "INTENSITY_RANGE needs 2 finite values, min <= max");
+    check(l.on_violation == "error" || l.on_violation == "clip" || l.on_violation == "drop", key,
+          "ON_VIOLATION '" + l.on_violation + "' (error, clip or drop)");
+}
+
 // Returns the BEV feature stride (voxels) of the 2-D backbone's output.
 int check_backbones(const DetectorConfig& c, const Checker& check) {
     const ModelConfig& m = c.model;
@@ -155,6 +167,7 @@ void validate_config(const DetectorConfig& c) {
     const Checker check{c};
     check(!c.class_names.empty(), "CLASS_NAMES", "must not be empty");
     check_data(c, check);
+    check_point_limits(c, check);
     const int bev_stride = check_backbones(c, check);
     check_head(c, check, bev_stride);
     check_roi_head(c, check, bev_stride);

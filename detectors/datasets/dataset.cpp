@@ -122,6 +122,8 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
+    o.point_limits = point_limits(cfg);
+    o.on_out_of_limits = out_of_limits_policy(cfg);
     kitti_ = std::make_unique<KittiDataset>(root, o);
     used_columns_ = used_columns(cfg);
     if (!training) return;
@@ -141,6 +143,29 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
 }
 
 FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
+    FrameData f = load_item(i, rng);
+    if (f.voxels.num_voxels > 0) return f;
+    const std::string why = "no point inside POINT_CLOUD_RANGE after the data pipeline";
+    if (!training_) {
+        warn_once("empty:" + frame_id(i), strprintf("frame %s (%s): %s; its detections come from the network's "
+                  "biases alone", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str()));
+        return f;
+    }
+    // An empty training frame would leave BatchNorm nothing to normalise: it is replaced by another
+    // index drawn from the item's stream, as OpenPCDet's prepare_data replaces a frame left without
+    // boxes (deterministic: the same seed, epoch and index draw the same replacement).
+    for (int attempt = 0; attempt < 20; ++attempt) {
+        warn_once("empty:" + frame_id(i), strprintf("training frame %s (%s): %s; replaced by a frame drawn at random",
+                  frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str()));
+        i = int64_t(rng.below(uint64_t(size())));
+        f = load_item(i, rng);
+        if (f.voxels.num_voxels > 0) return f;
+    }
+    LSF_FAIL("training data: 21 frames in a row (the last: %s, %s) have %s; check POINT_CLOUD_RANGE against the "
+             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str());
+}
+
+FrameData DetectionDataset::load_item(int64_t i, Rng& rng) const {
     KittiFrame k = kitti_->load(i);
     augment::AugFrame a;
     a.points = std::move(k.points);
@@ -170,6 +195,24 @@ FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
 FrameData DetectionDataset::get_item(int64_t i, uint64_t seed, int64_t epoch) const {
     Rng rng = Rng::from_stream(seed, uint64_t(epoch) * 0x100000000ull + uint64_t(i));
     return get_item(i, rng);
+}
+
+PointLimits point_limits(const DetectorConfig& cfg) {
+    const PointValueLimitsConfig& c = cfg.data_config.point_value_limits;
+    const auto& src = cfg.data_config.point_feature_encoding.src_feature_list;
+    PointLimits l;
+    l.max_abs_xyz = c.max_abs_xyz;
+    LSF_CHECK(c.intensity_range.size() == 2, "config %s: DATA_CONFIG.POINT_VALUE_LIMITS.INTENSITY_RANGE needs 2 values",
+              cfg.source_file.c_str());
+    l.intensity_min = c.intensity_range[0];
+    l.intensity_max = c.intensity_range[1];
+    const auto it = std::find(src.begin(), src.end(), "intensity");
+    l.intensity_column = it == src.end() ? -1 : int(it - src.begin());
+    return l;
+}
+
+OutOfLimits out_of_limits_policy(const DetectorConfig& cfg) {
+    return out_of_limits_from_name(cfg.data_config.point_value_limits.on_violation);
 }
 
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc) {

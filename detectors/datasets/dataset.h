@@ -28,11 +28,15 @@ public:
     const KittiDataset& kitti() const { return *kitti_; }
     bool training() const { return training_; }
 
-    // One processed frame; rng seeds augmentation and shuffling.
+    // One processed frame; rng seeds augmentation and shuffling. A training frame left without
+    // voxels (no point in POINT_CLOUD_RANGE) is replaced by an index drawn from rng, with a warning
+    // naming it once; at test time it is returned as it is (warned once).
     FrameData get_item(int64_t i, Rng& rng) const;
     FrameData get_item(int64_t i, uint64_t seed, int64_t epoch) const;
 
 private:
+    FrameData load_item(int64_t i, Rng& rng) const;  // frame i through the pipeline, as it is
+
     DetectorConfig cfg_;
     bool training_;
     std::unique_ptr<KittiDataset> kitti_;
@@ -45,6 +49,11 @@ private:
 // One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time
 // pipeline: used features, crop, voxels. No labels.
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc);
+
+// DATA_CONFIG.POINT_VALUE_LIMITS as lib/io's limits: the intensity range applies to the column
+// of 'intensity' in src_feature_list (none when absent).
+PointLimits point_limits(const DetectorConfig& cfg);
+OutOfLimits out_of_limits_policy(const DetectorConfig& cfg);
 
 // The frames of a batch, as SECONDNet::forward and loss want them.
 struct Batch {

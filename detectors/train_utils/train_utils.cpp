@@ -10,6 +10,7 @@
 
 #include "detectors/config/config.h"
 #include "detectors/detector.h"
+#include "detectors/train_utils/divergence.h"
 #include "lib/io/io_util.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
@@ -121,6 +122,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     const std::string csv_path = o.out_dir + "/metrics.csv";
     std::ofstream csv(csv_path, it > 0 ? std::ios::app : std::ios::trunc);
     bool header = it == 0;
+    DivergenceMonitor watch;  // NaN / Inf / exploding loss, NaN / Inf weights or buffers: DivergedError
     model.train();
     for (int epoch = start_epoch; epoch < E; ++epoch) {
         const std::vector<int64_t> order = Rng::from_stream(o.seed, 0x5eed0000ull + uint64_t(epoch)).permutation(data.size());
@@ -132,15 +134,18 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                 batch.frames.push_back(data.get_item(order[size_t(j)], o.seed, epoch));
             sched->step(it, *opt);
             opt->zero_grad();
-            LossTerms l = det->training_loss(batch);
+            LossTerms l;
+            try {
+                l = det->training_loss(batch);
+            } catch (const DivergedError& e) {
+                DivergenceMonitor::rethrow_forward(e, epoch, it, res.last_checkpoint);
+            }
             const double loss = l.total.item();
-            if (!std::isfinite(loss))
-                throw Error(strprintf("training stopped: the loss is %s at epoch %d iteration %lld; the last good "
-                                      "checkpoint is %s", std::isnan(loss) ? "NaN" : "Inf", epoch + 1, (long long)it,
-                                      res.last_checkpoint.empty() ? "(none)" : res.last_checkpoint.c_str()));
+            watch.check_loss(loss, l.terms, epoch, it, res.last_checkpoint);
             l.total.backward();
             const double gn = nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
             opt->step();
+            watch.check_state(model, epoch, it, res.last_checkpoint);
             IterReport r{epoch, E, k, per_epoch, it, opt->lr(), gn,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), l.terms};
             write_csv_row(csv, r, header);

@@ -3,7 +3,8 @@
 // (nn/optim/build.h: adam_onecycle = Adam + true weight decay + OneCycle), gradient-norm clipping,
 // one checkpoint per epoch (atomic, the newest `keep_last` kept) that carries the weights, the
 // optimizer, epoch, iteration, every RNG stream and the resolved config, so `resume` continues
-// exactly; a NaN or Inf loss stops with an error before the step (the last checkpoint stays good).
+// exactly; divergence (a NaN, Inf or exploding loss before the step, NaN / Inf weights or BatchNorm
+// buffers after it: divergence.h) throws DivergedError, so no checkpoint holds a non-finite value.
 // A metrics CSV gets one row per iteration. Progress is reported through a callback.
 #pragma once
 #include <cstdint>

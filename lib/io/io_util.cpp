@@ -19,7 +19,11 @@ std::vector<uint8_t> read_file_bytes(const std::string& path) {
     LSF_CHECK(f, "%s: cannot open (%s)", path.c_str(), std::strerror(errno));
     std::vector<uint8_t> out;
     struct stat st {};
-    if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode)) out.reserve(size_t(st.st_size));
+    if (fstat(fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {
+        std::fclose(f);
+        LSF_FAIL("%s: is a directory, not a file", path.c_str());
+    }
+    if (S_ISREG(st.st_mode)) out.reserve(size_t(st.st_size));
     uint8_t buf[1 << 16];
     size_t n;
     while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) out.insert(out.end(), buf, buf + n);

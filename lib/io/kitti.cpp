@@ -131,6 +131,21 @@ Calib KittiCalibFile::calib() const {
     return c;
 }
 
+// The 3x3 block (row stride `stride`) must be invertible: |det| / (product of the row norms), 1
+// for a rotation and 0.7 for KITTI's P2, must exceed 1e-6. A singular R0_rect or Tr_velo_to_cam
+// cannot map a camera box back to the LiDAR frame; a singular P2 projects everything to one line.
+static void check_invertible(const double* m, int stride, const char* key, const std::string& name) {
+    const double* r0 = m;
+    const double* r1 = m + stride;
+    const double* r2 = m + 2 * stride;
+    const double det = r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0]) +
+                       r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]);
+    auto norm = [](const double* r) { return std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]); };
+    const double scale = norm(r0) * norm(r1) * norm(r2);
+    LSF_CHECK(scale > 0 && std::isfinite(det) && std::fabs(det) > 1e-6 * scale,
+              "%s: %s is singular (its 3x3 part has determinant %g): not a usable calibration", name.c_str(), key, det);
+}
+
 KittiCalibFile parse_kitti_calib(const std::string& text, const std::string& name) {
     KittiCalibFile c;
     std::set<std::string> seen;
@@ -165,6 +180,9 @@ KittiCalibFile parse_kitti_calib(const std::string& text, const std::string& nam
     }
     for (const char* req : {"P2", "R0_rect", "Tr_velo_to_cam"})
         LSF_CHECK(seen.count(req), "%s: missing %s", name.c_str(), req);
+    check_invertible(c.R0_rect.data(), 3, "R0_rect", name);
+    check_invertible(c.Tr_velo_to_cam.data(), 4, "Tr_velo_to_cam", name);
+    check_invertible(c.P2.data(), 4, "P2", name);
     return c;
 }
 

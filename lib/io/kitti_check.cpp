@@ -88,6 +88,10 @@ struct Checker {
         if (bad || b.size() % rec) return pc;
         pc = parse_points_bin(b.data(), b.size(), opts.num_point_features, path);
         rep.points += pc.size();
+        const LimitViolations v = find_out_of_limits(pc, opts.point_limits);
+        if (v.any())
+            add(true, path, strprintf("byte offset %lld", (long long)(v.first_point * pc.dim + v.first_column) * 4),
+                v.str(opts.point_limits));
         return pc;
     }
 
@@ -220,7 +224,11 @@ KittiCheckReport check_kitti_dataset(const std::string& root, const KittiCheckOp
                     c.split_ids(root, s, vel_dir, true);
     }
     for (size_t i = 0; i < ids.size(); ++i) {
-        c.check_frame(base, ids[i]);
+        try {  // a check that throws records the frame and goes on with the next one
+            c.check_frame(base, ids[i]);
+        } catch (const Error& e) {
+            c.add(true, base, "frame " + ids[i], e.what());
+        }
         if (opts.progress) opts.progress(int64_t(i + 1), int64_t(ids.size()));
     }
     return rep;

@@ -1,6 +1,7 @@
 // Validation of a KITTI-format dataset root (`lsf check`): every frame of the split has points,
 // labels and calib; point files are a whole number of points and finite; label lines have 15
-// numeric fields and a known class; calib matrices are present and finite; the optional ring
+// numeric fields and a known class; point values are within plausible limits (point_limits.h);
+// calib matrices are present, finite and invertible; the optional ring
 // file matches the point count; labelled boxes with no LiDAR point are warnings.
 // Every issue names the file and the line or byte offset.
 #pragma once
@@ -9,6 +10,8 @@
 #include <map>
 #include <string>
 #include <vector>
+
+#include "lib/io/point_limits.h"
 
 namespace lsf {
 
@@ -26,6 +29,7 @@ struct KittiCheckOptions {
     std::string velodyne_dir = "velodyne";
     int num_point_features = 4;
     bool check_box_points = true;          // warn for boxes with no LiDAR point
+    PointLimits point_limits;              // values outside are errors (column 3 = intensity)
     std::function<void(int64_t done, int64_t total)> progress;  // optional
 };
 

@@ -58,6 +58,7 @@ KittiDataset::KittiDataset(const std::string& root, KittiDatasetOptions opts) : 
         ids_ = list_frame_ids(base_ + "/" + opts_.velodyne_dir, ".bin");
     }
     LSF_CHECK(opts_.num_point_features >= 4, "num_point_features must be >= 4, got %d", opts_.num_point_features);
+    validate_point_limits(opts_.point_limits, root_);
 }
 
 const std::string& KittiDataset::id(int64_t i) const {
@@ -109,6 +110,7 @@ KittiFrame KittiDataset::load(int64_t i) const {
     f.id = id(i);
     f.points = read_points_bin(velodyne_path(f.id), opts_.num_point_features);
     if (opts_.load_ring && file_exists(ring_path(f.id))) f.points.ring = read_kitti_ring(ring_path(f.id), f.points.size());
+    enforce_point_limits(f.points, opts_.point_limits, opts_.on_out_of_limits, velodyne_path(f.id));
     f.calib = read_kitti_calib(calib_path(f.id));
     int64_t n = f.points.size();
     if (opts_.crop_range) {

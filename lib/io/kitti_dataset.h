@@ -1,7 +1,8 @@
 // A KITTI-format dataset root opened as an index of frames, loaded lazily (OpenPCDet
 // pcdet/datasets/kitti/kitti_dataset.py): the split file (ImageSets/<split>.txt, all frames of
 // the velodyne folder when there is none), class filtering, MIN_POINTS_OF_GT, the
-// POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY). Opening a 20k-frame root
+// POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY); points outside the plausible
+// value limits (point_limits.h) are an error, clipped or dropped. Opening a 20k-frame root
 // reads only the split file (or one directory listing); each frame is read by load(i).
 #pragma once
 #include <array>
@@ -12,6 +13,7 @@
 #include "lib/geometry/box.h"
 #include "lib/io/kitti.h"
 #include "lib/io/point_cloud.h"
+#include "lib/io/point_limits.h"
 
 namespace lsf {
 
@@ -27,6 +29,8 @@ struct KittiDatasetOptions {
     bool crop_range = false;                 // keep points inside point_cloud_range
     std::array<double, 6> point_cloud_range{0, -40, -3, 70.4, 40, 1};  // x0 y0 z0 x1 y1 z1
     bool fov_points_only = false;            // keep points projecting into image_2 (needs the PNG)
+    PointLimits point_limits;                // plausible values, checked on the file's points before any crop
+    OutOfLimits on_out_of_limits = OutOfLimits::Error;  // error (default), clip or drop
 };
 
 struct KittiFrame {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "detectors/train_utils/divergence.h"
 #include "lib/geometry/iou.h"
 
 namespace lsf::det {
@@ -60,7 +61,11 @@ std::vector<int64_t> ProposalTargetLayer::subsample(const std::vector<float>& io
         else if (iou[i] < cfg_.reg_fg_thresh) hard.push_back(int64_t(i));
     }
     const size_t n_bg = hard.size() + easy.size();
-    LSF_CHECK(!fg.empty() || n_bg > 0, "ProposalTargetLayer: no ROIs to sample");
+    // A finite IoU is always foreground or background: only NaN IoUs (boxes so large their volume
+    // overflows, from a diverged model) leave nothing to sample (OpenPCDet: "ERROR: FG=0, BG=0").
+    if (fg.empty() && n_bg == 0)
+        throw DivergedError(strprintf("ProposalTargetLayer: degenerate proposals (the IoU of all %zu ROIs with the "
+                                      "ground truth is NaN)", iou.size()));
     if (!fg.empty() && n_bg > 0) {
         const int64_t n_fg = std::min<int64_t>(fg_per_image, int64_t(fg.size()));
         const std::vector<int64_t> perm = rng.permutation(int64_t(fg.size()));
@@ -87,6 +92,9 @@ RoiTargets ProposalTargetLayer::forward(const Rois& in, const std::vector<GtBoxe
         std::vector<Box3D> rois(static_cast<size_t>(M)), gts;
         for (int64_t r = 0; r < M; ++r) {
             const float* q = in.box(b, r);
+            if (!std::all_of(q, q + 7, [](float v) { return std::isfinite(v); }))
+                throw DivergedError(strprintf("ProposalTargetLayer: non-finite proposals (ROI %lld of frame %lld "
+                                              "holds NaN/Inf)", (long long)r, (long long)b));
             rois[size_t(r)] = {q[0], q[1], q[2], q[3], q[4], q[5], q[6]};
         }
         for (int64_t k = 0; k < g.count(); ++k) {

@@ -4,6 +4,8 @@
 // replacement up to FG_RATIO, bg with replacement, HARD_BG_RATIO from [CLS_BG_THRESH_LO, REG_FG).
 // Labels: reg_valid = IoU > REG_FG_THRESH; cls label = IoU (raw_roi_iou) or the roi_iou ramp.
 // Also the canonical GT of each ROI (assign_targets of SECONDHead / PVRCNNHead). Seeded.
+// Non-finite or degenerate (NaN-IoU) proposals, which only a diverged model makes, throw
+// DivergedError (train_utils/divergence.h): the training loop stops with its divergence message.
 #pragma once
 #include <vector>
 
