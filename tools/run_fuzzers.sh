@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets of tests/fuzz/ in build-fuzz/ (clang++ with ASan + UBSan) and runs
+# Builds the libFuzzer targets of tests/fuzz/ (the input readers, the config reader, the checkpoint
+# reader) in build-fuzz/ (clang++ with ASan + UBSan) and runs
 # each for a fixed budget, starting from the seed corpus tests/fuzz/corpus/<reader>/ (new inputs
 # go to build-fuzz/corpus/<reader>/, the repository copy is read only).
 # Needs: clang-14 (clang++), libclang-rt-14-dev (libFuzzer + sanitizer runtimes), cmake, make.
@@ -17,7 +18,8 @@ if [ -z "$CXX_BIN" ] || [ -z "$C_BIN" ]; then
     echo "run_fuzzers: clang++ not found (apt-get install clang-14 libclang-rt-14-dev)" >&2
     exit 2
 fi
-ALL_TARGETS="fuzz_points_bin fuzz_nuscenes_bin fuzz_pcd fuzz_ply fuzz_kitti_label fuzz_kitti_calib fuzz_image_set"
+ALL_TARGETS="fuzz_points_bin fuzz_nuscenes_bin fuzz_pcd fuzz_ply fuzz_kitti_label fuzz_kitti_calib fuzz_image_set
+             fuzz_config fuzz_checkpoint"
 TARGETS=${*:-$ALL_TARGETS}
 
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$CXX_BIN" \
