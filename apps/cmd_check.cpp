@@ -1,5 +1,6 @@
 // `lsf check ROOT`: validate a KITTI-format dataset (lib/io/kitti_check.h) and print every
-// problem as "error: FILE: line N: ..." / "warning: ...", then a summary. Exit 0 = valid,
+// problem as "error: FILE: line N: ..." / "warning: ...", then a summary; point values outside the
+// plausible limits (lib/io/point_limits.h) and singular calibrations are errors. Exit 0 = valid,
 // 1 = errors found (warnings alone do not fail unless --strict).
 #include <cstdio>
 

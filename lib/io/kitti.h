@@ -39,7 +39,8 @@ void write_kitti_result(const std::string& path, const std::vector<KittiObject>&
 
 // ---- calib/NNNNNN.txt ----
 // Every matrix of the file. Missing P0/P1/P3/Tr_imu_to_velo are allowed (has_* false);
-// P2, R0_rect and Tr_velo_to_cam are required.
+// P2, R0_rect and Tr_velo_to_cam are required and must be invertible (their 3x3 parts): a
+// singular one is an error naming the file and the matrix.
 struct KittiCalibFile {
     std::array<double, 12> P0{}, P1{}, P2{}, P3{};
     std::array<double, 9> R0_rect{};
