@@ -5,7 +5,7 @@
 // and the loaders check the names and shapes against the model/optimizer before changing anything;
 // every error names the file and, where it applies, the byte offset. A model or optimizer state
 // holding NaN / Inf is never written and never loaded (find_non_finite). Mirrors OpenPCDet's
-// {model_state, optimizer_state, epoch, it} dict plus what resuming needs (USERS.md §3.3, #586).
+// {model_state, optimizer_state, epoch, it} dict plus what resuming needs (docs/checkpoint.md, OpenPCDet#586).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -72,6 +72,7 @@ struct NonFiniteReport {
 };
 NonFiniteReport find_non_finite(const std::vector<NamedTensor>& tensors);
 
-uint32_t crc32_update(uint32_t crc, const void* data, size_t n);  // IEEE 802.3, reflected 0xEDB88320
+// CRC-32 (IEEE 802.3, reflected 0xEDB88320; zlib's crc32): crc32_update(0, ...) starts, chains.
+uint32_t crc32_update(uint32_t crc, const void* data, size_t n);
 
 }  // namespace lsf::nn

@@ -33,6 +33,7 @@ add_library(lsf_ckpt_fuzz STATIC
     ${CMAKE_SOURCE_DIR}/lib/core/tensor.cpp
     ${CMAKE_SOURCE_DIR}/nn/checkpoint_format.cpp)
 target_include_directories(lsf_ckpt_fuzz PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(lsf_ckpt_fuzz PUBLIC ZLIB::ZLIB)  # the record CRC-32
 foreach(l lsf_config_fuzz lsf_ckpt_fuzz)
   target_compile_options(${l} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
                                       -fno-omit-frame-pointer -g -O1)
