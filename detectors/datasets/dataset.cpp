@@ -145,24 +145,26 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
 FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
     FrameData f = load_item(i, rng);
     if (f.voxels.num_voxels > 0) return f;
-    const std::string why = "no point inside POINT_CLOUD_RANGE after the data pipeline";
+    const char* why = "no point inside POINT_CLOUD_RANGE after the data pipeline";
+    auto warn = [&](const char* what, const char* then) {
+        const std::string path = kitti_->velodyne_path(frame_id(i));
+        warn_once("empty:" + path, strprintf("%s %s (%s): %s; %s", what, frame_id(i).c_str(), path.c_str(), why, then));
+    };
     if (!training_) {
-        warn_once("empty:" + frame_id(i), strprintf("frame %s (%s): %s; its detections come from the network's "
-                  "biases alone", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str()));
+        warn("frame", "its detections come from the network's biases alone");
         return f;
     }
     // An empty training frame would leave BatchNorm nothing to normalise: it is replaced by another
     // index drawn from the item's stream, as OpenPCDet's prepare_data replaces a frame left without
     // boxes (deterministic: the same seed, epoch and index draw the same replacement).
     for (int attempt = 0; attempt < 20; ++attempt) {
-        warn_once("empty:" + frame_id(i), strprintf("training frame %s (%s): %s; replaced by a frame drawn at random",
-                  frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str()));
+        warn("training frame", "replaced by a frame drawn at random");
         i = int64_t(rng.below(uint64_t(size())));
         f = load_item(i, rng);
         if (f.voxels.num_voxels > 0) return f;
     }
     LSF_FAIL("training data: 21 frames in a row (the last: %s, %s) have %s; check POINT_CLOUD_RANGE against the "
-             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why.c_str());
+             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why);
 }
 
 FrameData DetectionDataset::load_item(int64_t i, Rng& rng) const {

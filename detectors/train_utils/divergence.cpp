@@ -10,7 +10,8 @@ namespace {
 
 std::string where(int epoch, int64_t it, const std::string& last_ckpt) {
     return strprintf(" at epoch %d iteration %lld (diverged: lower OPTIMIZATION.LR or check the data); the last "
-                     "good checkpoint is %s", epoch + 1, (long long)it, last_ckpt.empty() ? "(none)" : last_ckpt.c_str());
+                     "good checkpoint is %s", epoch + 1, (long long)it,
+                     last_ckpt.empty() ? "(none)" : last_ckpt.c_str());
 }
 
 std::string num(double v) { return std::isnan(v) ? "NaN" : std::isinf(v) ? (v > 0 ? "Inf" : "-Inf") : strprintf("%g", v); }

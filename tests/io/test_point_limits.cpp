@@ -152,7 +152,7 @@ TEST(PointLimits, CheckReportsTheFilePointAndByteOffset) {
     ASSERT_TRUE(check_kitti_dataset(root).ok());
     const std::string f = d / "training/velodyne/000001.bin";
     PointCloud pc = read_kitti_velodyne(f);
-    pc.point(17)[3] = 1e30f;  // the example
+    pc.point(17)[3] = 1e30f;  // one absurd intensity in an otherwise valid frame
     write_kitti_velodyne(f, pc);
     const KittiCheckReport r = check_kitti_dataset(root);
     EXPECT_EQ(r.errors, 1);
