@@ -21,10 +21,13 @@ target_compile_options(lsf_io_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,und
                                            -fno-omit-frame-pointer -g -O1)
 
 # The config reader (YAML -> DetectorConfig + validate_config) and the checkpoint reader.
-add_library(lsf_config_fuzz STATIC
-    ${CMAKE_SOURCE_DIR}/lib/core/check.cpp
-    ${CMAKE_SOURCE_DIR}/detectors/config/config.cpp
-    ${CMAKE_SOURCE_DIR}/detectors/config/validate.cpp)
+# validate_config checks the LSF section's candidate names with detectors/lsf/views.cpp, which
+# brings lib/beams, lib/augment, lib/geometry and lib/io (none of them needs the tensor engine).
+file(GLOB LSF_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/detectors/config/*.cpp
+     ${CMAKE_SOURCE_DIR}/lib/beams/*.cpp ${CMAKE_SOURCE_DIR}/lib/augment/*.cpp
+     ${CMAKE_SOURCE_DIR}/lib/geometry/*.cpp ${CMAKE_SOURCE_DIR}/lib/io/*.cpp)
+add_library(lsf_config_fuzz STATIC ${CMAKE_SOURCE_DIR}/lib/core/check.cpp ${CMAKE_SOURCE_DIR}/lib/core/rng.cpp
+                                   ${CMAKE_SOURCE_DIR}/detectors/lsf/views.cpp ${LSF_CONFIG_SOURCES})
 target_include_directories(lsf_config_fuzz PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lsf_config_fuzz PUBLIC yaml-cpp)
 add_library(lsf_ckpt_fuzz STATIC
