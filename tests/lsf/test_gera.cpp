@@ -100,7 +100,7 @@ TEST(Gera, GradcheckStudentEmbeddings) {
     Tensor fs = positive_embeddings(B * R, D, 10), ft2 = ft.clone();
     fs.set_requires_grad(true);
     ft2.set_requires_grad(true);
-    gera_loss(fs, ft2, rois).backward();
+    lsf::backward(gera_loss(fs, ft2, rois));
     EXPECT_TRUE(fs.grad().defined());
     EXPECT_FALSE(ft2.grad().defined());
 }
@@ -113,7 +113,7 @@ TEST(Gera, ZeroEmbeddingRowStaysFinite) {
     fs.set_requires_grad(true);
     Tensor loss = gera_loss(fs, ft, rois);
     EXPECT_TRUE(std::isfinite(loss.item()));
-    loss.backward();
+    lsf::backward(loss);
     for (int64_t i = 0; i < fs.numel(); ++i) EXPECT_TRUE(std::isfinite(fs.grad().data<double>()[i])) << i;
     // Its edges are 0 (cosine with max(|f_i||f_j|, 1e-8)), as the oracle says.
     GeraOptions o;

@@ -102,7 +102,7 @@ TEST(Teacher, FrozenTeacherIsBitIdenticalAfterSteps) {
             EXPECT_FALSE(target.requires_grad());
             Tensor d = sub(student->forward(x), target);
             opt.zero_grad();
-            sum(mul(d, d)).backward();
+            lsf::backward(sum(mul(d, d)));
             opt.step();
             update_teacher(mode, *teacher, *student, 0.9);
         }
