@@ -174,6 +174,7 @@ TEST(PointLimits, KittiDatasetAppliesThePolicy) {
     pc.point(5)[2] = 1e20f;
     write_kitti_velodyne(f, pc);
     KittiDatasetOptions o;
+    o.split = "";  // every frame of the velodyne folder (the root has no ImageSets/)
     const std::string msg = what_of([&] { KittiDataset(root, o).load(0); });
     EXPECT_EQ(msg.rfind(f + ": point 5: z = 1e+20 m outside the plausible range [-1000, 1000]", 0), 0u) << msg;
     EXPECT_EQ(KittiDataset(root, o).load(1).points.size(), 40);
