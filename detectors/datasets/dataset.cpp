@@ -137,6 +137,8 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
             return l.beams;
         };
     }
+    o.point_limits = point_limits(cfg);
+    o.on_out_of_limits = out_of_limits_policy(cfg);
     kitti_ = std::make_unique<KittiDataset>(root, o);
     used_columns_ = used_columns(cfg);
     voxels_ = voxel_config(cfg, grid_info(cfg));
@@ -188,6 +190,31 @@ FrameData DetectionDataset::finish_frame(augment::AugFrame a, Rng& rng, const st
 }
 
 FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
+    FrameData f = load_item(i, rng);
+    if (f.voxels.num_voxels > 0) return f;
+    const char* why = "no point inside POINT_CLOUD_RANGE after the data pipeline";
+    auto warn = [&](const char* what, const char* then) {
+        const std::string path = kitti_->velodyne_path(frame_id(i));
+        warn_once("empty:" + path, strprintf("%s %s (%s): %s; %s", what, frame_id(i).c_str(), path.c_str(), why, then));
+    };
+    if (!training_) {
+        warn("frame", "its detections come from the network's biases alone");
+        return f;
+    }
+    // An empty training frame would leave BatchNorm nothing to normalise: it is replaced by another
+    // index drawn from the item's stream, as OpenPCDet's prepare_data replaces a frame left without
+    // boxes (deterministic: the same seed, epoch and index draw the same replacement).
+    for (int attempt = 0; attempt < 20; ++attempt) {
+        warn("training frame", "replaced by a frame drawn at random");
+        i = int64_t(rng.below(uint64_t(size())));
+        f = load_item(i, rng);
+        if (f.voxels.num_voxels > 0) return f;
+    }
+    LSF_FAIL("training data: 21 frames in a row (the last: %s, %s) have %s; check POINT_CLOUD_RANGE against the "
+             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why);
+}
+
+FrameData DetectionDataset::load_item(int64_t i, Rng& rng) const {
     augment::AugFrame a = load_frame(i);
     if (training_) {
         if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
@@ -203,6 +230,24 @@ Rng DetectionDataset::item_rng(int64_t i, uint64_t seed, int64_t epoch) {
 FrameData DetectionDataset::get_item(int64_t i, uint64_t seed, int64_t epoch) const {
     Rng rng = item_rng(i, seed, epoch);
     return get_item(i, rng);
+}
+
+PointLimits point_limits(const DetectorConfig& cfg) {
+    const PointValueLimitsConfig& c = cfg.data_config.point_value_limits;
+    const auto& src = cfg.data_config.point_feature_encoding.src_feature_list;
+    PointLimits l;
+    l.max_abs_xyz = c.max_abs_xyz;
+    LSF_CHECK(c.intensity_range.size() == 2, "config %s: DATA_CONFIG.POINT_VALUE_LIMITS.INTENSITY_RANGE needs 2 values",
+              cfg.source_file.c_str());
+    l.intensity_min = c.intensity_range[0];
+    l.intensity_max = c.intensity_range[1];
+    const auto it = std::find(src.begin(), src.end(), "intensity");
+    l.intensity_column = it == src.end() ? -1 : int(it - src.begin());
+    return l;
+}
+
+OutOfLimits out_of_limits_policy(const DetectorConfig& cfg) {
+    return out_of_limits_from_name(cfg.data_config.point_value_limits.on_violation);
 }
 
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc) {

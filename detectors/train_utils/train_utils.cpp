@@ -11,6 +11,7 @@
 
 #include "detectors/config/config.h"
 #include "detectors/detector.h"
+#include "detectors/train_utils/divergence.h"
 #include "lib/autograd/autograd.h"
 #include "lib/io/io_util.h"
 #include "lib/io/run_folder.h"
@@ -251,6 +252,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     bool header = it == 0 || trim_metrics(csv_path, it);
     std::ofstream csv(csv_path, it > 0 ? std::ios::app : std::ios::trunc);
     int64_t trained = 0;  // steps of this run
+    DivergenceMonitor watch;  // NaN / Inf / exploding loss, NaN / Inf weights or buffers: DivergedError
     model.train();
     for (int epoch = start_epoch; epoch < E; ++epoch) {
         const std::vector<int64_t> order = Rng::from_stream(o.seed, 0x5eed0000ull + uint64_t(epoch)).permutation(data.size());
@@ -268,18 +270,21 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
                 frames.push_back(order[size_t(j)]);
             sched->step(it, *opt);
             opt->zero_grad();
-            StepOutput so = step->loss(frames, epoch, it);
+            StepOutput so;
+            try {
+                so = step->loss(frames, epoch, it);
+            } catch (const DivergedError& e) {
+                DivergenceMonitor::rethrow_forward(e, epoch, it, res.last_checkpoint);
+            }
             LossTerms& l = so.loss;
             const double loss = l.total.item();
-            if (!std::isfinite(loss))
-                throw Error(strprintf("training stopped: the loss is %s at epoch %d iteration %lld; the last good "
-                                      "checkpoint is %s", std::isnan(loss) ? "NaN" : "Inf", epoch + 1, (long long)it,
-                                      res.last_checkpoint.empty() ? "(none)" : res.last_checkpoint.c_str()));
+            watch.check_loss(loss, l.terms, epoch, it, res.last_checkpoint);
             backward(l.total);
             const double gn = nn::clip_grad_norm(store, cfg.optimization.grad_norm_clip);
             step->before_update();
             opt->step();
             step->after_update();
+            watch.check_state(model, epoch, it, res.last_checkpoint);
             IterReport r{epoch, E, k, per_epoch, it, opt->lr(), gn,
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), l.terms};
             r.terms.insert(r.terms.end(), so.metrics.begin(), so.metrics.end());

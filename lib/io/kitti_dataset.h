@@ -1,7 +1,8 @@
 // A KITTI-format dataset root opened as an index of frames, loaded lazily (OpenPCDet
 // pcdet/datasets/kitti/kitti_dataset.py): the split file (ImageSets/<split>.txt; a split name
 // without its file is an error listing the splits present, never "every frame"), class filtering, MIN_POINTS_OF_GT, the
-// POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY). Opening a 20k-frame root
+// POINT_CLOUD_RANGE crop and the camera-FOV crop (FOV_POINTS_ONLY); points outside the plausible
+// value limits (point_limits.h) are an error, clipped or dropped. Opening a 20k-frame root
 // reads only the split file (or one directory listing); each frame is read by load(i).
 #pragma once
 #include <array>
@@ -13,6 +14,7 @@
 #include "lib/geometry/box.h"
 #include "lib/io/kitti.h"
 #include "lib/io/point_cloud.h"
+#include "lib/io/point_limits.h"
 
 namespace lsf {
 
@@ -37,6 +39,8 @@ struct KittiDatasetOptions {
     // (0 = highest beam) and returns their beam count (KittiFrame::beams). Beam labelling needs the
     // raw scan (LSF candidate views).
     std::function<int(PointCloud&)> label_beams;
+    PointLimits point_limits;                // plausible values, checked on the file's points before any crop
+    OutOfLimits on_out_of_limits = OutOfLimits::Error;  // error (default), clip or drop
 };
 
 struct KittiFrame {
