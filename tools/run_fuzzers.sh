@@ -18,10 +18,8 @@ if [ -z "$CXX_BIN" ] || [ -z "$C_BIN" ]; then
     echo "run_fuzzers: clang++ not found (apt-get install clang-14 libclang-rt-14-dev)" >&2
     exit 2
 fi
-# fuzz_config is not in the default list: since validate_config checks the grid (sparse GridInfo,
-# VoxelBackBone8x strides) its link needs more of the engine than tests/fuzz/CMakeLists.txt compiles.
 ALL_TARGETS="fuzz_points_bin fuzz_nuscenes_bin fuzz_pcd fuzz_ply fuzz_kitti_label fuzz_kitti_calib fuzz_image_set
-             fuzz_checkpoint"
+             fuzz_config fuzz_checkpoint"
 TARGETS=${*:-$ALL_TARGETS}
 
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$CXX_BIN" \

@@ -22,11 +22,16 @@ target_compile_options(lsf_io_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,und
 
 # The config reader (YAML -> DetectorConfig + validate_config) and the checkpoint reader.
 # validate_config checks the LSF section's candidate names with detectors/lsf/views.cpp, which
-# brings lib/beams, lib/augment, lib/geometry and lib/io (none of them needs the tensor engine).
+# brings lib/beams, lib/augment, lib/geometry and lib/io, and the grid geometry with
+# lib/sparse/grid_info.cpp, lib/sparse/kernel_map.cpp + coord_hash.cpp (spconv's output-size rule) and
+# detectors/backbones_3d/spconv_geometry.cpp (VoxelBackBone8x's strides); none needs the tensor engine.
 file(GLOB LSF_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/detectors/config/*.cpp
      ${CMAKE_SOURCE_DIR}/lib/beams/*.cpp ${CMAKE_SOURCE_DIR}/lib/augment/*.cpp
      ${CMAKE_SOURCE_DIR}/lib/geometry/*.cpp ${CMAKE_SOURCE_DIR}/lib/io/*.cpp)
 add_library(lsf_config_fuzz STATIC ${CMAKE_SOURCE_DIR}/lib/core/check.cpp ${CMAKE_SOURCE_DIR}/lib/core/rng.cpp
+                                   ${CMAKE_SOURCE_DIR}/lib/sparse/grid_info.cpp
+                                   ${CMAKE_SOURCE_DIR}/lib/sparse/kernel_map.cpp ${CMAKE_SOURCE_DIR}/lib/sparse/coord_hash.cpp
+                                   ${CMAKE_SOURCE_DIR}/detectors/backbones_3d/spconv_geometry.cpp
                                    ${CMAKE_SOURCE_DIR}/detectors/lsf/views.cpp ${LSF_CONFIG_SOURCES})
 target_include_directories(lsf_config_fuzz PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lsf_config_fuzz PUBLIC yaml-cpp)
