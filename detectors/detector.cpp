@@ -25,12 +25,12 @@ template <class Net, class Out> std::vector<Detections> post_process_stage(const
     return d;
 }
 
-class SecondAdapter : public Detector3D {
+class SECONDNetAdapter : public Detector3D {
 public:
-    SecondAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    SECONDNetAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
     nn::Module& module() override { return net_; }
     LossTerms training_loss(const Batch& b, StageObserver* obs) override {
-        const SecondNetOutput o = net_.forward(b.voxels(), obs);
+        const SECONDNetOutput o = net_.forward(b.voxels(), obs);
         begin_stage(obs, "loss");
         const RpnLoss l = net_.loss(o, b.gt());
         LossTerms t{l.total, {}};
@@ -48,15 +48,15 @@ private:
     SECONDNet net_;
 };
 
-class SecondIouAdapter : public Detector3D {
+class SECONDNetIoUAdapter : public Detector3D {
 public:
-    SecondIouAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    SECONDNetIoUAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
     nn::Module& module() override { return net_; }
     LossTerms training_loss(const Batch& b, StageObserver* obs) override {
         const std::vector<GtBoxes> gt = b.gt();
-        const SecondNetIouOutput o = net_.forward_iou(b.voxels(), &gt, obs);
+        const SECONDNetIoUOutput o = net_.forward_iou(b.voxels(), &gt, obs);
         begin_stage(obs, "loss");
-        const SecondNetIouLoss l = net_.loss(o, gt);
+        const SECONDNetIoULoss l = net_.loss(o, gt);
         LossTerms t{l.total, {}};
         add_rpn_terms(l.rpn, &t);
         t.terms.push_back({"rcnn_loss_iou", l.rcnn_iou.item()});
@@ -110,8 +110,8 @@ LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cf
 }
 
 std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng) {
-    if (cfg.model.name == "SECONDNet") return std::make_unique<SecondAdapter>(cfg, rng);
-    if (cfg.model.name == "SECONDNetIoU") return std::make_unique<SecondIouAdapter>(cfg, rng);
+    if (cfg.model.name == "SECONDNet") return std::make_unique<SECONDNetAdapter>(cfg, rng);
+    if (cfg.model.name == "SECONDNetIoU") return std::make_unique<SECONDNetIoUAdapter>(cfg, rng);
     throw Error(config_origin(cfg, "MODEL.NAME") + ": MODEL.NAME '" + cfg.model.name +
                 "' is not implemented (SECONDNet, SECONDNetIoU)");
 }

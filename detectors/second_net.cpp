@@ -24,8 +24,8 @@ SECONDNet::SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name)
                                                          grid_, rng));
 }
 
-SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
-    SecondNetOutput o;
+SECONDNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
+    SECONDNetOutput o;
     begin_stage(obs, "vfe");
     o.voxels = vfe_->forward(frames);
     end_stage(obs, "vfe", {{"voxel_features", &o.voxels.features}, {"voxel_coords", &o.voxels.coords}});
@@ -48,17 +48,17 @@ SecondNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>&
     return o;
 }
 
-SecondNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
+SECONDNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
     return forward_rpn(frames, obs);
 }
 
-RpnLoss SECONDNet::loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const {
+RpnLoss SECONDNet::loss(const SECONDNetOutput& out, const std::vector<GtBoxes>& gt) const {
     return dense_head_->loss(out.rpn, dense_head_->assign_targets(gt));
 }
 
 // Only the anchors that can pass SCORE_THRESH are decoded (predict_boxes_above): the same detections
 // as decoding all of them, since post_process drops the rest before NMS.
-std::vector<Detections> SECONDNet::post_processing(const SecondNetOutput& out) const {
+std::vector<Detections> SECONDNet::post_processing(const SECONDNetOutput& out) const {
     std::vector<Detections> d;
     for (int64_t b = 0; b < out.rpn.cls_preds.size(0); ++b) {
         const PredictedBoxes p = dense_head_->predict_boxes_above(out.rpn, b, cfg_.model.post_processing.score_thresh);

@@ -18,7 +18,7 @@
 
 namespace lsf::det {
 
-struct SecondNetOutput {  // everything the loss and post-processing need, plus the trace
+struct SECONDNetOutput {  // everything the loss and post-processing need, plus the trace
     VoxelFeatures voxels;
     Backbone3dOutput backbone_3d;
     Tensor spatial_features;  // (B, NUM_BEV_FEATURES, H, W) HeightCompression output
@@ -30,9 +30,9 @@ class SECONDNet : public nn::Module {
 public:
     SECONDNet(const DetectorConfig& cfg, Rng& rng);
     // frames: voxelised with voxel_config(cfg, grid()) (datasets/processor/data_processor.h).
-    SecondNetOutput forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer = nullptr);
-    RpnLoss loss(const SecondNetOutput& out, const std::vector<GtBoxes>& gt) const;  // get_training_loss
-    std::vector<Detections> post_processing(const SecondNetOutput& out) const;
+    SECONDNetOutput forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer = nullptr);
+    RpnLoss loss(const SECONDNetOutput& out, const std::vector<GtBoxes>& gt) const;  // get_training_loss
+    std::vector<Detections> post_processing(const SECONDNetOutput& out) const;
 
     const DetectorConfig& config() const { return cfg_; }
     const sparse::GridInfo& grid() const { return grid_; }  // grid_info(config()), made once here
@@ -42,7 +42,7 @@ public:
 protected:
     SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name);  // for SECONDNetIoU
     // vfe .. dense_head, shared with SECONDNetIoU (its trunk).
-    SecondNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer);
+    SECONDNetOutput forward_rpn(const std::vector<const sparse::Voxels*>& frames, StageObserver* observer);
 
     DetectorConfig cfg_;
     sparse::GridInfo grid_;

@@ -14,9 +14,9 @@ SECONDNetIoU::SECONDNetIoU(const DetectorConfig& cfg, Rng& rng)
 }
 
 // The composition: trunk -> proposals -> [roi_sampling] -> roi_head, each stage reported to obs.
-SecondNetIouOutput SECONDNetIoU::forward_iou(const std::vector<const sparse::Voxels*>& frames,
+SECONDNetIoUOutput SECONDNetIoU::forward_iou(const std::vector<const sparse::Voxels*>& frames,
                                              const std::vector<GtBoxes>* gt, StageObserver* obs) {
-    SecondNetIouOutput o;
+    SECONDNetIoUOutput o;
     o.trunk.rpn = forward_rpn(frames, obs);
     begin_stage(obs, "proposal_layer");
     o.proposals = proposals(o.trunk, is_training() ? ProposalMode::train : ProposalMode::test);
@@ -54,16 +54,16 @@ Tensor SECONDNetIoU::pool_roi_features(const TrunkOutput& t, const Rois& rois, b
 
 Tensor SECONDNetIoU::roi_embeddings(const Tensor& pooled) { return roi_head_->embed(pooled); }
 
-SecondNetIouLoss SECONDNetIoU::loss(const SecondNetIouOutput& out, const std::vector<GtBoxes>& gt) const {
+SECONDNetIoULoss SECONDNetIoU::loss(const SECONDNetIoUOutput& out, const std::vector<GtBoxes>& gt) const {
     LSF_CHECK(out.targets.has_value(), "SECONDNetIoU loss: the forward pass ran in eval mode (no ROI targets)");
-    SecondNetIouLoss l;
+    SECONDNetIoULoss l;
     l.rpn = SECONDNet::loss(out.trunk.rpn, gt);
     l.rcnn_iou = roi_head_->loss(out.roi, *out.targets);
     l.total = l.rpn.total + l.rcnn_iou;
     return l;
 }
 
-std::vector<Detections> SECONDNetIoU::post_processing(const SecondNetIouOutput& out) const {
+std::vector<Detections> SECONDNetIoU::post_processing(const SECONDNetIoUOutput& out) const {
     const Rois& r = out.roi.rois;
     const std::vector<float> iou = out.roi.rcnn_iou.to(DType::f32).to_vector<float>();  // (B * R)
     std::vector<Detections> d;

@@ -12,14 +12,14 @@
 
 namespace lsf::det {
 
-struct SecondNetIouOutput {
+struct SECONDNetIoUOutput {
     TrunkOutput trunk;                 // all of SECONDNet's outputs
     Rois proposals;                    // proposal layer output (TRAIN or TEST NMS)
     std::optional<RoiTargets> targets; // training: the sampled ROIs and their labels
     RoiHeadOutput roi;                 // IoU logits of the scored ROIs
 };
 
-struct SecondNetIouLoss {  // scalars; total = rpn.total + rcnn_iou
+struct SECONDNetIoULoss {  // scalars; total = rpn.total + rcnn_iou
     RpnLoss rpn;
     Tensor rcnn_iou, total;
 };
@@ -28,10 +28,10 @@ class SECONDNetIoU : public SECONDNet, public TwoStageDetector {
 public:
     SECONDNetIoU(const DetectorConfig& cfg, Rng& rng);
     // gt is required in training mode (ROI sampling); ignored in eval mode.
-    SecondNetIouOutput forward_iou(const std::vector<const sparse::Voxels*>& frames, const std::vector<GtBoxes>* gt,
+    SECONDNetIoUOutput forward_iou(const std::vector<const sparse::Voxels*>& frames, const std::vector<GtBoxes>* gt,
                                    StageObserver* observer = nullptr);
-    SecondNetIouLoss loss(const SecondNetIouOutput& out, const std::vector<GtBoxes>& gt) const;
-    std::vector<Detections> post_processing(const SecondNetIouOutput& out) const;
+    SECONDNetIoULoss loss(const SECONDNetIoUOutput& out, const std::vector<GtBoxes>& gt) const;
+    std::vector<Detections> post_processing(const SECONDNetIoUOutput& out) const;
 
     // TwoStageDetector (see two_stage.h).
     TrunkOutput trunk(const Batch& batch, StageObserver* observer = nullptr) override;

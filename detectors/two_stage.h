@@ -19,7 +19,7 @@ struct Batch;
 enum class ProposalMode { train, test };  // MODEL.ROI_HEAD.NMS_CONFIG.TRAIN or .TEST
 
 struct TrunkOutput {     // the first stage: everything up to the RPN maps
-    SecondNetOutput rpn;  // vfe, backbone_3d, map_to_bev, backbone_2d, dense_head outputs
+    SECONDNetOutput rpn;  // vfe, backbone_3d, map_to_bev, backbone_2d, dense_head outputs
     const Tensor& bev() const { return rpn.backbone_2d.spatial_features_2d; }  // (B, C, H, W)
 };
 

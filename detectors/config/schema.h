@@ -369,7 +369,7 @@ template <class V> void visit(RoiLossConfig& c, V& v) {
     v("LOSS_WEIGHTS", c.loss_weights);
 }
 
-struct SecondHeadConfig {  // ROI_HEAD of SECONDNetIoU (ST3D second_head.py)
+struct SECONDHeadConfig {  // ROI_HEAD of SECONDNetIoU (ST3D second_head.py)
     std::string name = "SECONDHead";
     bool class_agnostic = true;
     std::vector<int> shared_fc{256, 256}, iou_fc{256, 256};
@@ -379,7 +379,7 @@ struct SecondHeadConfig {  // ROI_HEAD of SECONDNetIoU (ST3D second_head.py)
     ProposalTargetConfig target_config;
     RoiLossConfig loss_config;
 };
-template <class V> void visit(SecondHeadConfig& c, V& v) {
+template <class V> void visit(SECONDHeadConfig& c, V& v) {
     v("NAME", c.name);                               v("CLASS_AGNOSTIC", c.class_agnostic);
     v("SHARED_FC", c.shared_fc);                     v("IOU_FC", c.iou_fc);
     v("DP_RATIO", c.dp_ratio);                       v("NMS_CONFIG", c.nms_config);
@@ -407,7 +407,7 @@ struct ModelConfig {
     MapToBevConfig map_to_bev;
     BaseBEVBackboneConfig backbone_2d;
     AnchorHeadConfig dense_head;
-    std::optional<SecondHeadConfig> roi_head;  // present for SECONDNetIoU
+    std::optional<SECONDHeadConfig> roi_head;  // present for SECONDNetIoU
     PostProcessingConfig post_processing;
 };
 template <class V> void visit(ModelConfig& c, V& v) {

@@ -175,7 +175,7 @@ void check_roi_head(const DetectorConfig& c, const Checker& check, int bev_strid
         return;
     }
     check(bool(m.roi_head), "MODEL.ROI_HEAD", "SECONDNetIoU needs a ROI_HEAD section");
-    const SecondHeadConfig& r = *m.roi_head;
+    const SECONDHeadConfig& r = *m.roi_head;
     check(r.name == "SECONDHead", "MODEL.ROI_HEAD.NAME", "only SECONDHead is implemented");
     int bev_channels = 0;
     for (int f : m.backbone_2d.num_upsample_filters) bev_channels += f;

@@ -8,7 +8,7 @@
 
 namespace lsf::det {
 
-SECONDHead::SECONDHead(const SecondHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng)
+SECONDHead::SECONDHead(const SECONDHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng)
     : nn::Module("SECONDHead"), cfg_(cfg), grid_(grid), target_layer_(cfg.target_config) {
     const int G = cfg.roi_grid_pool.grid_size;
     int64_t c = int64_t(cfg.roi_grid_pool.in_channel) * G * G;

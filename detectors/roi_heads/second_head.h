@@ -27,7 +27,7 @@ struct RoiHeadOutput {
 
 class SECONDHead : public nn::Module {
 public:
-    SECONDHead(const SecondHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
+    SECONDHead(const SECONDHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
     // Pools `rois` from the detached spatial_features_2d (B, IN_CHANNEL, H, W) and scores them:
     // score(embed(pool(detached map))).
     RoiHeadOutput forward(const Tensor& spatial_features_2d, const Rois& rois);
@@ -38,10 +38,10 @@ public:
     Tensor score(const Tensor& embeddings);
     Tensor loss(const RoiHeadOutput& out, const RoiTargets& targets) const;  // rcnn_loss_iou, shape ()
     const ProposalTargetLayer& target_layer() const { return target_layer_; }
-    const SecondHeadConfig& config() const { return cfg_; }
+    const SECONDHeadConfig& config() const { return cfg_; }
 
 private:
-    SecondHeadConfig cfg_;
+    SECONDHeadConfig cfg_;
     sparse::GridInfo grid_;
     ProposalTargetLayer target_layer_;
     std::shared_ptr<nn::FusedSequential> shared_fc_layer_, iou_layers_;

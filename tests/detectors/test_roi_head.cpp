@@ -182,7 +182,7 @@ TEST(ProposalTargetLayer, SamplesFgHardEasyAndLabels) {
 }
 
 TEST(SecondHead, KittiParameterCountAndNames) {
-    SecondHeadConfig cfg;  // second_iou.yaml values
+    SECONDHeadConfig cfg;  // second_iou.yaml values
     Rng rng(0);
     SECONDHead head(cfg, sparse::make_grid_info({0, -40, -3, 70.4, 40, 1}, {0.05, 0.05, 0.1}, 8), rng);
     EXPECT_EQ(head.num_parameters(), 6621441);  // docs/detectors.md
@@ -238,9 +238,9 @@ TEST(SecondNetIoU, TinyTrainingRunsAndScoresRois) {
     for (int step = 0; step < 4; ++step) {
         adam.zero_grad();
         const std::vector<GtBoxes> gts = {f.gt};
-        SecondNetIouOutput o = net.forward_iou({&f.voxels}, &gts);
+        SECONDNetIoUOutput o = net.forward_iou({&f.voxels}, &gts);
         ASSERT_EQ(o.roi.rcnn_iou.shape(), (Shape{32, 1}));
-        SecondNetIouLoss l = net.loss(o, {f.gt});
+        SECONDNetIoULoss l = net.loss(o, {f.gt});
         ASSERT_TRUE(std::isfinite(l.total.item()));
         EXPECT_NEAR(l.total.item(), l.rpn.total.item() + l.rcnn_iou.item(), 1e-5);
         rcnn.push_back(l.rcnn_iou.item());
@@ -249,7 +249,7 @@ TEST(SecondNetIoU, TinyTrainingRunsAndScoresRois) {
     }
     EXPECT_GT(rcnn.front(), 0.0);
     net.eval();
-    SecondNetIouOutput o = net.forward_iou({&f.voxels}, nullptr);
+    SECONDNetIoUOutput o = net.forward_iou({&f.voxels}, nullptr);
     EXPECT_EQ(o.proposals.num_rois, 100);  // TEST NMS_POST_MAXSIZE
     std::vector<Detections> d = net.post_processing(o);
     ASSERT_EQ(d.size(), 1u);

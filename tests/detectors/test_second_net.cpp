@@ -88,7 +88,7 @@ TEST(GridInfo, MatchesWhatTheBackbonesProduce) {
     FrameData f = synthetic_frame(8, 0, 0.3f, 1);
     Rng data_rng(1);
     process_frame(c, voxel_config(c, g), false, data_rng, f);
-    const SecondNetOutput o = net.forward({&f.voxels});
+    const SECONDNetOutput o = net.forward({&f.voxels});
     EXPECT_EQ(o.backbone_3d.out.spatial_shape, VoxelBackBone8x::output_shape(g.sparse_shape()));
     EXPECT_EQ(o.backbone_3d.out.spatial_shape, (sparse::Int3{2, 32, 32}));  // 256 x 256 x 41 over (16, 8, 8)
     EXPECT_EQ(VoxelBackBone8x::stride(), (sparse::Int3{16, 8, 8}));
@@ -156,7 +156,7 @@ TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
     std::vector<double> losses;
     for (int step = 0; step < 8; ++step) {
         adam.zero_grad();
-        SecondNetOutput o = net.forward(vox);
+        SECONDNetOutput o = net.forward(vox);
         ASSERT_EQ(o.spatial_features.shape(), (Shape{2, 64, 32, 32}));
         ASSERT_EQ(o.backbone_2d.spatial_features_2d.shape(), (Shape{2, 64, 32, 32}));
         RpnLoss l = net.loss(o, gt);
@@ -174,7 +174,7 @@ TEST(SecondNet, TinyTrainingStepsLowerTheLossAndDetect) {
     EXPECT_LT(losses.back(), 0.7 * losses.front()) << losses.front() << " -> " << losses.back();
 
     net.eval();
-    SecondNetOutput o = net.forward(vox);
+    SECONDNetOutput o = net.forward(vox);
     std::vector<Detections> d = net.post_processing(o);
     ASSERT_EQ(d.size(), 2u);
     for (const Detections& det : d) {
