@@ -27,6 +27,8 @@ Tensor bev_roi_grid_pool(const Tensor& features, const Rois& rois, const sparse:
               features.str().c_str());
     LSF_CHECK(G >= 1, "roi_grid_pool: GRID_SIZE %d", G);
     const int64_t B = rois.batch, R = rois.num_rois, C = features.size(1);
+    LSF_CHECK(int64_t(rois.boxes.size()) == B * R * 7, "roi_grid_pool: %zu box values for %lld x %lld ROIs (7 each)",
+              rois.boxes.size(), (long long)B, (long long)R);
     std::vector<int64_t> frame(size_t(B * R));
     std::vector<double> px(size_t(B * R * G * G)), py(px.size());
     for (int64_t n = 0; n < B * R; ++n) {

@@ -225,11 +225,12 @@ TEST(RoiGridPool, GradientIntoTheMapMatchesFiniteDifferences) {
     Rois r;
     r.batch = 2;
     r.num_rois = 2;
-    r.boxes = {1.0f, 0.1f, 0, 1.3f, 0.7f, 1, 0.4f,   0.2f, -1.5f, 0.9f, 1.1f, 1, -1.1f,
+    r.boxes = {1.0f, 0.1f, 0, 1.3f, 0.7f, 1, 0.4f,   0.2f, -1.5f, 0, 0.9f, 1.1f, 1, -1.1f,
                2.1f, 0.6f, 0, 0.8f, 1.4f, 1, 2.0f,   1.5f, -0.3f, 0, 1.7f, 0.9f, 1, 0.0f};
     r.scores.assign(4, 0.f);
     r.labels.assign(4, 1);
     r.count = {2, 2};
+    ASSERT_EQ(r.boxes.size(), size_t(r.batch * r.num_rois * 7));
     test::gradcheck("bev_roi_grid_pool", [&](const std::vector<Tensor>& v) { return bev_roi_grid_pool(v[0], r, g, 3); },
                     {test::randn({2, 3, 8, 7}, 11)});
 }
