@@ -1,10 +1,12 @@
-// Shared helper of the command-line tests (tests/apps, tests/sim: the folders whose tests depend on
-// the `lsf` target, LSF_BIN): run `lsf ARGS` in a shell and collect its exit code and output.
+// Shared helpers of the command-line tests (tests/apps, tests/sim: the folders whose tests depend on
+// the `lsf` target, LSF_BIN): run `lsf ARGS` in a shell and collect its exit code and output; the
+// small simulated dataset and the tiny SECOND-IoU training the apps tests start from.
 #pragma once
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <string>
 
 namespace lsf::test {
@@ -29,6 +31,44 @@ inline CmdResult run_lsf(const std::string& args) {
     const int st = pclose(p);
     r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     return r;
+}
+
+// A 32-beam sensor in front of the car, 4..7 cars inside the tiny config's 25.6 x 25.6 m window.
+inline const char* const kSmallProfile = R"(sensor:
+  name: kitti-small
+  beams: 32
+  elevation_deg: {min: -23.6, max: 3.2}
+  points_per_beam: 700
+  azimuth_fov_deg: [-50, 50]
+  mount_height: 1.73
+  min_range: 2.5
+  max_range: 60.0
+scene:
+  label_fov_deg: [-45, 45]
+  label_max_range: 24.0
+  classes:
+    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
+    Pedestrian: {count: [0, 0]}
+    Cyclist: {count: [0, 0]}
+)";
+
+// Writes `profile` to DIR/profile.yaml and runs `lsf simulate` on it: `frames` training and
+// `val_frames` validation frames of seed 7 into DIR/sim.
+inline CmdResult simulate_profile(const std::string& dir, const std::string& profile, int frames, int val_frames) {
+    std::ofstream(dir + "/profile.yaml") << profile;
+    return run_lsf("simulate --profile " + dir + "/profile.yaml --frames " + std::to_string(frames) +
+                   " --val-frames " + std::to_string(val_frames) + " --seed 7 --out " + dir + "/sim");
+}
+
+inline const std::string kTinyCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
+// No augmentation (memorise the frames as they are), whatever the config's list holds.
+inline const std::string kNoAug =
+    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,random_world_rotation,"
+    "random_world_scaling";
+
+// `lsf train` of kTinyCfg on DATA into OUT, without augmentation or progress bar.
+inline std::string tiny_train_args(const std::string& data, const std::string& out) {
+    return "train --cfg " + kTinyCfg + " --data " + data + " --out " + out + kNoAug + " --no-progress";
 }
 
 }  // namespace lsf::test

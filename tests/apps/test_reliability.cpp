@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 
+#include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
 #include "nn/checkpoint.h"
 #include "tests/cli_util.h"
@@ -27,29 +28,6 @@ using lsf::test::run_lsf;
 
 namespace {
 
-const char* kProfile = R"(sensor:
-  name: kitti-small
-  beams: 32
-  elevation_deg: {min: -23.6, max: 3.2}
-  points_per_beam: 700
-  azimuth_fov_deg: [-50, 50]
-  mount_height: 1.73
-  min_range: 2.5
-  max_range: 60.0
-scene:
-  label_fov_deg: [-45, 45]
-  label_max_range: 24.0
-  classes:
-    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
-    Pedestrian: {count: [0, 0]}
-    Cyclist: {count: [0, 0]}
-)";
-
-const std::string kCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
-const std::string kNoAug =
-    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,random_world_rotation,"
-    "random_world_scaling";
-
 class ReliabilityCli : public ::testing::Test {
 protected:
     static std::string tmp_, sim_, ckpt_;
@@ -57,9 +35,7 @@ protected:
         tmp_ = (fs::temp_directory_path() / ("lsf_test_reliability_" + std::to_string(getpid()))).string();
         fs::create_directories(tmp_);
         sim_ = tmp_ + "/sim";
-        std::ofstream(tmp_ + "/profile.yaml") << kProfile;
-        const CmdResult s = run_lsf("simulate --profile " + tmp_ + "/profile.yaml --frames 4 --val-frames 0 --seed 7 "
-                                    "--out " + sim_);
+        const CmdResult s = lsf::test::simulate_profile(tmp_, lsf::test::kSmallProfile, 4, 0);
         ASSERT_EQ(s.code, 0) << s.out;
         const CmdResult t = run_lsf(train_args(sim_, "good") + " --epochs 2");
         ASSERT_EQ(t.code, 0) << t.out;
@@ -67,7 +43,7 @@ protected:
     }
     static void TearDownTestSuite() { fs::remove_all(tmp_); }
     static std::string train_args(const std::string& data, const std::string& run) {
-        return "train --cfg " + kCfg + " --data " + data + " --out " + tmp_ + "/" + run + kNoAug + " --no-progress";
+        return lsf::test::tiny_train_args(data, tmp_ + "/" + run);
     }
     // A copy of the simulated root (to break one file of it).
     static std::string copy_root(const std::string& name) {
@@ -144,13 +120,7 @@ TEST_F(ReliabilityCli, FrameWithNoPointInRangeIsNamedAndReplaced) {
 TEST_F(ReliabilityCli, SingularCalibrationIsNamed) {
     const std::string root = copy_root("singular");
     const std::string calib = root + "/training/calib/000001.txt";
-    std::string text;
-    {
-        std::ifstream f(calib);
-        std::stringstream ss;
-        ss << f.rdbuf();
-        text = ss.str();
-    }
+    std::string text = lsf::read_file_text(calib);
     const size_t at = text.find("R0_rect:"), eol = text.find('\n', at);
     text.replace(at, eol - at, "R0_rect: 0 0 0 0 0 0 0 0 0");
     std::ofstream(calib) << text;

@@ -16,44 +16,18 @@
 #include <string>
 #include <vector>
 
+#include "lib/io/io_util.h"
 #include "tests/cli_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
+using lsf::read_file_text;
 using lsf::test::CmdResult;
+using lsf::test::kNoAug;
+using lsf::test::kTinyCfg;
 using lsf::test::run_lsf;
-
-std::string read_all(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
-
-const char* kProfile = R"(sensor:
-  name: kitti-small
-  beams: 32
-  elevation_deg: {min: -23.6, max: 3.2}
-  points_per_beam: 700
-  azimuth_fov_deg: [-50, 50]
-  mount_height: 1.73
-  min_range: 2.5
-  max_range: 60.0
-scene:
-  label_fov_deg: [-45, 45]
-  label_max_range: 24.0
-  classes:
-    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
-    Pedestrian: {count: [0, 0]}
-    Cyclist: {count: [0, 0]}
-)";
-
-const std::string kCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
-const std::string kNoAug =
-    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,random_world_rotation,"
-    "random_world_scaling";
 
 // 3 training frames (3 iterations per epoch at batch 1) and 1 validation frame.
 class RunFolder : public ::testing::Test {
@@ -63,15 +37,12 @@ protected:
         tmp_ = (fs::temp_directory_path() / ("lsf_test_run_folder_" + std::to_string(getpid()))).string();
         fs::create_directories(tmp_);
         data_ = tmp_ + "/sim";
-        std::ofstream(tmp_ + "/profile.yaml") << kProfile;
-        const CmdResult r = run_lsf("simulate --profile " + tmp_ + "/profile.yaml --frames 3 --val-frames 1 --seed 7 "
-                                    "--out " + data_);
+        const CmdResult r = lsf::test::simulate_profile(tmp_, lsf::test::kSmallProfile, 3, 1);
         ASSERT_EQ(r.code, 0) << r.out;
     }
     static void TearDownTestSuite() { fs::remove_all(tmp_); }
     static std::string train(const std::string& run, const std::string& more = "") {
-        return "train --cfg " + kCfg + " --data " + data_ + " --out " + tmp_ + "/" + run + kNoAug + " --no-progress " +
-               more;
+        return lsf::test::tiny_train_args(data_, tmp_ + "/" + run) + " " + more;
     }
     static std::string ckpt(const std::string& run, const std::string& name) {
         return tmp_ + "/" + run + "/ckpt/" + name;
@@ -120,7 +91,7 @@ TEST_F(RunFolder, SecondTrainingIntoTheSameFolderFailsAtOnceNamingThePid) {
     waitpid(first, &status, 0);
     EXPECT_EQ(second.code, 2) << second.out;
     EXPECT_NE(second.out.find("in use by another process (PID "), std::string::npos) << second.out;
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_all(tmp_ + "/first.txt");
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_file_text(tmp_ + "/first.txt");
     const Metrics m = metrics(tmp_ + "/locked/metrics.csv");
     EXPECT_EQ(m.keys.size(), 9u);  // 3 epochs x 3 iterations, once each
     EXPECT_EQ(std::set<std::string>(m.keys.begin(), m.keys.end()).size(), 9u);
@@ -129,18 +100,18 @@ TEST_F(RunFolder, SecondTrainingIntoTheSameFolderFailsAtOnceNamingThePid) {
 
 TEST_F(RunFolder, FreshRunRefusesAnEarlierRunUnlessOverwriteOrResume) {
     ASSERT_EQ(run_lsf(train("fresh", "--epochs 1")).code, 0);
-    const std::string before = read_all(ckpt("fresh", "checkpoint_epoch_1.lsf"));
+    const std::string before = read_file_text(ckpt("fresh", "checkpoint_epoch_1.lsf"));
     const CmdResult again = run_lsf(train("fresh", "--epochs 2"));
     EXPECT_EQ(again.code, 2) << again.out;
     EXPECT_NE(again.out.find("holds an earlier run"), std::string::npos) << again.out;
     EXPECT_NE(again.out.find("--overwrite"), std::string::npos) << again.out;
-    EXPECT_TRUE(before == read_all(ckpt("fresh", "checkpoint_epoch_1.lsf")));  // untouched
+    EXPECT_TRUE(before == read_file_text(ckpt("fresh", "checkpoint_epoch_1.lsf")));  // untouched
     EXPECT_EQ(metrics(tmp_ + "/fresh/metrics.csv").keys.size(), 3u);
     EXPECT_NE(run_lsf(train("fresh", "--epochs 1 --resume --overwrite")).code, 0);
     // --overwrite: the earlier checkpoints go, a new run starts
     const CmdResult over = run_lsf(train("fresh", "--epochs 1 --overwrite --seed 5"));
     ASSERT_EQ(over.code, 0) << over.out;
-    EXPECT_FALSE(before == read_all(ckpt("fresh", "checkpoint_epoch_1.lsf")));
+    EXPECT_FALSE(before == read_file_text(ckpt("fresh", "checkpoint_epoch_1.lsf")));
     EXPECT_EQ(metrics(tmp_ + "/fresh/metrics.csv").keys.size(), 3u);
 }
 
@@ -152,9 +123,9 @@ TEST_F(RunFolder, MaxItersLeavesACheckpointAndResumeFromItIsExact) {
     const CmdResult b = run_lsf(train("cut", "--epochs 2 --resume"));
     ASSERT_EQ(b.code, 0) << b.out;
     EXPECT_NE(b.out.find("continuing from " + ckpt("cut", "checkpoint_epoch_2_iter_4.lsf")), std::string::npos) << b.out;
-    const std::string s = read_all(ckpt("straight", "checkpoint_epoch_2.lsf"));
+    const std::string s = read_file_text(ckpt("straight", "checkpoint_epoch_2.lsf"));
     ASSERT_GT(s.size(), 1000u);
-    EXPECT_TRUE(s == read_all(ckpt("cut", "checkpoint_epoch_2.lsf")));  // every byte
+    EXPECT_TRUE(s == read_file_text(ckpt("cut", "checkpoint_epoch_2.lsf")));  // every byte
     EXPECT_FALSE(fs::exists(ckpt("cut", "checkpoint_epoch_2_iter_4.lsf")));  // superseded
     EXPECT_EQ(metrics(tmp_ + "/cut/metrics.csv").loss, metrics(tmp_ + "/straight/metrics.csv").loss);
 }
@@ -162,7 +133,7 @@ TEST_F(RunFolder, MaxItersLeavesACheckpointAndResumeFromItIsExact) {
 TEST_F(RunFolder, ResumeAfterAKillTrimsMetricsCleansTempFilesAndSkipsADamagedCheckpoint) {
     ASSERT_EQ(run_lsf(train("straight2", "--epochs 2")).code, 0);
     ASSERT_EQ(run_lsf(train("killed", "--epochs 2 --max-iters 3")).code, 0);  // checkpoint_epoch_1
-    const std::string good = read_all(ckpt("killed", "checkpoint_epoch_1.lsf"));
+    const std::string good = read_file_text(ckpt("killed", "checkpoint_epoch_1.lsf"));
     // What kill -9 during epoch 2 leaves: rows of iterations 3 and 4 logged after the last
     // checkpoint, a half-written checkpoint of a dead writer, and (here) a damaged newer checkpoint.
     std::ofstream(tmp_ + "/killed/metrics.csv", std::ios::app) << "2,3,0.001,1,1,9,9,9,9,9\n2,4,0.001,1,1,9,9,9,9,9\n";
@@ -181,20 +152,21 @@ TEST_F(RunFolder, ResumeAfterAKillTrimsMetricsCleansTempFilesAndSkipsADamagedChe
     const Metrics m = metrics(tmp_ + "/killed/metrics.csv"), s = metrics(tmp_ + "/straight2/metrics.csv");
     EXPECT_EQ(m.keys, s.keys);  // (epoch, iter) once each
     EXPECT_EQ(m.loss, s.loss);
-    EXPECT_TRUE(read_all(ckpt("straight2", "checkpoint_epoch_2.lsf")) == read_all(ckpt("killed", "checkpoint_epoch_2.lsf")));
+    EXPECT_TRUE(read_file_text(ckpt("straight2", "checkpoint_epoch_2.lsf")) ==
+                read_file_text(ckpt("killed", "checkpoint_epoch_2.lsf")));
 }
 
 TEST_F(RunFolder, OutputsThatAreInputsAreRefusedByFileIdentity) {
     // downsample into its own input, spelled differently or through a symlink
     fs::create_directory_symlink(data_, tmp_ + "/sim_link");
-    const std::string before = read_all(data_ + "/training/velodyne/000000.bin");
+    const std::string before = read_file_text(data_ + "/training/velodyne/000000.bin");
     for (const std::string& out : {data_ + "/", data_ + "/.", tmp_ + "/sim_link", tmp_ + "/../" +
                                    fs::path(tmp_).filename().string() + "/sim"}) {
         const CmdResult r = run_lsf("downsample --in " + data_ + " --beams 16 --out " + out);
         EXPECT_EQ(r.code, 2) << out << "\n" << r.out;
         EXPECT_NE(r.out.find("is the input"), std::string::npos) << r.out;
     }
-    EXPECT_TRUE(before == read_all(data_ + "/training/velodyne/000000.bin"));
+    EXPECT_TRUE(before == read_file_text(data_ + "/training/velodyne/000000.bin"));
     // gt-database --out onto a point file
     CmdResult r = run_lsf("gt-database " + data_ + " --out " + tmp_ + "/sim_link/training/velodyne/000001.bin");
     EXPECT_EQ(r.code, 2) << r.out;
@@ -203,12 +175,12 @@ TEST_F(RunFolder, OutputsThatAreInputsAreRefusedByFileIdentity) {
     ASSERT_EQ(run_lsf(train("for_test", "--epochs 1")).code, 0);
     fs::create_directories(tmp_ + "/res/final_result");
     fs::create_directory_symlink(data_ + "/training/label_2", tmp_ + "/res/final_result/data");
-    const std::string labels = read_all(data_ + "/training/label_2/000000.txt");
+    const std::string labels = read_file_text(data_ + "/training/label_2/000000.txt");
     r = run_lsf("test --ckpt " + ckpt("for_test", "checkpoint_epoch_1.lsf") + " --data " + data_ +
                 " --split train --no-progress --out " + tmp_ + "/res");
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_NE(r.out.find("is the input"), std::string::npos) << r.out;
-    EXPECT_TRUE(labels == read_all(data_ + "/training/label_2/000000.txt"));
+    EXPECT_TRUE(labels == read_file_text(data_ + "/training/label_2/000000.txt"));
 }
 
 // A split name without its ImageSets file is an error naming the file, never "every frame".
@@ -239,7 +211,7 @@ TEST_F(RunFolder, UnknownSplitNamesAreErrors) {
     fs::create_directories(tmp_ + "/no_train/ImageSets");
     fs::create_directory_symlink(data_ + "/training", tmp_ + "/no_train/training");
     fs::copy_file(data_ + "/ImageSets/val.txt", tmp_ + "/no_train/ImageSets/val.txt");
-    r = run_lsf("train --cfg " + kCfg + " --data " + tmp_ + "/no_train --out " + tmp_ + "/no_train_run --epochs 1" +
+    r = run_lsf("train --cfg " + kTinyCfg + " --data " + tmp_ + "/no_train --out " + tmp_ + "/no_train_run --epochs 1" +
                 kNoAug);
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_NE(r.out.find(tmp_ + "/no_train/ImageSets/train.txt"), std::string::npos) << r.out;
@@ -253,7 +225,7 @@ TEST_F(RunFolder, UnknownSplitNamesAreErrors) {
 // Nothing typed is ignored: repeated single-valued options, two spellings of one option,
 // truncating or trailing-garbage integers and out-of-range numbers are errors naming the option.
 TEST(CommandLine, RepeatedTruncatedAndOutOfRangeOptionsAreErrors) {
-    const std::string t = "train --cfg " + kCfg + " --data /nonexistent --out /nonexistent/run ";
+    const std::string t = "train --cfg " + kTinyCfg + " --data /nonexistent --out /nonexistent/run ";
     struct Case {
         std::string args, expect;
     };
@@ -274,7 +246,7 @@ TEST(CommandLine, RepeatedTruncatedAndOutOfRangeOptionsAreErrors) {
         {t + "--ckpt-keep 0", "--ckpt-keep expects an integer in [1, "},
         {t + "--max-iters 0", "--max-iters expects an integer in [1, "},
         {t + "--eval-every -1", "--eval-every expects an integer in [0, "},
-        {t + "--cfg " + kCfg, "--cfg given 2 times"},
+        {t + "--cfg " + kTinyCfg, "--cfg given 2 times"},
         {t + "--out /tmp/a", "--out given 2 times"},
         {"simulate --profile kitti-like --frames 1e3 --seed 1 --out /nonexistent", "--frames expects an integer"},
         {"simulate --profile kitti-like --frames 2 --seed 1 --seed 2 --out /nonexistent", "--seed given 2 times"},

@@ -20,21 +20,18 @@
 #include <utility>
 #include <vector>
 
+#include "lib/io/io_util.h"
 #include "tests/cli_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
+using lsf::read_file_text;
 using lsf::test::CmdResult;
+using lsf::test::kNoAug;
+using lsf::test::kTinyCfg;
 using lsf::test::run_lsf;
-
-std::string read_all(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
 
 // 32 beams in front of the car, 4..7 cars inside the tiny config's 25.6 x 25.6 m window.
 const char* kProfile = R"(sensor:
@@ -61,11 +58,6 @@ scene:
   ground: {slope_deg_max: 1.0, roughness: 0.02}
 )";
 
-const std::string kCfg = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml";
-// No augmentation (memorise the frames as they are), whatever the config's list holds.
-const std::string kNoAug =
-    " --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,random_world_rotation,"
-    "random_world_scaling";
 // The overfit check: a dense-traffic profile (2.5 m mount, 16-20 cars within 36 m) whose 4 frames
 // of seed 45 hold 50 KITTI-moderate cars, and a config sized to it (80 epochs at LR 0.01).
 const std::string kDenseProfile = std::string(LSF_SOURCE_DIR) + "/data/sim_profiles/overfit-dense.yaml";
@@ -82,14 +74,12 @@ protected:
         tmp_ = (fs::temp_directory_path() / name).string();
         fs::create_directories(tmp_);
         data_ = tmp_ + "/sim";
-        std::ofstream(tmp_ + "/profile.yaml") << kProfile;
-        const CmdResult r = run_lsf("simulate --profile " + tmp_ + "/profile.yaml --frames 4 --val-frames 0 --seed 7 "
-                                    "--out " + data_);
+        const CmdResult r = lsf::test::simulate_profile(tmp_, kProfile, 4, 0);
         ASSERT_EQ(r.code, 0) << r.out;
     }
     static void TearDownTestSuite() { fs::remove_all(tmp_); }
     static std::string train_args(const std::string& run) {
-        return "train --cfg " + kCfg + " --data " + data_ + " --out " + tmp_ + "/" + run + kNoAug + " --no-progress";
+        return lsf::test::tiny_train_args(data_, tmp_ + "/" + run);
     }
 };
 std::string TrainCli::tmp_, TrainCli::data_;
@@ -219,9 +209,9 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
                                  "/velodyne/000001.bin --calib " + f + "/calib/000001.txt --image-size 1242,375"
                                  " --out " + tmp_ + "/det1.txt --render " + tmp_ + "/det1.png");
     ASSERT_EQ(de.code, 0) << de.out;
-    const std::string det1 = read_all(tmp_ + "/det1.txt");
+    const std::string det1 = read_file_text(tmp_ + "/det1.txt");
     EXPECT_GT(std::count(det1.begin(), det1.end(), '\n'), 8);  // frame 1 holds 15 moderate cars
-    EXPECT_EQ(det1, read_all(tmp_ + "/test/final_result/data/000001.txt"));
+    EXPECT_EQ(det1, read_file_text(tmp_ + "/test/final_result/data/000001.txt"));
     EXPECT_TRUE(fs::exists(tmp_ + "/det1.png"));
 }
 
@@ -233,28 +223,28 @@ TEST_F(TrainCli, ResumeIsExact) {
     ASSERT_FALSE(fs::exists(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
     const CmdResult b = run_lsf(train_args("resumed") + " --epochs 2 --resume");
     ASSERT_EQ(b.code, 0) << b.out;
-    const std::string s = read_all(tmp_ + "/straight/ckpt/checkpoint_epoch_2.lsf");
+    const std::string s = read_file_text(tmp_ + "/straight/ckpt/checkpoint_epoch_2.lsf");
     ASSERT_GT(s.size(), 1000u);
     // Weights, optimizer moments, schedule step, RNG streams, epoch and config: every byte.
-    EXPECT_TRUE(s == read_all(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
+    EXPECT_TRUE(s == read_file_text(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
     EXPECT_EQ(csv_column(tmp_ + "/straight/metrics.csv", "loss"), csv_column(tmp_ + "/resumed/metrics.csv", "loss"));
     // Resuming a finished run trains nothing and says so (the checkpoint stays as it was).
     const CmdResult c = run_lsf(train_args("resumed") + " --epochs 2 --resume");
     ASSERT_EQ(c.code, 0) << c.out;
     EXPECT_NE(c.out.find("nothing to train"), std::string::npos) << c.out;
     EXPECT_NE(c.out.find("--epochs N > 2"), std::string::npos) << c.out;
-    EXPECT_TRUE(s == read_all(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
+    EXPECT_TRUE(s == read_file_text(tmp_ + "/resumed/ckpt/checkpoint_epoch_2.lsf"));
 }
 
 TEST_F(TrainCli, NanLossStopsAndKeepsLastGoodCheckpoint) {
     ASSERT_EQ(run_lsf(train_args("nan") + " --epochs 3 --max-iters 4").code, 0);
-    const std::string good = tmp_ + "/nan/ckpt/checkpoint_epoch_1.lsf", bytes = read_all(good);
+    const std::string good = tmp_ + "/nan/ckpt/checkpoint_epoch_1.lsf", bytes = read_file_text(good);
     // An absurd learning rate makes the weights overflow within the next epoch.
     const CmdResult r = run_lsf(train_args("nan") + " --epochs 3 --resume --set OPTIMIZATION.LR=1e38");
     EXPECT_EQ(r.code, 3) << r.out;
     EXPECT_NE(r.out.find("training stopped: the loss is"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("checkpoint_epoch_1.lsf"), std::string::npos) << r.out;
-    EXPECT_EQ(read_all(good), bytes);
+    EXPECT_EQ(read_file_text(good), bytes);
     EXPECT_FALSE(fs::exists(tmp_ + "/nan/ckpt/checkpoint_epoch_3.lsf"));
 }
 
@@ -268,7 +258,7 @@ TEST(DetectCli, RealKittiFrameWritesValidResultFile) {
     fs::create_directories(tmp);
     std::ofstream(tmp + "/profile.yaml") << kProfile;
     ASSERT_EQ(run_lsf("simulate --profile " + tmp + "/profile.yaml --frames 1 --seed 3 --out " + tmp + "/sim").code, 0);
-    const CmdResult tr = run_lsf("train --cfg " + kCfg + " --data " + tmp + "/sim --out " + tmp + "/run --epochs 3 "
+    const CmdResult tr = run_lsf("train --cfg " + kTinyCfg + " --data " + tmp + "/sim --out " + tmp + "/run --epochs 3 "
                                  "--no-progress --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0");
     ASSERT_EQ(tr.code, 0) << tr.out;
     const CmdResult de = run_lsf("detect --ckpt " + tmp + "/run/ckpt/checkpoint_epoch_3.lsf --points " + real +
