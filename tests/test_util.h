@@ -41,6 +41,14 @@ inline double max_abs_diff(const Tensor& a, const Tensor& b) {
     return m;
 }
 
+// Max |t| over elements (the scale of a relative tolerance).
+inline double max_abs(const Tensor& t) {
+    Tensor d = t.to(DType::f64);
+    double m = 0;
+    for (int64_t i = 0; i < d.numel(); ++i) m = std::max(m, std::abs(d.data<double>()[i]));
+    return m;
+}
+
 #define EXPECT_TENSOR_NEAR(a, b, tol) EXPECT_LE(::lsf::test::max_abs_diff((a), (b)), (tol))
 
 // ---- the gradient-check rule (lib/ops/ops.def) ----

@@ -18,13 +18,6 @@ using namespace lsf::det;
 
 namespace {
 
-double max_abs(const Tensor& t) {
-    Tensor d = t.to(DType::f64);
-    double m = 0;
-    for (int64_t i = 0; i < d.numel(); ++i) m = std::max(m, std::abs(d.data<double>()[i]));
-    return m;
-}
-
 // SECOND's BaseBEVBackbone layout at reduced width: two levels (stride 1 and 2, ConvTranspose2d
 // k = 1 and k = 2), padding from ZeroPad2d, 2 and 3 inner convs.
 BaseBEVBackboneConfig small_bev() {
@@ -56,7 +49,7 @@ TEST(FusedBev, BaseBEVBackboneTakesTheFusedPaths) {
         const Backbone2dOutput got = bev.forward(x);
         ASSERT_EQ(got.spatial_features_2d.shape(), (Shape{2, 64, 12, 14}));
         EXPECT_LE(test::max_abs_diff(got.spatial_features_2d, ref.spatial_features_2d),
-                  1e-5 * max_abs(ref.spatial_features_2d));
+                  1e-5 * test::max_abs(ref.spatial_features_2d));
     }
     bev.train();
     bev.set_fused_training(false);
@@ -110,16 +103,16 @@ TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
     };
     const Tensor rc = conv("conv_cls", 2), rb = conv("conv_box", 7), rd = conv("conv_dir_cls", 2);
     // Same products, summed over 40 channels by another f32 GEMM: 1e-5 relative is ~20 ulps of slack.
-    EXPECT_LE(test::max_abs_diff(o.cls_preds, rc), 1e-5 * max_abs(rc));
-    EXPECT_LE(test::max_abs_diff(o.box_preds, rb), 1e-5 * max_abs(rb));
-    EXPECT_LE(test::max_abs_diff(o.dir_cls_preds, rd), 1e-5 * max_abs(rd));
+    EXPECT_LE(test::max_abs_diff(o.cls_preds, rc), 1e-5 * test::max_abs(rc));
+    EXPECT_LE(test::max_abs_diff(o.box_preds, rb), 1e-5 * test::max_abs(rb));
+    EXPECT_LE(test::max_abs_diff(o.dir_cls_preds, rd), 1e-5 * test::max_abs(rd));
     // The no-autograd path (one GEMM straight into anchor order) gives the same values.
     {
         NoGradGuard ng;
         const DenseHeadOutput e = head.forward(x.detach());
-        EXPECT_LE(test::max_abs_diff(e.cls_preds, rc), 1e-5 * max_abs(rc));
-        EXPECT_LE(test::max_abs_diff(e.box_preds, rb), 1e-5 * max_abs(rb));
-        EXPECT_LE(test::max_abs_diff(e.dir_cls_preds, rd), 1e-5 * max_abs(rd));
+        EXPECT_LE(test::max_abs_diff(e.cls_preds, rc), 1e-5 * test::max_abs(rc));
+        EXPECT_LE(test::max_abs_diff(e.box_preds, rb), 1e-5 * test::max_abs(rb));
+        EXPECT_LE(test::max_abs_diff(e.dir_cls_preds, rd), 1e-5 * test::max_abs(rd));
     }
     // Gradients of one probe loss through both.
     const Tensor pc = test::randn(rc.shape(), 14, DType::f32), pb = test::randn(rb.shape(), 15, DType::f32),
@@ -127,10 +120,10 @@ TEST(FusedHead, OneGemmEqualsThreeConvsValuesAndGradients) {
     backward(sum(mul(o.cls_preds, pc)) + sum(mul(o.box_preds, pb)) + sum(mul(o.dir_cls_preds, pd)));
     backward(sum(mul(rc, pc)) + sum(mul(rb, pb)) + sum(mul(rd, pd)));
     ASSERT_TRUE(x.grad().defined());
-    EXPECT_LE(test::max_abs_diff(x.grad(), xr.grad()), 1e-5 * max_abs(xr.grad()));
+    EXPECT_LE(test::max_abs_diff(x.grad(), xr.grad()), 1e-5 * test::max_abs(xr.grad()));
     for (const nn::NamedTensor& p : head.named_parameters()) {
         ASSERT_TRUE(p.tensor.grad().defined()) << p.name;
         const Tensor& r = ref_p.at(p.name).grad();
-        EXPECT_LE(test::max_abs_diff(p.tensor.grad(), r), 1e-5 * max_abs(r)) << p.name;
+        EXPECT_LE(test::max_abs_diff(p.tensor.grad(), r), 1e-5 * test::max_abs(r)) << p.name;
     }
 }

@@ -22,13 +22,6 @@ using nn::FusedSequential;
 
 namespace {
 
-double max_abs(const Tensor& t) {
-    Tensor d = t.to(DType::f64);
-    double m = 0;
-    for (int64_t i = 0; i < d.numel(); ++i) m = std::max(m, std::abs(d.data<double>()[i]));
-    return m;
-}
-
 // Non-trivial BatchNorm state everywhere, so that folding it into the convs is exercised.
 void randomize_bn(nn::Module& m, uint64_t seed) {
     for (const nn::NamedTensor& b : m.named_buffers()) {
@@ -142,13 +135,14 @@ TEST(FusedPyramid, EvalNoGradChainEqualsUnfusedModules) {
     // largest activation (measured: 4e-7). An error in the folding (a missed BN term) would be O(0.1).
     ASSERT_EQ(got.out.shape(), (Shape{2, 64, 20, 22}));
     ASSERT_EQ(got.block_outputs.size(), 2u);
-    const double scale = max_abs(ref.out);
+    const double scale = test::max_abs(ref.out);
     ASSERT_GT(scale, 0.1);
     const double err = test::max_abs_diff(got.out, ref.out);
     std::printf("[fused pyramid] max |fused - unfused| / max |unfused| = %.2e\n", err / scale);
     EXPECT_LE(err, 1e-5 * scale);
     for (size_t i = 0; i < 2; ++i)
-        EXPECT_LE(test::max_abs_diff(got.block_outputs[i], ref.block_outputs[i]), 1e-5 * max_abs(ref.block_outputs[i]))
+        EXPECT_LE(test::max_abs_diff(got.block_outputs[i], ref.block_outputs[i]),
+                  1e-5 * test::max_abs(ref.block_outputs[i]))
             << "block " << i;
 }
 
@@ -210,7 +204,7 @@ GRADCHECK_BY_EQUIVALENCE_TEST(conv_bn_relu_chain) {
         // keep BN statistics in double); through 7 normalised layers that stays near 1e-6 of the
         // largest value (measured below). A wrong statistic, mask or gradient term is O(0.1).
         auto near = [](const Tensor& got, const Tensor& want, const std::string& what) {
-            const double scale = max_abs(want), err = test::max_abs_diff(got, want);
+            const double scale = test::max_abs(want), err = test::max_abs_diff(got, want);
             EXPECT_LE(err, 1e-4 * scale) << what << ": max |fused - unfused| " << err << " of " << scale;
             return scale > 0 ? err / scale : 0.0;
         };
