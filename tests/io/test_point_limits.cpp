@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <functional>
 
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
@@ -19,6 +18,7 @@
 #include "tests/io/io_test_util.h"
 
 using namespace lsf;
+using lsf::test::error_of;
 using lsf::test::ScratchDir;
 namespace fs = std::filesystem;
 
@@ -33,15 +33,6 @@ PointCloud grid_cloud(int n) {  // n points on a line, intensity 0.5, with rings
         pc.ring.push_back(uint8_t(i));
     }
     return pc;
-}
-
-std::string what_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
 }
 
 // A KITTI root of `frames` simulated-looking frames: 40 points, one box, a valid calibration.
@@ -116,7 +107,7 @@ TEST(PointLimits, ErrorClipAndDropPolicies) {
     base.point(30)[1] = -5000.f;
     const PointLimits lim;
     PointCloud e = base;
-    const std::string msg = what_of([&] { enforce_point_limits(e, lim, OutOfLimits::Error, "f.bin"); });
+    const std::string msg = error_of([&] { enforce_point_limits(e, lim, OutOfLimits::Error, "f.bin"); });
     EXPECT_EQ(msg.rfind("f.bin: point 17: intensity (column 3) 1e+30 outside the plausible range", 0), 0u) << msg;
     EXPECT_NE(msg.find("ON_VIOLATION"), std::string::npos) << msg;
 
@@ -175,7 +166,7 @@ TEST(PointLimits, KittiDatasetAppliesThePolicy) {
     write_kitti_velodyne(f, pc);
     KittiDatasetOptions o;
     o.split = "";  // every frame of the velodyne folder (the root has no ImageSets/)
-    const std::string msg = what_of([&] { KittiDataset(root, o).load(0); });
+    const std::string msg = error_of([&] { KittiDataset(root, o).load(0); });
     EXPECT_EQ(msg.rfind(f + ": point 5: z = 1e+20 m outside the plausible range [-1000, 1000]", 0), 0u) << msg;
     EXPECT_EQ(KittiDataset(root, o).load(1).points.size(), 40);
     o.on_out_of_limits = OutOfLimits::Drop;
@@ -199,7 +190,7 @@ TEST(SingularCalib, ReaderRefusesItNamingTheFileAndMatrix) {
         const size_t at = t.find(c.key), eol = t.find('\n', at);
         t.replace(at, eol - at, std::string(c.key) + " " + c.values);
         lsf::test::write_raw(f, t);
-        const std::string msg = what_of([&] { read_kitti_calib(f); });
+        const std::string msg = error_of([&] { read_kitti_calib(f); });
         const std::string key(c.key, std::strlen(c.key) - 1);
         EXPECT_EQ(msg.rfind(f + ": " + key + " is singular", 0), 0u) << msg;
     }
@@ -224,7 +215,7 @@ TEST(SingularCalib, CheckNamesTheFileAndGoesOn) {
 
 TEST(DirectoryAsFile, ReadersSayItIsADirectory) {
     ScratchDir d;
-    const std::string msg = what_of([&] { read_file_bytes(d.path); });
+    const std::string msg = error_of([&] { read_file_bytes(d.path); });
     EXPECT_EQ(msg.rfind(d.path + ": is a directory", 0), 0u) << msg;
     EXPECT_THROW(read_kitti_velodyne(d.path), Error);
 }

@@ -7,14 +7,15 @@
 
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <limits>
 
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
+#include "tests/test_util.h"
 
 using namespace lsf;
 using namespace lsf::nn;
+using lsf::test::error_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -31,15 +32,6 @@ void poke(Module& m, const std::string& name, float v) {
         if (t.name == name) t.tensor.data<float>()[0] = v;
 }
 
-std::string what_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
-}
-
 struct Tmp {
     std::string dir = (fs::temp_directory_path() / ("lsf_test_ckpt_finite_" + std::to_string(getpid()))).string();
     Tmp() { fs::create_directories(dir); }
@@ -54,7 +46,7 @@ TEST(CheckpointFinite, SaveRefusesNonFiniteWeightsAndBuffers) {
         auto m = bn_model();
         poke(*m, name, name[2] == 'r' ? std::numeric_limits<float>::infinity() : std::nanf(""));
         const std::string path = t.dir + "/c.lsf";
-        const std::string msg = what_of([&] { save_checkpoint(path, *m, nullptr, TrainState{}); });
+        const std::string msg = error_of([&] { save_checkpoint(path, *m, nullptr, TrainState{}); });
         EXPECT_NE(msg.find("not written"), std::string::npos) << msg;
         EXPECT_NE(msg.find(std::string("'model_state/") + name + "' holds 1 non-finite value"), std::string::npos) << msg;
         EXPECT_FALSE(fs::exists(path));
@@ -77,10 +69,10 @@ TEST(CheckpointFinite, LoadersRefuseAFileWithNonFiniteState) {
     checkpoint_write(path, d);  // the raw writer: what an older build wrote
     auto fresh = bn_model();
     const std::vector<float> before = fresh->state_dict()[0].tensor.to_vector<float>();
-    std::string msg = what_of([&] { load_model_state(path, *fresh); });
+    std::string msg = error_of([&] { load_model_state(path, *fresh); });
     EXPECT_NE(msg.find("'1.running_var' holds 1 non-finite value (NaN/Inf)"), std::string::npos) << msg;
     EXPECT_NE(msg.find(path), std::string::npos) << msg;
-    msg = what_of([&] { load_checkpoint(path, *fresh, nullptr); });
+    msg = error_of([&] { load_checkpoint(path, *fresh, nullptr); });
     EXPECT_NE(msg.find("'1.running_var' holds 1 non-finite value"), std::string::npos) << msg;
     EXPECT_EQ(fresh->state_dict()[0].tensor.to_vector<float>(), before);  // nothing modified
 }
@@ -99,6 +91,6 @@ TEST(CheckpointFinite, FindNonFiniteCountsAndNames) {
 
 TEST(CheckpointFinite, DirectoryIsAClearError) {
     Tmp t;
-    const std::string msg = what_of([&] { checkpoint_read(t.dir); });
+    const std::string msg = error_of([&] { checkpoint_read(t.dir); });
     EXPECT_EQ(msg.rfind("checkpoint '" + t.dir + "' is a directory, not a checkpoint file", 0), 0u) << msg;
 }

@@ -11,6 +11,7 @@
 
 namespace lsf::sparse {
 namespace {
+using lsf::test::error_of;
 using lsf::test::gradcheck;
 using lsf::test::randn;
 using V = std::vector<Tensor>;
@@ -186,15 +187,6 @@ TEST(SparseOpsEdge, OneVoxelAndCorners) {
     for (int64_t i = 0; i < m.n_out; ++i)
         for (int c = 0; c < 3; ++c)
             EXPECT_NEAR(ys[size_t(3 * i + c)], yd[size_t(testing::dense_index(os, &oc[size_t(4 * i)])) * 3 + c], 1e-12);
-}
-
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "";
 }
 
 TEST(SparseOpsEdge, DuplicateAndOutOfRangeCoordinatesAreErrors) {
