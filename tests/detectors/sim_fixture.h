@@ -1,6 +1,6 @@
 // Shared fixtures of the detector tests: a tiny simulated KITTI-format root written by lib/sim into
-// a temp folder (with its gt_sampling database), and the tiny SECOND config (sim/second.yaml
-// shrunk with --set overrides).
+// a temp folder (with its gt_sampling database), the tiny SECOND config (sim/second.yaml shrunk
+// with --set overrides), and a hand-made frame of one car on a ground plane.
 #pragma once
 #include <unistd.h>
 
@@ -10,7 +10,10 @@
 #include <vector>
 
 #include "detectors/config/config.h"
+#include "detectors/config/grid_info.h"
+#include "detectors/datasets/processor/data_processor.h"
 #include "lib/augment/gt_sampling.h"
+#include "lib/core/rng.h"
 #include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
 
@@ -57,6 +60,23 @@ inline DetectorConfig tiny_sim_second() {
                         "MODEL.BACKBONE_2D.LAYER_NUMS=1,1", "MODEL.BACKBONE_2D.NUM_FILTERS=16,32",
                         "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=32,32"});
     return c;
+}
+
+// A ground plane and one car-sized cluster with its box, through the config's data processor
+// (for train or test).
+inline FrameData one_car_frame(const DetectorConfig& c, bool training) {
+    FrameData f;
+    Rng pts(9);
+    for (int i = 0; i < 2000; ++i)
+        f.points.insert(f.points.end(), {float(pts.uniform(0.5, 25)), float(pts.uniform(-12, 12)), -1.7f, 0.3f});
+    for (int i = 0; i < 600; ++i)
+        f.points.insert(f.points.end(), {float(pts.uniform(8, 12)), float(pts.uniform(-0.8, 0.8)),
+                                         float(pts.uniform(-1.7, -0.2)), 0.3f});
+    f.gt.boxes = {10, 0, -0.95f, 3.9f, 1.6f, 1.56f, 0};
+    f.gt.labels = {1};
+    Rng data_rng(1);
+    process_frame(c, voxel_config(c, grid_info(c)), training, data_rng, f);
+    return f;
 }
 
 }  // namespace lsf::det::test

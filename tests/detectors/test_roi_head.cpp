@@ -16,6 +16,7 @@
 #include "detectors/second_net_iou.h"
 #include "nn/optim/optimizer.h"
 #include "nn/param_store.h"
+#include "tests/detectors/sim_fixture.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -62,7 +63,7 @@ double grid_sample_ref(const float* f, int H, int W, const float* box, const spa
 
 TEST(RoiGridPool, MatchesAffineGridSample) {
     const int C = 3, H = 10, W = 12, G = 7;
-    Tensor f = test::randn({1, C, H, W}, 3, DType::f32);
+    Tensor f = lsf::test::randn({1, C, H, W}, 3, DType::f32);
     const sparse::GridInfo g = sparse::make_grid_info({0, -4, -3, 9.6, 4, 1}, {0.1, 0.1, 0.1}, 8);  // 0.8 m pixels
     Rois r = one_frame_rois({{4.0f, 0.3f, -1.f, 3.9f, 1.6f, 1.5f, 0.7f},    // rotated, inside
                              {0.2f, -3.9f, -1.f, 4.5f, 2.0f, 1.5f, -2.1f},  // across the corner: zeros outside
@@ -221,17 +222,7 @@ TEST(SecondNetIoU, TinyTrainingRunsAndScoresRois) {
     bool has = false;
     for (const auto& t : net.state_dict()) has |= t.name == "roi_head.shared_fc_layer.0.weight";
     EXPECT_TRUE(has);
-    FrameData f;
-    Rng pts(9);
-    for (int i = 0; i < 2000; ++i)
-        f.points.insert(f.points.end(), {float(pts.uniform(0.5, 25)), float(pts.uniform(-12, 12)), -1.7f, 0.3f});
-    for (int i = 0; i < 600; ++i)
-        f.points.insert(f.points.end(), {float(pts.uniform(8, 12)), float(pts.uniform(-0.8, 0.8)),
-                                         float(pts.uniform(-1.7, -0.2)), 0.3f});
-    f.gt.boxes = {10, 0, -0.95f, 3.9f, 1.6f, 1.56f, 0};
-    f.gt.labels = {1};
-    Rng data_rng(1);
-    process_frame(c, voxel_config(c, net.grid()), true, data_rng, f);
+    FrameData f = det::test::one_car_frame(c, true);
     nn::ParamStore store(net);
     nn::Adam adam(store, 0.003, 0.9, 0.99);
     std::vector<double> rcnn;

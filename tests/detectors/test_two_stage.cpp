@@ -11,12 +11,11 @@
 
 #include "../test_util.h"
 #include "detectors/config/config.h"
-#include "detectors/config/grid_info.h"
-#include "detectors/datasets/processor/data_processor.h"
 #include "detectors/detector.h"
 #include "detectors/roi_heads/roi_grid_pool.h"
 #include "detectors/two_stage.h"
 #include "nn/param_store.h"
+#include "tests/detectors/sim_fixture.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -27,20 +26,8 @@ const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/";
 
 // A ground plane and one car-sized cluster with its box, processed for train or test.
 Batch one_frame(const DetectorConfig& c, bool training) {
-    FrameData f;
-    f.num_point_features = 4;
-    Rng pts(9);
-    for (int i = 0; i < 2000; ++i)
-        f.points.insert(f.points.end(), {float(pts.uniform(0.5, 25)), float(pts.uniform(-12, 12)), -1.7f, 0.3f});
-    for (int i = 0; i < 600; ++i)
-        f.points.insert(f.points.end(), {float(pts.uniform(8, 12)), float(pts.uniform(-0.8, 0.8)),
-                                         float(pts.uniform(-1.7, -0.2)), 0.3f});
-    f.gt.boxes = {10, 0, -0.95f, 3.9f, 1.6f, 1.56f, 0};
-    f.gt.labels = {1};
-    Rng data_rng(1);
-    process_frame(c, voxel_config(c, grid_info(c)), training, data_rng, f);
     Batch b;
-    b.frames.push_back(std::move(f));
+    b.frames.push_back(det::test::one_car_frame(c, training));
     return b;
 }
 
@@ -208,7 +195,7 @@ TEST(TwoStage, PoolingOnTheNonDetachedMapReachesTheBevBackbone) {
         det->module().zero_grad();
         const Tensor pooled = ts->pool_roi_features(t, p, detach);
         if (!pooled.requires_grad()) return 0.0;
-        lsf::backward(sum(mul(pooled, test::randn(pooled.shape(), 7, DType::f32))));
+        lsf::backward(sum(mul(pooled, lsf::test::randn(pooled.shape(), 7, DType::f32))));
         double n = 0;
         for (const nn::NamedTensor& q : det->module().named_parameters())
             if (q.name.rfind("backbone_2d.", 0) == 0 && q.tensor.grad().defined())
@@ -231,6 +218,7 @@ TEST(RoiGridPool, GradientIntoTheMapMatchesFiniteDifferences) {
     r.labels.assign(4, 1);
     r.count = {2, 2};
     ASSERT_EQ(r.boxes.size(), size_t(r.batch * r.num_rois * 7));
-    test::gradcheck("bev_roi_grid_pool", [&](const std::vector<Tensor>& v) { return bev_roi_grid_pool(v[0], r, g, 3); },
-                    {test::randn({2, 3, 8, 7}, 11)});
+    lsf::test::gradcheck(
+        "bev_roi_grid_pool", [&](const std::vector<Tensor>& v) { return bev_roi_grid_pool(v[0], r, g, 3); },
+        {lsf::test::randn({2, 3, 8, 7}, 11)});
 }
