@@ -21,13 +21,29 @@ namespace lsf::det::test {
 
 inline std::string cfg_path(const std::string& rel) { return std::string(LSF_SOURCE_DIR) + "/data/cfgs/" + rel; }
 
+// n frames of `p` (seed `seed`) written by lib/sim into a fresh /tmp/lsf_<name>_<pid>, with ring
+// files; ImageSets/train.txt lists every frame.
+inline std::string write_sim_root(const std::string& name, const sim::SimProfile& p, uint64_t seed, int n) {
+    namespace fs = std::filesystem;
+    const fs::path root = fs::temp_directory_path() / ("lsf_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(root);
+    for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
+    std::vector<std::string> ids;
+    for (int i = 0; i < n; ++i) {
+        char id[8];
+        std::snprintf(id, sizeof id, "%06d", i);
+        sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, seed, i));
+        ids.push_back(id);
+    }
+    fs::create_directories(root / "ImageSets");
+    write_image_set((root / "ImageSets/train.txt").string(), ids);
+    return root.string();
+}
+
 // n frames (seed 17) of a 32-beam sensor, 3-4 cars and 1-2 pedestrians within 22 m in front;
 // ImageSets/train.txt and val.txt both list every frame.
 inline std::string make_sim_root(const std::string& tag, int n = 2) {
     namespace fs = std::filesystem;
-    const fs::path root = fs::temp_directory_path() / ("lsf_det_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(root);
-    for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
     sim::SimProfile p;
     p.sensor.beams = 32;
     p.sensor.points_per_beam = 1024;
@@ -36,17 +52,9 @@ inline std::string make_sim_root(const std::string& tag, int n = 2) {
     p.scene.classes = {sim::default_class("Car"), sim::default_class("Pedestrian")};
     p.scene.classes[0].count = {3, 4};
     p.scene.classes[1].count = {1, 2};
-    std::vector<std::string> ids;
-    for (int i = 0; i < n; ++i) {
-        char id[8];
-        std::snprintf(id, sizeof id, "%06d", i);
-        sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 17, i));
-        ids.push_back(id);
-    }
+    const fs::path root = write_sim_root("det_" + tag, p, 17, n);
     // The tests train and evaluate on the same frames: both splits list them all.
-    fs::create_directories(root / "ImageSets");
-    write_image_set((root / "ImageSets/train.txt").string(), ids);
-    write_image_set((root / "ImageSets/val.txt").string(), ids);
+    fs::copy_file(root / "ImageSets/train.txt", root / "ImageSets/val.txt");
     // the gt_sampling database the sim/ configs train with (what `lsf gt-database ROOT` writes)
     augment::save_gt_database((root / "lsf_gt_database_train.bin").string(),
                               augment::build_gt_database(KittiDataset(root.string())));

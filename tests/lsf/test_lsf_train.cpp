@@ -22,6 +22,7 @@
 #include "lib/io/kitti.h"
 #include "lib/sim/simulator.h"
 #include "nn/checkpoint.h"
+#include "tests/detectors/sim_fixture.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -29,12 +30,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// n frames of a 64-beam sensor (512 azimuth steps), 3-4 cars within 22 m in front; ring files;
-// ImageSets/train.txt lists them all.
+// n frames (seed 23) of a 64-beam sensor (512 azimuth steps), 3-4 cars within 22 m in front; ring
+// files; ImageSets/train.txt lists them all.
 std::string make_root(const std::string& tag, int n) {
-    const fs::path root = fs::temp_directory_path() / ("lsf_train_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(root);
-    for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
     sim::SimProfile p;
     p.sensor.beams = 64;
     p.sensor.points_per_beam = 512;
@@ -42,16 +40,7 @@ std::string make_root(const std::string& tag, int n) {
     p.scene.label_fov_deg = {-60, 60};
     p.scene.classes = {sim::default_class("Car")};
     p.scene.classes[0].count = {3, 4};
-    std::vector<std::string> ids;
-    for (int i = 0; i < n; ++i) {
-        char id[8];
-        std::snprintf(id, sizeof id, "%06d", i);
-        sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, 23, i));
-        ids.push_back(id);
-    }
-    fs::create_directories(root / "ImageSets");
-    write_image_set((root / "ImageSets/train.txt").string(), ids);
-    return root.string();
+    return det::test::write_sim_root("train_" + tag, p, 23, n);
 }
 
 DetectorConfig tiny_iou() {
