@@ -16,7 +16,8 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from record_golden import write_container  # noqa: E402  (the same container as bev_head.lsfckp)
+# the same container as bev_head.lsfckp, and the same seeded weights (1x1 convs: fan-in = Cin)
+from record_golden import seeded_state, write_container  # noqa: E402
 
 SEED = 20261220
 XYZ_CNT = [70, 45]          # points per frame
@@ -171,24 +172,6 @@ def make_points(g):
     return torch.cat(frames, 0)
 
 
-def seeded_sa(sa, g):
-    sd = {}
-    for name, t in sa.state_dict().items():
-        if name.endswith('num_batches_tracked'):
-            v = torch.zeros((), dtype=torch.int64)
-        elif name.endswith('running_mean'):
-            v = 0.1 * torch.randn(t.shape, generator=g, dtype=torch.float64)
-        elif name.endswith('running_var'):
-            v = 0.7 + 0.6 * torch.rand(t.shape, generator=g, dtype=torch.float64)
-        elif t.dim() == 1:
-            v = (0.8 + 0.4 * torch.rand(t.shape, generator=g, dtype=torch.float64)) if name.endswith('weight') \
-                else 0.1 * torch.randn(t.shape, generator=g, dtype=torch.float64)
-        else:  # kaiming_normal_ (fan_in = Cin for a 1x1 conv)
-            v = math.sqrt(2.0 / t.shape[1]) * torch.randn(t.shape, generator=g, dtype=torch.float64)
-        sd[name] = v if v.dtype == torch.int64 else v.float().double()
-    return sd
-
-
 def main():
     out_path = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), '..', 'data', 'golden',
                                                                    'point_ops.lsfckp')
@@ -207,7 +190,7 @@ def main():
     t.append(('new_xyz', new_xyz.numpy()))
 
     sa = StackSAModuleMSG(RADII, NSAMPLES, [list(m) for m in MLPS]).double()
-    sa.load_state_dict(seeded_sa(sa, g))
+    sa.load_state_dict(seeded_state(sa, g))
     for name, v in sa.state_dict().items():
         if not name.endswith('num_batches_tracked'):
             t.append(('sa/init/' + name, v.clone().numpy()))  # a copy: training updates the buffers in place
