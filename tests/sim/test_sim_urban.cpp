@@ -1,12 +1,12 @@
 // Tests of the "urban" scene model, parametric vehicles and sim-stats (docs/simulator.md):
-// determinism across thread counts, label boxes that enclose (and touch) every solid and point
-// of their object, glass dropout, and dataset statistics on a hand-built fixture.
+// determinism across thread counts, label boxes that enclose (and touch) every solid of their
+// object (their points: Simulator.EveryBoxContainsItsPoints), glass dropout, and dataset statistics
+// on a hand-built fixture.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <map>
 #include <set>
 #include <unistd.h>
 
@@ -107,26 +107,6 @@ TEST(ParametricVehicle, SolidsFillTheLabelBoxTightly) {
         }
     }
     EXPECT_EQ(types.size(), 4u);  // sedan, hatchback, SUV and van all occur
-}
-
-TEST(UrbanScene, EveryBoxContainsItsPoints) {
-    SimProfile p = profiles::urban(profiles::exact(profiles::kitti_like()));
-    int with_points = 0;
-    for (int frame = 0; frame < 3; ++frame) {
-        SimFrame f = simulate_frame(p, 21, frame);
-        std::map<int, int> count;
-        for (int64_t i = 0; i < f.points.size(); ++i) {
-            int o = f.point_object[size_t(i)];
-            if (o < 0) continue;
-            Box3D b = f.scene.objects[size_t(o)].box;
-            b.l += 2e-4, b.w += 2e-4, b.h += 2e-4;
-            const float* q = f.points.point(i);
-            ASSERT_TRUE(point_in_box(b, q[0], q[1], q[2])) << "frame " << frame << " point " << i;
-            ++count[o];
-        }
-        for (int o : f.label_object) with_points += count[o] > 0;
-    }
-    EXPECT_GT(with_points, 10);
 }
 
 TEST(UrbanScene, GlassDropsItsFractionOfRays) {

@@ -145,7 +145,8 @@ TEST(Simulator, PartialAzimuthFovOnlyFiresInsideIt) {
 }
 
 TEST(Simulator, EveryBoxContainsItsPoints) {
-    for (SimProfile p : {profiles::exact(profiles::waymo_like()), profiles::kitti_like()}) {
+    for (SimProfile p : {profiles::exact(profiles::waymo_like()), profiles::kitti_like(),
+                         profiles::urban(profiles::exact(profiles::kitti_like()))}) {
         double tol = 1e-4 + 6 * p.sensor.range_noise_std;
         int with_points = 0;
         for (int frame = 0; frame < 3; ++frame) {
