@@ -90,8 +90,8 @@ void note(const TrainOptions& o, const std::string& s) {
     else std::fprintf(stderr, "%s\n", s.c_str());
 }
 
-// Before a run: the folder's lock is held; stale temporary files go; a fresh run refuses an
-// earlier run's checkpoints and metrics unless o.overwrite (then they go).
+// Before a run (the caller holds the folder's lock): stale temporary files go; a fresh run refuses
+// an earlier run's checkpoints and metrics unless o.overwrite (then they go).
 void prepare_run_folder(const TrainOptions& o, const std::string& ckpt_dir) {
     for (const std::string& d : {o.out_dir, ckpt_dir})
         for (const std::string& f : remove_stale_temp_files(d)) note(o, "removed a stale temporary file " + f);
@@ -219,7 +219,6 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     if (o.batch_size > 0) cfg.optimization.batch_size_per_gpu = o.batch_size;
     validate_config(cfg);
     const std::string ckpt_dir = o.out_dir + "/ckpt";
-    const FolderLock lock(o.out_dir, "train");
     fs::create_directories(ckpt_dir);
     prepare_run_folder(o, ckpt_dir);
     write_file_atomic(o.out_dir + "/" + (cfg.tag.empty() ? "config" : cfg.tag) + ".yaml", config_to_yaml(cfg));

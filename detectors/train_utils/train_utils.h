@@ -7,10 +7,11 @@
 // buffers after it: divergence.h) throws DivergedError, so no checkpoint holds a non-finite value.
 // A metrics CSV gets one row per iteration. Progress is reported through a callback. What one
 // iteration computes is a TrainStep (train_step.h): plain training by default, LSF's through `step`.
-// The run folder is locked for the run (lib/io/run_folder.h FolderLock); a fresh run refuses a
-// folder that holds an earlier run's checkpoints or metrics unless told to overwrite them; a run
-// cut short by max_iters ends with a checkpoint; resume falls back past damaged checkpoints and
-// trims metrics.csv to the resumed iteration (docs/reliability.md).
+// The caller holds the run folder's lock (lib/io/run_folder.h FolderLock; `lsf train` takes it
+// before it opens train.log); a fresh run refuses a folder that holds an earlier run's checkpoints
+// or metrics unless told to overwrite them; a run cut short by max_iters ends with a checkpoint;
+// resume falls back past damaged checkpoints and trims metrics.csv to the resumed iteration
+// (docs/reliability.md).
 #pragma once
 #include <cstdint>
 #include <functional>
