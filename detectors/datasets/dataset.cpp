@@ -190,28 +190,25 @@ FrameData DetectionDataset::finish_frame(augment::AugFrame a, Rng& rng, const st
 }
 
 FrameData DetectionDataset::get_item(int64_t i, Rng& rng) const {
-    FrameData f = load_item(i, rng);
-    if (f.voxels.num_voxels > 0) return f;
-    const char* why = "no point inside POINT_CLOUD_RANGE after the data pipeline";
-    auto warn = [&](const char* what, const char* then) {
-        const std::string path = kitti_->velodyne_path(frame_id(i));
-        warn_once("empty:" + path, strprintf("%s %s (%s): %s; %s", what, frame_id(i).c_str(), path.c_str(), why, then));
-    };
-    if (!training_) {
-        warn("frame", "its detections come from the network's biases alone");
-        return f;
-    }
-    // An empty training frame would leave BatchNorm nothing to normalise: it is replaced by another
-    // index drawn from the item's stream, as OpenPCDet's prepare_data replaces a frame left without
-    // boxes (deterministic: the same seed, epoch and index draw the same replacement).
-    for (int attempt = 0; attempt < 20; ++attempt) {
-        warn("training frame", "replaced by a frame drawn at random");
-        i = int64_t(rng.below(uint64_t(size())));
-        f = load_item(i, rng);
-        if (f.voxels.num_voxels > 0) return f;
-    }
+    return replace_empty(i, rng, [this](int64_t j, Rng& r) { return load_item(j, r); },
+                         [](const FrameData& f) { return f.voxels.num_voxels == 0; });
+}
+
+namespace {
+const char* kEmptyWhy = "no point inside POINT_CLOUD_RANGE after the data pipeline";
+}  // namespace
+
+void DetectionDataset::warn_empty(int64_t i) const {
+    const std::string path = kitti_->velodyne_path(frame_id(i));
+    warn_once("empty:" + path, strprintf("%s %s (%s): %s; %s", training_ ? "training frame" : "frame",
+                                         frame_id(i).c_str(), path.c_str(), kEmptyWhy,
+                                         training_ ? "replaced by a frame drawn at random"
+                                                   : "its detections come from the network's biases alone"));
+}
+
+void DetectionDataset::fail_empty(int64_t i) const {
     LSF_FAIL("training data: 21 frames in a row (the last: %s, %s) have %s; check POINT_CLOUD_RANGE against the "
-             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), why);
+             "data", frame_id(i).c_str(), kitti_->velodyne_path(frame_id(i)).c_str(), kEmptyWhy);
 }
 
 FrameData DetectionDataset::load_item(int64_t i, Rng& rng) const {

@@ -45,8 +45,17 @@ public:
     const augment::GlobalAugConfig& global_augmentation() const { return global_; }
     bool gt_sampling() const { return gt_db_ != nullptr; }
 
+    // get_item's empty-frame rule for any item of frame i (one view or several): make(i, rng) builds
+    // it; while empty(item) (a view without voxels) in training, the frame is named once and
+    // replaced by make(j, rng), j drawn from rng (at most 20 times, then an error); at test time it
+    // is returned as it is (named once).
+    template <class Make, class Empty>
+    auto replace_empty(int64_t i, Rng& rng, const Make& make, const Empty& empty) const -> decltype(make(i, rng));
+
 private:
     FrameData load_item(int64_t i, Rng& rng) const;  // frame i through the pipeline, as it is
+    void warn_empty(int64_t i) const;               // frame i came out empty (once per frame)
+    [[noreturn]] void fail_empty(int64_t i) const;  // 21 empty frames in a row, the last i
 
     DetectorConfig cfg_;
     bool training_;
@@ -57,6 +66,23 @@ private:
     std::shared_ptr<const augment::GtDatabase> gt_db_;  // training with gt_sampling enabled, else null
     augment::GtSamplingConfig gt_cfg_;
 };
+
+template <class Make, class Empty>
+auto DetectionDataset::replace_empty(int64_t i, Rng& rng, const Make& make, const Empty& empty) const
+    -> decltype(make(i, rng)) {
+    // An empty training frame would leave BatchNorm nothing to normalise: it is replaced by another
+    // index drawn from the item's stream, as OpenPCDet's prepare_data replaces a frame left without
+    // boxes (deterministic: the same seed, epoch and index draw the same replacement).
+    auto item = make(i, rng);
+    for (int replaced = 0; empty(item); ++replaced) {
+        if (training_ && replaced == 20) fail_empty(i);
+        warn_empty(i);
+        if (!training_) return item;
+        i = int64_t(rng.below(uint64_t(size())));
+        item = make(i, rng);
+    }
+    return item;
+}
 
 // One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time
 // pipeline: used features, crop, voxels. No labels.

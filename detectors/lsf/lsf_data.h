@@ -20,8 +20,10 @@ struct LsfItem {
 
 // Frame i of a training dataset built from an LSF config. Draws from the stream get_item(i, seed,
 // epoch) uses, in this order: the global augmentation, each candidate's DATA_PROCESSOR, then the
-// teacher's; so a single full-density candidate equals get_item(i, seed, epoch) bit for bit.
-// gt_sampling is not supported with candidate views (checked).
+// teacher's; so a single full-density candidate equals get_item(i, seed, epoch) bit for bit. An
+// item with a view left without voxels is replaced as get_item replaces an empty frame
+// (DetectionDataset::replace_empty, drawing on the same stream). gt_sampling is not supported with
+// candidate views (checked).
 LsfItem lsf_item(const DetectionDataset& data, int64_t i, uint64_t seed, int64_t epoch,
                  const std::vector<CandidateDensity>& candidates, bool candidate_gt_recount, bool with_teacher);
 

@@ -2,7 +2,8 @@
 // simulated 64-beam root: the method switched off equals plain training bit for bit; stage 2
 // (frozen teacher, FCA + GERA, CBS over 3 candidates) resumes exactly, selection counts, teacher
 // RNG and EMA teacher included; a frozen teacher does not change; the selection and every loss
-// term reach metrics.csv and the total is L_det + alpha FCA + beta GERA; the loader item's views.
+// term reach metrics.csv and the total is L_det + alpha FCA + beta GERA; the loader item's views,
+// and its empty-frame replacement (as get_item's).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -285,6 +286,29 @@ TEST_F(LsfTrain, LoaderItemViews) {
             EXPECT_TRUE(found) << "view " << k << " box " << b / 7;
         }
     }
+}
+
+TEST(LsfData, EmptyFrameIsReplacedAsInPlainTraining) {
+    const std::string root = make_root("empty", 2);
+    const std::string bin = root + "/training/velodyne/000001.bin";
+    PointCloud pc = read_kitti_velodyne(bin);
+    for (int64_t i = 0; i < pc.size(); ++i) pc.point(i)[0] -= 300.f;  // every point behind the range
+    write_kitti_velodyne(bin, pc);
+    const DetectorConfig c = with_lsf(tiny_iou(), {"64", "32", "16^"}, "random", 0, 0);
+    const DetectionDataset data(c, root, true);
+    ::testing::internal::CaptureStderr();
+    const LsfItem it = lsf_item(data, 1, 5, 0, parse_candidates(c.lsf->candidates), true, true);
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    for (const FrameData& f : it.candidates) EXPECT_GT(f.voxels.num_voxels, 0);  // frame 000000's views
+    EXPECT_GT(it.teacher.voxels.num_voxels, 0);
+    EXPECT_NE(err.find("training frame 000001"), std::string::npos) << err;
+    // One full candidate without a teacher: get_item's item bit for bit, the replacement included.
+    const LsfItem one = lsf_item(data, 1, 5, 0, parse_candidates({"64"}), true, false);
+    const FrameData plain = data.get_item(1, 5, 0);
+    EXPECT_GT(plain.voxels.num_voxels, 0);
+    EXPECT_EQ(one.candidates.at(0).points, plain.points);
+    EXPECT_EQ(one.candidates.at(0).voxels.coords, plain.voxels.coords);
+    fs::remove_all(root);
 }
 
 TEST_F(LsfTrain, PretrainedModelLoadsNonStrictAndReportsTheRest) {
