@@ -128,6 +128,7 @@ StepOutput LsfStep::student_loss(const Batch& student, const Batch* tb) {
         return o;
     }
     const double alpha = lsf_.fca.weight, beta = lsf_.gera.weight;
+    const bool pooled_fca = alpha > 0 && fca_mode_ == FcaMode::RoiPooled;
     auto t0 = Clock::now();
     TwoStageDetector& tt = *teacher_->two_stage();
     Rois shared;
@@ -136,9 +137,9 @@ StepOutput LsfStep::student_loss(const Batch& student, const Batch* tb) {
         NoGradGuard ng;
         const TrunkOutput trunk = tt.trunk(*tb);
         shared = tt.sample_rois(tt.proposals(trunk, ProposalMode::train), tb->gt(), teacher_rng_).rois;
-        if (alpha > 0 && fca_mode_ == FcaMode::RoiPooled) pooled_t = tt.pool_roi_features(trunk, shared, true);
         if (alpha > 0 && fca_mode_ == FcaMode::RoiMask) bev_t = trunk.bev();
-        if (beta > 0) emb_t = tt.roi_embeddings(tt.pool_roi_features(trunk, shared, true));
+        if (pooled_fca || beta > 0) pooled_t = tt.pool_roi_features(trunk, shared, true);  // once for FCA and GERA
+        if (beta > 0) emb_t = tt.roi_embeddings(pooled_t);
     }
     times_.teacher += since(t0);
     t0 = Clock::now();
@@ -148,12 +149,12 @@ StepOutput LsfStep::student_loss(const Batch& student, const Batch* tb) {
     hook.on_bev = [&](const Tensor& bev) {
         TrunkOutput s;
         s.rpn.backbone_2d.spatial_features_2d = bev;
+        Tensor pooled;  // the student's features on the shared ROIs, differentiable into its map
+        if (pooled_fca || beta > 0) pooled = st.pool_roi_features(s, shared, false);
         if (alpha > 0)
-            fca = fca_mode_ == FcaMode::RoiPooled
-                      ? fca_roi_pooled(pooled_t, st.pool_roi_features(s, shared, false), shared.batch)
-                      : fca_roi_mask(bev_t, bev, shared, grid_);
-        if (beta > 0) gera = gera_loss(st.roi_embeddings(st.pool_roi_features(s, shared, lsf_.gera.detach_bev)), emb_t,
-                                       shared, gera_);
+            fca = pooled_fca ? fca_roi_pooled(pooled_t, pooled, shared.batch) : fca_roi_mask(bev_t, bev, shared, grid_);
+        if (beta > 0)  // DETACH_BEV: pooling the detached map = detaching the pooled features
+            gera = gera_loss(st.roi_embeddings(lsf_.gera.detach_bev ? pooled.detach() : pooled), emb_t, shared, gera_);
     };
     StepOutput o{student_.training_loss(student, &hook), {}};
     LSF_CHECK(hook.fired, "LSF: the student's forward did not report its backbone_2d stage");
