@@ -19,7 +19,6 @@ namespace {
 
 using detail::Footprint;
 using detail::kPi;
-using detail::rects_overlap;
 
 // Cross-section of the road at one frame.
 struct RoadLayout {
@@ -43,12 +42,8 @@ private:
         *x = u * c - v * s;
         *y = u * s + v * c;
     }
-    bool is_free(const Footprint& f, double margin) const {
-        for (const Footprint& o : occupied_)
-            if (rects_overlap(f, o, margin)) return false;
-        return true;
-    }
-    bool in_label_fov(double x, double y) const;
+    bool is_free(const Footprint& f, double margin) const { return detail::is_free(occupied_, f, margin); }
+    bool in_label_fov(double x, double y) const { return detail::in_label_fov(p_.scene, x, y); }
     void add_box(int obj, float refl, double cx, double cy, double yaw, double lx0, double lx1, double ly0, double ly1,
                  double z0, double z1);
     void add_cylinder(int obj, float refl, double cx, double cy, double r, double z0, double z1);
@@ -57,7 +52,6 @@ private:
     void add_poles_and_trees();
     void add_class_objects(const ClassSpec& c);
     bool place_object(const ClassSpec& c, bool labelled);
-    void build_shape(int obj);
 
     const SimProfile& p_;
     lsf::Rng rng_;
@@ -83,15 +77,6 @@ void SceneBuilder::make_road() {
     road_.edge_left = (n_opp + 0.5) * road_.lane_w;
     road_.walk_right = rng_.uniform(2.5, 4.5);
     road_.walk_left = rng_.uniform(2.5, 4.5);
-}
-
-bool SceneBuilder::in_label_fov(double x, double y) const {
-    const auto& f = p_.scene.label_fov_deg;
-    if (f[1] - f[0] >= 360.0 - 1e-9) return true;
-    double az = std::atan2(y, x) * 180.0 / kPi;
-    for (double off : {-360.0, 0.0, 360.0})
-        if (az + off >= f[0] && az + off <= f[1]) return true;
-    return false;
 }
 
 void SceneBuilder::add_box(int obj, float refl, double cx, double cy, double yaw, double lx0, double lx1, double ly0,
@@ -233,24 +218,8 @@ bool SceneBuilder::place_object(const ClassSpec& c, bool labelled) {
     double yaw = std::remainder(heading + road_.psi, 2 * kPi);
     double zb = scene_.ground_z(x, y);
     Footprint f{x, y, l / 2, w / 2, yaw, zb, zb + h};
-    if (!is_free(f, 0.3)) return false;
-    occupied_.push_back(f);
-    SceneObject o;
-    o.type = c.name;
-    o.box = Box3D{x, y, zb + h / 2, l, w, h, yaw};
-    o.labelled = labelled;
-    scene_.objects.push_back(o);
-    build_shape(int(scene_.objects.size()) - 1);
-    return true;
-}
-
-// The solids of one object, all inside its box (scene_build.cpp).
-void SceneBuilder::build_shape(int obj) {
-    const SceneObject& o = scene_.objects[size_t(obj)];
-    if (o.type == "Car" && p_.scene.vehicle_model == "parametric")
-        add_vehicle(&scene_, obj, o.box, vehicle_, p_.scene.glass_dropout);
-    else
-        detail::add_object_shape(&scene_, obj, rng_);
+    SceneObject o{c.name, Box3D{x, y, zb + h / 2, l, w, h, yaw}, labelled};
+    return detail::add_object_if_free(&scene_, &occupied_, f, o, p_.scene, vehicle_, rng_);
 }
 
 void SceneBuilder::add_class_objects(const ClassSpec& c) {

@@ -1,4 +1,5 @@
-// Footprint overlap test and primitive constructors shared by the scene generators (scene_build.h).
+// Footprint overlap test, labelled field of view, primitive constructors and object placement
+// shared by the scene generators (scene_build.h).
 #include "lib/sim/scene_build.h"
 
 #include <algorithm>
@@ -23,6 +24,21 @@ bool rects_overlap(const Footprint& a, const Footprint& b, double margin) {
         }
     }
     return true;
+}
+
+bool is_free(const std::vector<Footprint>& occupied, const Footprint& f, double margin) {
+    for (const Footprint& o : occupied)
+        if (rects_overlap(f, o, margin)) return false;
+    return true;
+}
+
+bool in_label_fov(const SceneSpec& spec, double x, double y) {
+    const auto& f = spec.label_fov_deg;
+    if (f[1] - f[0] >= 360.0 - 1e-9) return true;
+    double az = std::atan2(y, x) * 180.0 / kPi;
+    for (double off : {-360.0, 0.0, 360.0})
+        if (az + off >= f[0] && az + off <= f[1]) return true;
+    return false;
 }
 
 Primitive& add_box(Scene* s, int obj, float refl, double cx, double cy, double yaw, double lx0, double lx1,
@@ -104,6 +120,19 @@ void add_object_shape(Scene* scene, int obj, lsf::Rng& rng_) {
         local(0.0, 0, &hx, &hy);
         add_cylinder(scene, obj, 0.3f, hx, hy, std::min(0.11, 0.2 * w), zb + 0.88 * h, zb + h);
     }
+}
+
+bool add_object_if_free(Scene* scene, std::vector<Footprint>* occupied, const Footprint& f, const SceneObject& o,
+                        const SceneSpec& spec, const VehicleShape& vehicle, lsf::Rng& rng) {
+    if (!is_free(*occupied, f, 0.3)) return false;
+    occupied->push_back(f);
+    scene->objects.push_back(o);
+    const int obj = int(scene->objects.size()) - 1;
+    if (o.type == "Car" && spec.vehicle_model == "parametric")
+        add_vehicle(scene, obj, o.box, vehicle, spec.glass_dropout);
+    else
+        add_object_shape(scene, obj, rng);
+    return true;
 }
 
 }  // namespace lsf::sim::detail

@@ -40,12 +40,8 @@ private:
     }
     double heading_at(double u) const { return psi_ + kappa_ * u; }
     bool in_junction(double u, double margin) const { return junction_ && std::fabs(u - ju_) < jw_ + margin; }
-    bool in_label_fov(double x, double y) const;
-    bool is_free(const Footprint& f, double margin) const {
-        for (const Footprint& o : occ_)
-            if (detail::rects_overlap(f, o, margin)) return false;
-        return true;
-    }
+    bool in_label_fov(double x, double y) const { return detail::in_label_fov(s_, x, y); }
+    bool is_free(const Footprint& f, double margin) const { return detail::is_free(occ_, f, margin); }
     double side_v(bool left, double off) const { return left ? edge_l_ + off : edge_r_ - off; }
     void make_road();
     void add_sidewalks();
@@ -68,15 +64,6 @@ private:
     std::vector<double> lane_v_, lane_dir_;
     VehicleShape vehicle_;
 };
-
-bool UrbanBuilder::in_label_fov(double x, double y) const {
-    const auto& f = s_.label_fov_deg;
-    if (f[1] - f[0] >= 360.0 - 1e-9) return true;
-    double az = std::atan2(y, x) * 180.0 / kPi;
-    for (double off : {-360.0, 0.0, 360.0})
-        if (az + off >= f[0] && az + off <= f[1]) return true;
-    return false;
-}
 
 void UrbanBuilder::make_road() {
     psi_ = rng_.uniform(-0.12, 0.12);
@@ -235,19 +222,8 @@ bool UrbanBuilder::place(const ClassSpec& c, double u, double v, double heading,
     if (range > s_.label_max_range || range < 3.0 || (labelled >= 0 && fov != bool(labelled))) return false;
     double yaw = std::remainder(heading + heading_at(u), 2 * kPi), zb = scene_.ground_z(x, y) + dz;
     Footprint f{x, y, l / 2, w / 2, yaw, zb, zb + h};
-    if (!is_free(f, 0.3)) return false;
-    occ_.push_back(f);
-    SceneObject o;
-    o.type = c.name;
-    o.box = Box3D{x, y, zb + h / 2, l, w, h, yaw};
-    o.labelled = fov;
-    scene_.objects.push_back(o);
-    int obj = int(scene_.objects.size()) - 1;
-    if (c.name == "Car" && s_.vehicle_model == "parametric")
-        add_vehicle(&scene_, obj, o.box, vehicle_, s_.glass_dropout);
-    else
-        detail::add_object_shape(&scene_, obj, rng_);
-    return true;
+    SceneObject o{c.name, Box3D{x, y, zb + h / 2, l, w, h, yaw}, fov};
+    return detail::add_object_if_free(&scene_, &occ_, f, o, s_, vehicle_, rng_);
 }
 
 // Parked rows: each side is filled car after car (gaps of 0.5-2.5 m, empty stretches between
