@@ -97,21 +97,6 @@ std::string KittiDataset::label_path(const std::string& id) const { return base_
 std::string KittiDataset::calib_path(const std::string& id) const { return base_ + "/calib/" + id + ".txt"; }
 std::string KittiDataset::image_path(const std::string& id) const { return base_ + "/image_2/" + id + ".png"; }
 
-// Keeps the points (and rings) whose flag is set.
-static void keep_points(PointCloud& pc, const std::vector<char>& keep) {
-    int64_t n = pc.size(), m = 0;
-    for (int64_t i = 0; i < n; ++i) {
-        if (!keep[size_t(i)]) continue;
-        if (m != i) {
-            std::copy(pc.point(i), pc.point(i) + pc.dim, pc.point(m));
-            if (pc.has_ring()) pc.ring[size_t(m)] = pc.ring[size_t(i)];
-        }
-        ++m;
-    }
-    pc.data.resize(size_t(m) * size_t(pc.dim));
-    if (pc.has_ring()) pc.ring.resize(size_t(m));
-}
-
 // Points of pc inside each box (a box may overlap another: counted for both).
 static std::vector<int> count_points_in_boxes(const PointCloud& pc, const std::vector<Box3D>& boxes) {
     std::vector<int> counts(boxes.size(), 0);

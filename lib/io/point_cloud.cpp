@@ -2,6 +2,7 @@
 // PCD and PLY live in pcd.cpp and ply.cpp. Little-endian hosts only (checked at compile time).
 #include "lib/io/point_cloud.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -14,6 +15,22 @@ namespace lsf {
 
 static bool ends_with(const std::string& s, const std::string& suf) {
     return s.size() >= suf.size() && s.compare(s.size() - suf.size(), suf.size(), suf) == 0;
+}
+
+void keep_points(PointCloud& pc, const std::vector<char>& keep) {
+    LSF_CHECK(int64_t(keep.size()) == pc.size(), "keep_points: %zu flags for %lld points", keep.size(),
+              (long long)pc.size());
+    int64_t n = pc.size(), m = 0;
+    for (int64_t i = 0; i < n; ++i) {
+        if (!keep[size_t(i)]) continue;
+        if (m != i) {
+            std::copy(pc.point(i), pc.point(i) + pc.dim, pc.point(m));
+            if (pc.has_ring()) pc.ring[size_t(m)] = pc.ring[size_t(i)];
+        }
+        ++m;
+    }
+    pc.data.resize(size_t(m) * size_t(pc.dim));
+    if (pc.has_ring()) pc.ring.resize(size_t(m));
 }
 
 PointFormat point_format_from_name(const std::string& name) {

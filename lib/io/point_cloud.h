@@ -25,6 +25,9 @@ struct PointCloud {
     float* point(int64_t i) { return data.data() + i * dim; }
 };
 
+// Keeps the points (and their rings) whose keep[i] is set, in order; keep has pc.size() entries.
+void keep_points(PointCloud& pc, const std::vector<char>& keep);
+
 // How a file is read. Auto picks by extension: .pcd -> Pcd, .ply -> Ply, *.pcd.bin -> NuscenesBin,
 // .bin -> KittiBin (4 floats). RawBin needs an explicit dim.
 enum class PointFormat { Auto, KittiBin, NuscenesBin, RawBin, Pcd, Ply };

@@ -97,17 +97,9 @@ LimitViolations enforce_point_limits(PointCloud& pc, const PointLimits& lim, Out
         warn_once(name, msg + "; clipped into it");
         return v;
     }
-    int64_t k = 0;
-    for (int64_t i = 0; i < n; ++i) {
-        if (bad_column(pc.point(i), pc.dim, lim) >= 0) continue;
-        if (k != i) {
-            std::copy(pc.point(i), pc.point(i) + pc.dim, pc.point(k));
-            if (pc.has_ring()) pc.ring[size_t(k)] = pc.ring[size_t(i)];
-        }
-        ++k;
-    }
-    pc.data.resize(size_t(k) * size_t(pc.dim));
-    if (pc.has_ring()) pc.ring.resize(size_t(k));
+    std::vector<char> keep(static_cast<size_t>(n));
+    for (int64_t i = 0; i < n; ++i) keep[size_t(i)] = bad_column(pc.point(i), pc.dim, lim) < 0;
+    keep_points(pc, keep);
     warn_once(name, msg + "; those points dropped");
     return v;
 }
