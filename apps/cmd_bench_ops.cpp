@@ -11,7 +11,6 @@
 #include <functional>
 #include <random>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #ifdef _OPENMP
@@ -22,6 +21,7 @@
 #include "apps/cli.h"
 #include "lib/kernels/conv2d_onednn.h"
 #include "lib/kernels/conv2d_ref.h"
+#include "lib/io/io_util.h"
 #include "lib/ops/ops.h"
 
 namespace {
@@ -266,11 +266,8 @@ int run_bench_ops(int argc, char** argv) {
     rep.value("fma_peak_end_gflops", peak1);
     rep.json += strprintf("  \"repeats\": %d,\n  \"valid\": %s\n}\n", repeats, drift > 0.10 ? "false" : "true");
     if (a.has("--json")) {
-        const std::string path = a.str("--json"), tmp = path + ".tmp." + std::to_string(getpid());
-        FILE* f = std::fopen(tmp.c_str(), "w");
-        LSF_CHECK(f, "cannot write %s", tmp.c_str());
-        std::fputs(rep.json.c_str(), f);
-        LSF_CHECK(std::fclose(f) == 0 && std::rename(tmp.c_str(), path.c_str()) == 0, "cannot write %s", path.c_str());
+        const std::string path = a.str("--json");
+        write_file_atomic(path, rep.json);
         std::printf("wrote %s\n", path.c_str());
     }
     return drift > 0.10 ? 3 : 0;

@@ -1,8 +1,6 @@
 // Measurement helpers of the benchmarks (see bench_util.h).
 #include "apps/bench/bench_util.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +14,7 @@
 
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
+#include "lib/io/io_util.h"
 
 namespace lsf::bench {
 
@@ -93,14 +92,6 @@ void Report::item(const std::vector<std::pair<std::string, double>>& fields) {
     s_ += "}";
 }
 void Report::end_array() { s_ += "]"; }
-void Report::write(const std::string& path) const {
-    const std::string tmp = path + ".tmp." + std::to_string(getpid());
-    {
-        std::ofstream f(tmp);
-        LSF_CHECK(f.good(), "cannot write %s", tmp.c_str());
-        f << s_ << "}\n";
-    }
-    LSF_CHECK(std::rename(tmp.c_str(), path.c_str()) == 0, "cannot rename %s to %s", tmp.c_str(), path.c_str());
-}
+void Report::write(const std::string& path) const { write_file_atomic(path, s_ + "}\n"); }
 
 }  // namespace lsf::bench

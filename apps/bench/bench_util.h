@@ -28,7 +28,7 @@ public:
     void begin_array(const std::string& k);
     void item(const std::vector<std::pair<std::string, double>>& fields);
     void end_array();
-    void write(const std::string& path) const;  // NAME.tmp.PID then rename
+    void write(const std::string& path) const;  // atomically (write_file_atomic, lib/io/io_util.h)
 
 private:
     void sep();
