@@ -13,7 +13,6 @@
 #endif
 
 #include "lib/core/check.h"
-#include "lib/core/clock.h"
 #include "lib/io/io_util.h"
 
 namespace lsf::bench {
@@ -49,14 +48,11 @@ double onednn_conv_gflops(int reps) {
     memory src(pd.src_desc(), eng), wts(pd.weights_desc(), eng), dst(pd.dst_desc(), eng);
     std::fill_n(static_cast<float*>(src.get_data_handle()), pd.src_desc().get_size() / 4, 0.5f);
     std::fill_n(static_cast<float*>(wts.get_data_handle()), pd.weights_desc().get_size() / 4, 0.01f);
-    std::vector<double> t;
-    for (int it = 0; it < reps + 2; ++it) {
-        double t0 = now_s();
+    const double t = best_seconds(reps, [&] {
         conv.execute(st, {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, wts}, {DNNL_ARG_DST, dst}});
         st.wait();
-        if (it >= 2) t.push_back(now_s() - t0);
-    }
-    return 2.0 * C * C * 9 * H * W / min_of(t) * 1e-9;
+    });
+    return 2.0 * C * C * 9 * H * W / t * 1e-9;
 }
 #else
 double onednn_conv_gflops(int) { return 0; }

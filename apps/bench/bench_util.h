@@ -7,10 +7,24 @@
 #include <utility>
 #include <vector>
 
+#include "lib/core/clock.h"
+
 namespace lsf::bench {
 
 double min_of(std::vector<double> v);     // 0 for an empty list
 double median_of(std::vector<double> v);  // the upper median; 0 for an empty list
+
+// The best (minimum) wall time in seconds of `reps` calls of run() after two warm-up calls.
+template <class F>
+double best_seconds(int reps, F run) {
+    std::vector<double> t;
+    for (int it = 0; it < reps + 2; ++it) {
+        const double t0 = now_s();
+        run();
+        if (it >= 2) t.push_back(now_s() - t0);
+    }
+    return min_of(t);
+}
 
 double status_mb(const char* field);  // a memory line of /proc/self/status ("VmRSS:", "VmHWM:") in MB
 inline double peak_rss_mb() { return status_mb("VmHWM:"); }  // VmHWM of this process

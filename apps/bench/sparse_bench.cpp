@@ -14,7 +14,6 @@
 
 #include "apps/bench/bench_util.h"
 #include "lib/core/check.h"
-#include "lib/core/clock.h"
 
 namespace lsf::bench {
 
@@ -40,14 +39,10 @@ double onednn_offset_gemm_seconds(const KernelMap& m, int cin, int cout, int rep
         matmul::primitive_desc pd(matmul::desc(ad, bd, cd), eng);
         matmul mm(pd);
         memory am(ad, eng, a.data()), bm(bd, eng, b.data()), cm(cd, eng, c.data());
-        std::vector<double> t;
-        for (int it = 0; it < reps + 2; ++it) {
-            double t0 = now_s();
+        total += best_seconds(reps, [&] {
             mm.execute(st, {{DNNL_ARG_SRC, am}, {DNNL_ARG_WEIGHTS, bm}, {DNNL_ARG_DST, cm}});
             st.wait();
-            if (it >= 2) t.push_back(now_s() - t0);
-        }
-        total += min_of(t);
+        });
     }
     return total;
 }
