@@ -2,13 +2,13 @@
 #include "apps/cli.h"
 
 #include <cctype>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <unistd.h>
 
 #include "lib/core/check.h"
+#include "lib/io/io_util.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -54,6 +54,10 @@ Args::Args(int argc, char** argv, std::set<std::string> valued, std::set<std::st
 bool Args::has(const std::string& key) const { return values_.count(key) || flags_given_.count(key); }
 
 namespace {
+// Option values parse with io_util's strict parse_int / parse_double (the whole token, no
+// overflow), which like strtoll / strtod skip leading blanks: an option value may not start with one.
+bool no_leading_blank(const std::string& s) { return !s.empty() && !std::isspace((unsigned char)s[0]); }
+
 std::string quoted_values(const std::multimap<std::string, std::string>& m, const std::string& key) {
     std::string s;
     auto [b, e] = m.equal_range(key);
@@ -80,12 +84,8 @@ std::vector<std::string> Args::all(const std::string& key) const {
 }
 long long Args::integer(const std::string& key, long long lo, long long hi) const {
     const std::string s = str(key);
-    const bool sign_ok = !s.empty() && (std::isdigit((unsigned char)s[0]) || ((s[0] == '-' || s[0] == '+') &&
-                                                                               s.size() > 1));
-    char* end = nullptr;
-    errno = 0;
-    const long long v = sign_ok ? std::strtoll(s.c_str(), &end, 10) : 0;
-    LSF_CHECK(sign_ok && end && *end == 0 && errno != ERANGE && v >= lo && v <= hi,
+    long long v = 0;
+    LSF_CHECK(no_leading_blank(s) && parse_int(s, &v) && v >= lo && v <= hi,
               "%s: option %s expects an integer in [%lld, %lld], got '%s'", command_.c_str(), key.c_str(), lo, hi,
               s.c_str());
     return v;
@@ -96,10 +96,10 @@ long long Args::integer(const std::string& key, long long def, long long lo, lon
 namespace {
 double number_in(const Args& a, const std::string& key, double lo, double hi, bool lo_open) {
     const std::string s = a.str(key);
-    char* end = nullptr;
-    const double v = s.empty() || std::isspace((unsigned char)s[0]) ? NAN : std::strtod(s.c_str(), &end);
+    double v = NAN;
+    const bool parsed = no_leading_blank(s) && parse_double(s, &v);
     const bool in_range = (lo_open ? v > lo : v >= lo) && v <= hi;
-    LSF_CHECK(end && *end == 0 && std::isfinite(v) && in_range, "%s: option %s expects a number in %s%g, %g], got '%s'",
+    LSF_CHECK(parsed && std::isfinite(v) && in_range, "%s: option %s expects a number in %s%g, %g], got '%s'",
               a.command().c_str(), key.c_str(), lo_open ? "(" : "[", lo, hi, s.c_str());
     return v;
 }
@@ -154,10 +154,8 @@ void Progress::draw(int64_t done, const std::string& extra, bool final) {
 void set_threads(int n) {
     if (n <= 0) {
         if (const char* env = std::getenv("LSF_NUM_THREADS"); env && *env) {
-            char* end = nullptr;
-            errno = 0;
-            const long v = std::strtol(env, &end, 10);
-            LSF_CHECK(*end == 0 && errno != ERANGE && v >= 1 && v <= kMaxThreads,
+            long long v = 0;
+            LSF_CHECK(parse_int(env, &v) && v >= 1 && v <= kMaxThreads,
                       "LSF_NUM_THREADS must be an integer in [1, %d], got '%s'", kMaxThreads, env);
             n = int(v);
         }
