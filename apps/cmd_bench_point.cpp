@@ -6,7 +6,6 @@
 // range (min..max) over --repeats runs; the plain references once for comparison.
 //   lsf bench point [--kitti FILE.bin] [--stress FILE.bin] [--repeats 5] [--threads N]
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -20,6 +19,7 @@
 #include "apps/bench/bench_util.h"
 #include "apps/cli.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 #include "lib/core/rng.h"
 #include "lib/io/kitti.h"
 #include "lib/point/ball_query.h"
@@ -30,9 +30,9 @@ namespace {
 using namespace lsf;
 
 double seconds_of(const std::function<void()>& f) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now_s();
     f();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return now_s() - t0;
 }
 
 // Median (the upper one for an even count) and range over `repeats` runs after one warm-up.

@@ -5,7 +5,6 @@
 
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +15,7 @@
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "detectors/datasets/dataset.h"
 #include "lib/core/check.h"
+#include "lib/core/clock.h"
 #include "lib/eval/eval_report.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
@@ -25,13 +25,6 @@
 
 namespace lsf::app {
 namespace fs = std::filesystem;
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 // ---------------- RunLog ----------------
 RunLog::RunLog(const std::string& path, bool echo) : echo_(echo) {
@@ -76,22 +69,22 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
     Progress bar("test", data.size());
     for (int64_t i = 0; i < data.size(); ++i) {
         const std::string& id = data.frame_id(i);
-        auto t0 = std::chrono::steady_clock::now();
+        double t0 = now_s();
         det::Batch batch;
         batch.frames.push_back(data.get_item(i, 0, 0));
-        out.times.load += seconds_since(t0);
-        t0 = std::chrono::steady_clock::now();
+        out.times.load += now_s() - t0;
+        t0 = now_s();
         std::vector<det::Detections> d = model.predict(batch, &timer);
-        out.times.forward += seconds_since(t0);
+        out.times.forward += now_s() - t0;
         LSF_CHECK(d.size() == 1, "predict returned %zu frames for 1", d.size());
-        t0 = std::chrono::steady_clock::now();
+        t0 = now_s();
         const std::string calib_path = kitti.calib_path(id), image_path = kitti.image_path(id);
         const Calib calib = read_kitti_calib(calib_path);  // a KITTI root has one per frame
         std::array<int, 2> wh{0, 0};
         if (file_exists(image_path)) wh = read_png_size(image_path);
         std::vector<KittiObject> objs = det::to_kitti_objects(d[0], cfg.class_names, calib, wh[0], wh[1]);
         if (!result_dir.empty()) write_kitti_result(result_dir + "/" + id + ".txt", objs);
-        out.times.write += seconds_since(t0);
+        out.times.write += now_s() - t0;
         out.times.frames++;
         if (on_frame) on_frame(i, id, batch.frames[0], d[0]);
         out.ids.push_back(id);
@@ -164,7 +157,7 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
     det::LoadedDetector m = det::load_detector(ckpt);
     const std::string split = o.eval_split.empty() ? cfg.data_config.data_split.test : o.eval_split;
     const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now_s();
     InferenceOutput inf = run_inference(*m.det, m.cfg, o.train.data_root, split, dir + "/final_result/data", false);
     const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names);
     write_file_atomic(dir + "/result.txt", eval::format_openpcdet_table(r));
@@ -184,7 +177,7 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
         csv << "\n";
         log.line(strprintf("epoch %d validation (%s, %zu frames, %.1f s): %s 3D AP_R40 %.2f / %.2f / %.2f  "
                            "BEV %.2f / %.2f / %.2f (easy / moderate / hard)",
-                           epoch, split.c_str(), inf.ids.size(), seconds_since(t0), cls.c_str(),
+                           epoch, split.c_str(), inf.ids.size(), now_s() - t0, cls.c_str(),
                            ap_of(r, cls, eval::k3d, 0), ap_of(r, cls, eval::k3d, 1), ap_of(r, cls, eval::k3d, 2),
                            ap_of(r, cls, eval::kBev, 0), ap_of(r, cls, eval::kBev, 1), ap_of(r, cls, eval::kBev, 2)));
     }
@@ -209,7 +202,7 @@ det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOpti
     log.quiet_line("---- resolved config ----\n" + det::config_to_yaml(cfg) + "---- end of config ----");
     std::unique_ptr<Progress> bar;
     int64_t first_iter = -1;
-    auto t_start = std::chrono::steady_clock::now();
+    const double t_start = now_s();
     auto on_iter = [&](const det::IterReport& r) {
         if (!bar) {
             first_iter = r.total_iter;
@@ -227,7 +220,7 @@ det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOpti
                                      (long long)r.total_iter, r.seconds, r.grad_norm, extra.c_str()));
     };
     auto on_epoch = [&](int epoch, const std::string& ckpt) {
-        log.quiet_line(strprintf("epoch %d done after %.1f s: checkpoint %s", epoch, seconds_since(t_start),
+        log.quiet_line(strprintf("epoch %d done after %.1f s: checkpoint %s", epoch, now_s() - t_start,
                                  ckpt.c_str()));
         const int E = o.train.epochs > 0 ? o.train.epochs : cfg.optimization.num_epochs;
         if (o.eval_every > 0 && (epoch % o.eval_every == 0 || epoch == E)) validate_epoch(cfg, o, epoch, ckpt, log);
@@ -248,7 +241,7 @@ det::TrainResult run_training(const det::DetectorConfig& cfg, const TrainAppOpti
     }
     if (bar && o.progress) bar->finish(strprintf("last loss %.4f", res.last_loss));
     log.line(strprintf("training finished: %d epochs, %lld iterations, %.1f s, last checkpoint %s", res.epochs_done,
-                       (long long)res.iterations, seconds_since(t_start), res.last_checkpoint.c_str()));
+                       (long long)res.iterations, now_s() - t_start, res.last_checkpoint.c_str()));
     return res;
 }
 
