@@ -268,7 +268,6 @@ int run_bench_detector(int argc, char** argv) {
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
-    LSF_CHECK(reps >= 1, "bench detector: --reps must be >= 1");
     det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
     // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
     cfg.data_config.data_augmentor.disable_aug_list.clear();

@@ -34,7 +34,6 @@ static int run_bench_eval(int argc, char** argv) {
     app::set_threads(a);
     const long long nf = a.integer("--frames", 3769, 1, 10000000), reps = a.integer("--reps", 5, 1, 1000000);
     const uint64_t seed = static_cast<uint64_t>(a.integer("--seed", 0, 0, INT64_MAX));
-    LSF_CHECK(nf > 0 && reps > 0, "bench eval: --frames and --reps must be > 0");
     JitterParams p;
     p.fp_per_frame = a.number("--fp-per-frame", 3.0, 0.0, 1000.0);
     std::vector<std::vector<KittiObject>> gt(nf), det(nf);
@@ -98,7 +97,6 @@ static int run_bench_geometry(int argc, char** argv) {
     }
     app::set_threads(a);
     const long long reps = a.integer("--reps", 10, 1, 1000000);
-    LSF_CHECK(reps > 0, "bench geometry: --reps must be > 0");
     std::mt19937 rng(static_cast<uint32_t>(a.integer("--seed", 0, 0, UINT32_MAX)));
     std::uniform_real_distribution<double> u(0, 1);
     // 4096 car-sized boxes in the KITTI range (the pre-NMS top-k of docs/detectors.md).

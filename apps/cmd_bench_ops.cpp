@@ -243,7 +243,6 @@ int run_bench_ops(int argc, char** argv) {
         return 0;
     }
     const int repeats = int(a.integer("--repeats", 10, 1, 1000000));
-    LSF_CHECK(repeats >= 1, "--repeats must be >= 1, got %d", repeats);
     app::set_threads(a);
     Report rep;
     print_context(rep);

@@ -138,7 +138,6 @@ int run_demo_train(int argc, char** argv) {
     const int64_t steps = a.integer("--steps", 300, 4, 100000000), B = a.integer("--batch", 32, 2, 1000000);
     const uint64_t seed = uint64_t(a.integer("--seed", 0, 0, INT64_MAX));
     const std::string out = a.str("--out", "output/demo_train");
-    LSF_CHECK(steps >= 4 && B >= 2, "demo-train: need --steps >= 4 and --batch >= 2");
     OptimizationConfig cfg;  // OpenPCDet defaults: adam_onecycle, WEIGHT_DECAY 0.01, MOMS, DIV 10, PCT 0.4
     cfg.lr = a.positive("--lr", 0.01, 1e6);
     cfg.num_epochs = 1;

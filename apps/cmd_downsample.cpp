@@ -43,7 +43,6 @@ static int run_downsample(int argc, char** argv) {
     bool halve = a.has("--halve");
     BeamMethod method = lsf::beams::beam_method_from_name(a.str("--method", "auto"));
     int kmeans_beams = int(a.integer("--kmeans-beams", 64, 1, 1024));
-    LSF_CHECK(target >= 1 && target <= 128, "downsample: --beams must be in [1, 128], got %d", target);
     std::vector<std::string> ids = lsf::list_frame_ids(in + "/training/" + vdir);
     LSF_CHECK(!ids.empty(), "downsample: no frames in %s/training/%s", in.c_str(), vdir.c_str());
     // By file identity (device + inode), not by path text: "d", "./d/" and a symlink are one folder.

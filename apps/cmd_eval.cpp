@@ -85,7 +85,6 @@ static int write_jittered(const app::Args& a) {
     fs::create_directories(out);
     JitterParams p;
     const double k = a.number("--noise", 1.0, 0, 1e6);  // scales every noise term and the miss / FP rates
-    LSF_CHECK(k >= 0, "eval: --noise must be >= 0, got %g", k);
     p.miss_rate = std::min(1.0, p.miss_rate * k);
     p.fp_per_frame *= k;
     p.sigma_xz *= k;

@@ -41,9 +41,8 @@ static int run_simulate(int argc, char** argv) {
     lsf::sim::SimProfile prof = lsf::app::load_sim_profile(path);
     long long n_train = a.integer("--frames", 0, 1000000), n_val = a.integer("--val-frames", 0, 0, 1000000);
     long long seed = a.integer("--seed", 0, INT64_MAX);
-    LSF_CHECK(n_train >= 0 && n_val >= 0 && n_train + n_val > 0 && n_train + n_val <= 1000000,
+    LSF_CHECK(n_train + n_val > 0 && n_train + n_val <= 1000000,
               "simulate: need 0 < frames + val-frames <= 1000000, got %lld + %lld", n_train, n_val);
-    LSF_CHECK(seed >= 0, "simulate: --seed must be >= 0, got %lld", seed);
     std::string root = a.str("--out");
     lsf::check_not_same(root + "/profile.yaml", path, "simulate: --out");  // by file identity
     for (const char* d :
