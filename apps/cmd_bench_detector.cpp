@@ -278,7 +278,7 @@ int run_bench_detector(int argc, char** argv) {
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
     if (a.has("--lsf")) {
         KittiDatasetOptions ko;
-        ko.split = "all";
+        ko.split = kAllFrames;
         const KittiDataset frames(root, ko);
         int64_t i = 0;
         while (a.has("--frame") && i < frames.size() && frames.id(i) != a.str("--frame")) ++i;

@@ -37,7 +37,7 @@ Parts time_steps(const det::DetectorConfig& cfg, Mode mode, const std::string& r
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
     nn::ParamStore store(model->module());
     std::unique_ptr<nn::Optimizer> opt = nn::build_optimizer(store, cfg.optimization);
-    const det::DetectionDataset data(cfg, root, true, "all");
+    const det::DetectionDataset data(cfg, root, true, kAllFrames);
     det::TrainOptions to;
     to.seed = 0;
     const det::StepContext ctx{cfg, to, data, *model};
