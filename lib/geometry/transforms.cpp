@@ -151,6 +151,23 @@ std::vector<int32_t> points_in_boxes(const float* xyz, size_t n, size_t stride,
     return out;
 }
 
+std::vector<int> count_points_in_boxes(const float* xyz, size_t n, size_t stride, const std::vector<Box3D>& boxes) {
+    LSF_CHECK(stride >= 3, "count_points_in_boxes: stride %zu < 3", stride);
+    LSF_CHECK(n == 0 || xyz != nullptr, "count_points_in_boxes: null points");
+    std::vector<int> counts(boxes.size(), 0);
+    for (size_t b = 0; b < boxes.size(); ++b) {
+        const Box3D& bx = boxes[b];
+        double r2 = 0.25 * (bx.l * bx.l + bx.w * bx.w);  // circumscribed radius in BEV: a cheap reject
+        for (size_t i = 0; i < n; ++i) {
+            const float* p = xyz + i * stride;
+            double dx = p[0] - bx.x, dy = p[1] - bx.y;
+            if (dx * dx + dy * dy > r2) continue;
+            counts[b] += point_in_box(bx, p[0], p[1], p[2]);
+        }
+    }
+    return counts;
+}
+
 std::array<double, 4> project_to_image_box(const CameraBox& box, const Calib& calib, int image_w,
                                            int image_h) {
     const Corners cs = camera_box_corners(box);

@@ -62,6 +62,9 @@ bool point_in_box(const Box3D& box, double x, double y, double z);
 // first box containing it, or -1. OpenMP over points; the result does not depend on threads.
 std::vector<int32_t> points_in_boxes(const float* xyz, size_t n, size_t stride,
                                      const std::vector<Box3D>& boxes);
+// For each box, how many of the n points (same layout) lie inside it; a point inside two boxes
+// counts for both.
+std::vector<int> count_points_in_boxes(const float* xyz, size_t n, size_t stride, const std::vector<Box3D>& boxes);
 
 // The 2-D image box {left, top, right, bottom} of a camera box: project its 8 corners with P2
 // and take min/max (OpenPCDet boxes3d_kitti_camera_to_imageboxes). When image_w and image_h

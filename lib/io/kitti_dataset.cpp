@@ -97,22 +97,6 @@ std::string KittiDataset::label_path(const std::string& id) const { return base_
 std::string KittiDataset::calib_path(const std::string& id) const { return base_ + "/calib/" + id + ".txt"; }
 std::string KittiDataset::image_path(const std::string& id) const { return base_ + "/image_2/" + id + ".png"; }
 
-// Points of pc inside each box (a box may overlap another: counted for both).
-static std::vector<int> count_points_in_boxes(const PointCloud& pc, const std::vector<Box3D>& boxes) {
-    std::vector<int> counts(boxes.size(), 0);
-    for (size_t b = 0; b < boxes.size(); ++b) {
-        const Box3D& bx = boxes[b];
-        double r2 = 0.25 * (bx.l * bx.l + bx.w * bx.w);
-        for (int64_t i = 0; i < pc.size(); ++i) {
-            const float* p = pc.point(i);
-            double dx = p[0] - bx.x, dy = p[1] - bx.y;
-            if (dx * dx + dy * dy > r2) continue;
-            counts[b] += point_in_box(bx, p[0], p[1], p[2]);
-        }
-    }
-    return counts;
-}
-
 KittiFrame KittiDataset::load(int64_t i) const {
     KittiFrame f;
     f.id = id(i);
@@ -156,7 +140,8 @@ KittiFrame KittiDataset::load(int64_t i) const {
         f.objects.push_back(o);
         f.boxes.push_back(camera_to_lidar(o.box, f.calib));
     }
-    f.num_points_in_box = count_points_in_boxes(f.points, f.boxes);
+    f.num_points_in_box = count_points_in_boxes(f.points.data.data(), size_t(f.points.size()), size_t(f.points.dim),
+                                                f.boxes);
     if (opts_.min_points_of_gt > 0) {
         size_t m = 0;
         for (size_t b = 0; b < f.boxes.size(); ++b) {

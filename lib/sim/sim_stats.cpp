@@ -100,16 +100,12 @@ struct Accumulator {
         }
         total += pc.size();
         ground += count_ground_points(pc);
-        for (const Box3D& b : cars) {
-            int k = bin_of(s.car_edges, std::hypot(b.x, b.y));
+        const std::vector<int> in = count_points_in_boxes(pc.data.data(), size_t(pc.size()), size_t(pc.dim), cars);
+        for (size_t c = 0; c < cars.size(); ++c) {
+            int k = bin_of(s.car_edges, std::hypot(cars[c].x, cars[c].y));
             if (k < 0) continue;
-            int64_t in = 0;
-            for (int64_t i = 0; i < pc.size(); ++i) {
-                const float* p = pc.point(i);
-                in += point_in_box(b, p[0], p[1], p[2]);
-            }
             ++s.cars[size_t(k)];
-            s.car_points[size_t(k)] += double(in);
+            s.car_points[size_t(k)] += double(in[c]);
         }
         ++s.frames;
     }
