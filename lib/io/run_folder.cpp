@@ -10,49 +10,23 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <map>
-#include <mutex>
 
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 
 namespace lsf {
 namespace fs = std::filesystem;
-namespace {
-
-struct Held {
-    int fd = -1;
-    int count = 0;
-};
-std::mutex g_mu;
-std::map<std::string, Held>& held() {  // canonical folder -> this process's lock on it
-    static std::map<std::string, Held> m;
-    return m;
-}
-
-}  // namespace
 
 FolderLock::FolderLock(const std::string& dir, const std::string& what) {
     fs::create_directories(dir);
-    key_ = fs::canonical(dir).string();
-    std::lock_guard<std::mutex> g(g_mu);
-    Held& h = held()[key_];
-    if (h.count > 0) {
-        ++h.count;
-        return;
-    }
-    const std::string path = key_ + "/.lock";
-    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) {
-        held().erase(key_);
-        LSF_FAIL("%s: cannot open the lock file %s (%s)", what.c_str(), path.c_str(), std::strerror(errno));
-    }
-    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const std::string path = fs::canonical(dir).string() + "/.lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) LSF_FAIL("%s: cannot open the lock file %s (%s)", what.c_str(), path.c_str(), std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
         const int e = errno;
         char buf[32] = {0};
-        const ssize_t n = ::pread(fd, buf, sizeof buf - 1, 0);
-        ::close(fd);
-        held().erase(key_);
+        const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+        ::close(fd_);
         std::string pid = n > 0 ? std::string(buf, size_t(n)) : "";
         while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
         if (e == EWOULDBLOCK)
@@ -61,20 +35,13 @@ FolderLock::FolderLock(const std::string& dir, const std::string& what) {
         LSF_FAIL("%s: cannot lock %s (%s)", what.c_str(), path.c_str(), std::strerror(e));
     }
     const std::string me = std::to_string(::getpid()) + "\n";
-    if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, me.data(), me.size(), 0) != ssize_t(me.size())) {
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != ssize_t(me.size())) {
         // The lock holds without the PID text; only the error message of a second process loses it.
     }
-    h.fd = fd;
-    h.count = 1;
 }
 
-FolderLock::~FolderLock() {
-    std::lock_guard<std::mutex> g(g_mu);
-    auto it = held().find(key_);
-    if (it == held().end() || --it->second.count > 0) return;
-    ::close(it->second.fd);  // releases the flock; the file stays (removing it would race a new holder)
-    held().erase(it);
-}
+// Closing releases the flock; the file stays (removing it would race a new holder).
+FolderLock::~FolderLock() { ::close(fd_); }
 
 std::vector<std::string> remove_stale_temp_files(const std::string& dir) {
     std::vector<std::string> removed;

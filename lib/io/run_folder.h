@@ -12,7 +12,7 @@ namespace lsf {
 // Holds an exclusive advisory lock on `dir` (created if missing) for the object's lifetime; the
 // kernel drops it when the process dies (kill -9 included). A second holder fails at once with an
 // error naming the folder, `what` (e.g. "lsf train") and the PID of the process that holds it.
-// Re-entrant within one process: a second lock on the same folder shares the first.
+// One holder per folder: a second FolderLock on it, in this process too, fails the same way.
 class FolderLock {
 public:
     FolderLock(const std::string& dir, const std::string& what);
@@ -21,7 +21,7 @@ public:
     FolderLock& operator=(const FolderLock&) = delete;
 
 private:
-    std::string key_;  // the folder's canonical path
+    int fd_ = -1;  // FOLDER/.lock, flock'ed for the object's lifetime
 };
 
 // Removes dir/*.tmp.PID files whose writer is gone (PID not ours and not a live process); returns
