@@ -14,6 +14,7 @@
 #include "apps/trainer.h"
 #include "detectors/config/config.h"
 #include "detectors/lsf/lsf_trainer.h"
+#include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
 #include "lib/io/kitti_dataset.h"
@@ -173,10 +174,8 @@ int run_train(int argc, char** argv) {
     }
     try {
         app::run_training(cfg, o, log);
-    } catch (const Error& e) {
-        const std::string msg = e.what();
-        if (msg.find("training stopped: ") == std::string::npos) throw;  // det::DivergedError
-        log.line("lsf train: " + msg);  // run_training logged it as an error too
+    } catch (const det::DivergedError& e) {
+        log.line(std::string("lsf train: ") + e.what());  // run_training logged it as an error too
         return 3;
     }
     return 0;
