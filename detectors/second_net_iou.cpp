@@ -10,7 +10,8 @@ namespace lsf::det {
 SECONDNetIoU::SECONDNetIoU(const DetectorConfig& cfg, Rng& rng)
     : SECONDNet(cfg, rng, "SECONDNetIoU"), sampler_(rng.next_u64()) {
     LSF_CHECK(cfg.model.roi_head.has_value(), "SECONDNetIoU: config %s has no MODEL.ROI_HEAD", cfg.source_file.c_str());
-    roi_head_ = register_module("roi_head", std::make_shared<SECONDHead>(*cfg.model.roi_head, grid_, rng));
+    roi_head_ = register_module(
+        "roi_head", roi_head_cast<SECONDHead>(build_roi_head(*cfg.model.roi_head, grid_, 0, rng), "SECONDNetIoU"));
 }
 
 // The composition: trunk -> proposals -> [roi_sampling] -> roi_head, each stage reported to obs.

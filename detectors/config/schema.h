@@ -327,12 +327,28 @@ template <class V> void visit(ProposalNmsConfig& c, V& v) {
     v("TEST", c.test);
 }
 
+// ROI_HEAD.ROI_GRID_POOL. SECONDHead: a BEV grid (GRID_SIZE, IN_CHANNEL, DOWNSAMPLE_RATIO).
+// PVRCNNHead: RoI-grid set abstraction over the keypoints (GRID_SIZE, NAME, MLPS, POOL_RADIUS,
+// NSAMPLE, POOL_METHOD; pointnet2_stack build_local_aggregation_module). `head` is not a key: the
+// ROI_HEAD NAME, which chooses the keys (set by RoiHeadConfig's visit).
 struct RoiGridPoolConfig {
+    std::string head = "SECONDHead";
     int grid_size = 7, in_channel = 512, downsample_ratio = 8;
+    std::string name = "StackSAModuleMSG";
+    std::vector<std::vector<int>> mlps{{64, 64}, {64, 64}};
+    std::vector<double> pool_radius{0.8, 1.6};
+    std::vector<int> nsample{16, 16};
+    std::string pool_method = "max_pool";
 };
 template <class V> void visit(RoiGridPoolConfig& c, V& v) {
-    v("GRID_SIZE", c.grid_size);                     v("IN_CHANNEL", c.in_channel);
-    v("DOWNSAMPLE_RATIO", c.downsample_ratio);
+    v("GRID_SIZE", c.grid_size);
+    if (c.head == "PVRCNNHead") {
+        v("NAME", c.name);                           v("MLPS", c.mlps);
+        v("POOL_RADIUS", c.pool_radius);             v("NSAMPLE", c.nsample);
+        v("POOL_METHOD", c.pool_method);
+    } else {
+        v("IN_CHANNEL", c.in_channel);               v("DOWNSAMPLE_RATIO", c.downsample_ratio);
+    }
 }
 
 struct ProposalTargetConfig {  // ROI_HEAD.TARGET_CONFIG (docs/detectors.md)
@@ -352,36 +368,65 @@ template <class V> void visit(ProposalTargetConfig& c, V& v) {
     v("HARD_BG_RATIO", c.hard_bg_ratio);             v("REG_FG_THRESH", c.reg_fg_thresh);
 }
 
+// ROI_HEAD.LOSS_CONFIG; `head` (not a key) is the ROI_HEAD NAME choosing the keys.
 struct RoiLossWeights {
-    double rcnn_iou_weight = 1.0;
+    std::string head = "SECONDHead";
+    double rcnn_iou_weight = 1.0;                                          // SECONDHead
+    double rcnn_cls_weight = 1.0, rcnn_reg_weight = 1.0, rcnn_corner_weight = 1.0;  // PVRCNNHead
     std::vector<double> code_weights{1, 1, 1, 1, 1, 1, 1};
 };
 template <class V> void visit(RoiLossWeights& c, V& v) {
-    v("rcnn_iou_weight", c.rcnn_iou_weight);
+    if (c.head == "PVRCNNHead") {
+        v("rcnn_cls_weight", c.rcnn_cls_weight);     v("rcnn_reg_weight", c.rcnn_reg_weight);
+        v("rcnn_corner_weight", c.rcnn_corner_weight);
+    } else {
+        v("rcnn_iou_weight", c.rcnn_iou_weight);
+    }
     v("code_weights", c.code_weights);
 }
 struct RoiLossConfig {
-    std::string iou_loss = "BinaryCrossEntropy";
+    std::string head = "SECONDHead";
+    std::string iou_loss = "BinaryCrossEntropy";                 // SECONDHead
+    std::string cls_loss = "BinaryCrossEntropy", reg_loss = "smooth-l1";  // PVRCNNHead
+    bool corner_loss_regularization = true;
     RoiLossWeights loss_weights;
 };
 template <class V> void visit(RoiLossConfig& c, V& v) {
-    v("IOU_LOSS", c.iou_loss);
+    c.loss_weights.head = c.head;
+    if (c.head == "PVRCNNHead") {
+        v("CLS_LOSS", c.cls_loss);                   v("REG_LOSS", c.reg_loss);
+        v("CORNER_LOSS_REGULARIZATION", c.corner_loss_regularization);
+    } else {
+        v("IOU_LOSS", c.iou_loss);
+    }
     v("LOSS_WEIGHTS", c.loss_weights);
 }
 
-struct SECONDHeadConfig {  // ROI_HEAD of SECONDNetIoU (ST3D second_head.py)
+// ROI_HEAD, its keys chosen by NAME: SECONDHead (SECOND-IoU, ST3D second_head.py) or PVRCNNHead
+// (pcdet/models/roi_heads/pvrcnn_head.py); detectors/roi_heads/roi_heads.h builds the head by NAME.
+struct RoiHeadConfig {
     std::string name = "SECONDHead";
     bool class_agnostic = true;
-    std::vector<int> shared_fc{256, 256}, iou_fc{256, 256};
+    std::vector<int> shared_fc{256, 256};
+    std::vector<int> iou_fc{256, 256};                   // SECONDHead
+    std::vector<int> cls_fc{256, 256}, reg_fc{256, 256}; // PVRCNNHead
     double dp_ratio = 0.3;
     ProposalNmsConfig nms_config;
     RoiGridPoolConfig roi_grid_pool;
     ProposalTargetConfig target_config;
     RoiLossConfig loss_config;
 };
-template <class V> void visit(SECONDHeadConfig& c, V& v) {
-    v("NAME", c.name);                               v("CLASS_AGNOSTIC", c.class_agnostic);
-    v("SHARED_FC", c.shared_fc);                     v("IOU_FC", c.iou_fc);
+template <class V> void visit(RoiHeadConfig& c, V& v) {
+    v("NAME", c.name);
+    if (c.name != "SECONDHead" && c.name != "PVRCNNHead")
+        v.invalid("unknown ROI_HEAD NAME '" + c.name + "' (known: SECONDHead, PVRCNNHead)");
+    c.roi_grid_pool.head = c.loss_config.head = c.loss_config.loss_weights.head = c.name;
+    v("CLASS_AGNOSTIC", c.class_agnostic);           v("SHARED_FC", c.shared_fc);
+    if (c.name == "PVRCNNHead") {
+        v("CLS_FC", c.cls_fc);                       v("REG_FC", c.reg_fc);
+    } else {
+        v("IOU_FC", c.iou_fc);
+    }
     v("DP_RATIO", c.dp_ratio);                       v("NMS_CONFIG", c.nms_config);
     v("ROI_GRID_POOL", c.roi_grid_pool);             v("TARGET_CONFIG", c.target_config);
     v("LOSS_CONFIG", c.loss_config);
@@ -407,7 +452,7 @@ struct ModelConfig {
     MapToBevConfig map_to_bev;
     BaseBEVBackboneConfig backbone_2d;
     AnchorHeadConfig dense_head;
-    std::optional<SECONDHeadConfig> roi_head;  // present for SECONDNetIoU
+    std::optional<RoiHeadConfig> roi_head;  // present for two-stage detectors (NAME chooses the head)
     PostProcessingConfig post_processing;
 };
 template <class V> void visit(ModelConfig& c, V& v) {

@@ -167,24 +167,40 @@ void check_head(const DetectorConfig& c, const Checker& check, int bev_stride) {
           "must be nms_gpu or nms_normal");
 }
 
+void check_pvrcnn_head(const RoiHeadConfig& r, const Checker& check) {
+    const RoiGridPoolConfig& p = r.roi_grid_pool;
+    check(p.grid_size >= 1, "MODEL.ROI_HEAD.ROI_GRID_POOL.GRID_SIZE", "must be >= 1");
+    check(p.name == "StackSAModuleMSG", "MODEL.ROI_HEAD.ROI_GRID_POOL.NAME", "only StackSAModuleMSG is implemented");
+    check(p.pool_method == "max_pool", "MODEL.ROI_HEAD.ROI_GRID_POOL.POOL_METHOD", "only max_pool is implemented");
+    check(!p.mlps.empty() && p.mlps.size() == p.pool_radius.size() && p.mlps.size() == p.nsample.size(),
+          "MODEL.ROI_HEAD.ROI_GRID_POOL", "MLPS, POOL_RADIUS and NSAMPLE need one entry per radius");
+    for (size_t k = 0; k < p.mlps.size(); ++k) {
+        check(!p.mlps[k].empty() && *std::min_element(p.mlps[k].begin(), p.mlps[k].end()) >= 1,
+              "MODEL.ROI_HEAD.ROI_GRID_POOL.MLPS", "every radius needs layers of >= 1 channel");
+        check(p.pool_radius[k] > 0 && p.nsample[k] >= 1, "MODEL.ROI_HEAD.ROI_GRID_POOL",
+              "POOL_RADIUS > 0 and NSAMPLE >= 1");
+    }
+    check(!r.cls_fc.empty() && !r.reg_fc.empty(), "MODEL.ROI_HEAD", "CLS_FC and REG_FC must be non-empty");
+    check(r.class_agnostic, "MODEL.ROI_HEAD.CLASS_AGNOSTIC", "False is not implemented");
+    const RoiLossConfig& l = r.loss_config;
+    check(l.cls_loss == "BinaryCrossEntropy", "MODEL.ROI_HEAD.LOSS_CONFIG.CLS_LOSS", "only BinaryCrossEntropy is implemented");
+    check(l.reg_loss == "smooth-l1", "MODEL.ROI_HEAD.LOSS_CONFIG.REG_LOSS", "only smooth-l1 is implemented");
+    check(l.loss_weights.code_weights.size() == 7, "MODEL.ROI_HEAD.LOSS_CONFIG.LOSS_WEIGHTS.code_weights", "needs 7 values");
+}
+
 void check_roi_head(const DetectorConfig& c, const Checker& check, int bev_stride) {
     const ModelConfig& m = c.model;
-    check(m.name == "SECONDNet" || m.name == "SECONDNetIoU", "MODEL.NAME", "must be SECONDNet or SECONDNetIoU");
+    check(m.name == "SECONDNet" || m.name == "SECONDNetIoU" || m.name == "PVRCNN", "MODEL.NAME",
+          "must be SECONDNet, SECONDNetIoU or PVRCNN");
     if (m.name == "SECONDNet") {
         check(!m.roi_head, "MODEL.ROI_HEAD", "SECONDNet has no ROI head");
         return;
     }
-    check(bool(m.roi_head), "MODEL.ROI_HEAD", "SECONDNetIoU needs a ROI_HEAD section");
-    const SECONDHeadConfig& r = *m.roi_head;
-    check(r.name == "SECONDHead", "MODEL.ROI_HEAD.NAME", "only SECONDHead is implemented");
-    int bev_channels = 0;
-    for (int f : m.backbone_2d.num_upsample_filters) bev_channels += f;
-    check(r.roi_grid_pool.in_channel == bev_channels, "MODEL.ROI_HEAD.ROI_GRID_POOL.IN_CHANNEL",
-          "must equal sum(NUM_UPSAMPLE_FILTERS) = " + std::to_string(bev_channels));
-    check(r.roi_grid_pool.downsample_ratio == bev_stride, "MODEL.ROI_HEAD.ROI_GRID_POOL.DOWNSAMPLE_RATIO",
-          "must equal the BEV stride " + std::to_string(bev_stride));
-    check(r.roi_grid_pool.grid_size >= 1, "MODEL.ROI_HEAD.ROI_GRID_POOL.GRID_SIZE", "must be >= 1");
-    check(!r.shared_fc.empty() && !r.iou_fc.empty(), "MODEL.ROI_HEAD", "SHARED_FC and IOU_FC must be non-empty");
+    check(bool(m.roi_head), "MODEL.ROI_HEAD", m.name + " needs a ROI_HEAD section");
+    const RoiHeadConfig& r = *m.roi_head;
+    const std::string head = m.name == "PVRCNN" ? "PVRCNNHead" : "SECONDHead";
+    check(r.name == head, "MODEL.ROI_HEAD.NAME", m.name + " needs " + head);
+    check(!r.shared_fc.empty(), "MODEL.ROI_HEAD.SHARED_FC", "must be non-empty");
     check(r.dp_ratio >= 0 && r.dp_ratio < 1, "MODEL.ROI_HEAD.DP_RATIO", "must be in [0, 1)");
     const ProposalTargetConfig& t = r.target_config;
     check(t.cls_score_type == "roi_iou" || t.cls_score_type == "raw_roi_iou",
@@ -193,6 +209,18 @@ void check_roi_head(const DetectorConfig& c, const Checker& check, int bev_strid
           "ROI_PER_IMAGE >= 1 and FG_RATIO in [0, 1]");
     check(t.cls_bg_thresh_lo <= t.reg_fg_thresh && t.cls_bg_thresh < t.cls_fg_thresh, "MODEL.ROI_HEAD.TARGET_CONFIG",
           "thresholds out of order");
+    if (r.name == "PVRCNNHead") {
+        check_pvrcnn_head(r, check);
+        return;
+    }
+    int bev_channels = 0;
+    for (int f : m.backbone_2d.num_upsample_filters) bev_channels += f;
+    check(r.roi_grid_pool.in_channel == bev_channels, "MODEL.ROI_HEAD.ROI_GRID_POOL.IN_CHANNEL",
+          "must equal sum(NUM_UPSAMPLE_FILTERS) = " + std::to_string(bev_channels));
+    check(r.roi_grid_pool.downsample_ratio == bev_stride, "MODEL.ROI_HEAD.ROI_GRID_POOL.DOWNSAMPLE_RATIO",
+          "must equal the BEV stride " + std::to_string(bev_stride));
+    check(r.roi_grid_pool.grid_size >= 1, "MODEL.ROI_HEAD.ROI_GRID_POOL.GRID_SIZE", "must be >= 1");
+    check(!r.iou_fc.empty(), "MODEL.ROI_HEAD.IOU_FC", "must be non-empty");
     check(r.loss_config.iou_loss == "BinaryCrossEntropy", "MODEL.ROI_HEAD.LOSS_CONFIG.IOU_LOSS",
           "only BinaryCrossEntropy is implemented");
 }

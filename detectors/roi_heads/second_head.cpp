@@ -8,8 +8,8 @@
 
 namespace lsf::det {
 
-SECONDHead::SECONDHead(const SECONDHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng)
-    : nn::Module("SECONDHead"), cfg_(cfg), grid_(grid), target_layer_(cfg.target_config) {
+SECONDHead::SECONDHead(const RoiHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng)
+    : RoIHeadTemplate("SECONDHead", cfg), grid_(grid) {
     const int G = cfg.roi_grid_pool.grid_size;
     int64_t c = int64_t(cfg.roi_grid_pool.in_channel) * G * G;
     shared_fc_layer_ = register_module(

@@ -11,6 +11,7 @@
 
 #include "detectors/config/schema.h"
 #include "detectors/roi_heads/roi_grid_pool.h"
+#include "detectors/roi_heads/roi_heads.h"
 #include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
 #include "lib/core/rng.h"
 #include "nn/fused/fused_sequential.h"
@@ -25,25 +26,21 @@ struct RoiHeadOutput {
     Tensor rcnn_iou;          // (B * R, 1) IoU logits
 };
 
-class SECONDHead : public nn::Module {
+class SECONDHead : public RoIHeadTemplate {
 public:
-    SECONDHead(const SECONDHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
+    SECONDHead(const RoiHeadConfig& cfg, const sparse::GridInfo& grid, Rng& rng);
     // Pools `rois` from the detached spatial_features_2d (B, IN_CHANNEL, H, W) and scores them:
     // score(embed(pool(detached map))).
     RoiHeadOutput forward(const Tensor& spatial_features_2d, const Rois& rois);
     // The three steps: grid pooling (B * R, C, G, G), differentiable into `features` when it
     // requires grad; shared_fc_layer on (B * R, C * G * G) -> (B * R, SHARED_FC[-1]); iou_layers -> (B * R, 1).
     Tensor pool(const Tensor& features, const Rois& rois) const;
-    Tensor embed(const Tensor& pooled_flat);
+    Tensor embed(const Tensor& pooled_flat) override;
     Tensor score(const Tensor& embeddings);
     Tensor loss(const RoiHeadOutput& out, const RoiTargets& targets) const;  // rcnn_loss_iou, shape ()
-    const ProposalTargetLayer& target_layer() const { return target_layer_; }
-    const SECONDHeadConfig& config() const { return cfg_; }
 
 private:
-    SECONDHeadConfig cfg_;
     sparse::GridInfo grid_;
-    ProposalTargetLayer target_layer_;
     std::shared_ptr<nn::FusedSequential> shared_fc_layer_, iou_layers_;
 };
 

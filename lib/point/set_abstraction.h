@@ -38,4 +38,16 @@ Tensor stack_sa_msg(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, cons
                     const std::vector<int64_t>& centre_cnt, const Tensor& features, std::vector<SAScale>& scales,
                     bool training, double bn_momentum = 0.1, double bn_eps = 1e-5);
 
+// stack_sa_msg in bounded memory (PV-RCNN's RoI-grid pooling groups 27,648 centres per frame): the
+// first layer's 1x1 conv of [xyz[idx] - centre, features[idx]] is computed as
+// W_xyz (xyz[idx] - centre) + (features W_f^T)[idx], so the (M, nsample, 3 + C) grouped input is
+// never built (only (M * nsample, Cout) rows are); an empty ball still gives MLP(0). With training
+// false (BatchNorm on running statistics, every row independent) the centres run in chunks of
+// `chunk` (0: all at once) with the same bits as one pass; in training all positions go through
+// BatchNorm together, as upstream. Equal to stack_sa_msg up to float rounding (tested).
+Tensor stack_sa_msg_fused(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, const Tensor& centres,
+                          const std::vector<int64_t>& centre_cnt, const Tensor& features,
+                          std::vector<SAScale>& scales, bool training, int64_t chunk = 0,
+                          double bn_momentum = 0.1, double bn_eps = 1e-5);
+
 }  // namespace lsf::point

@@ -71,7 +71,7 @@ TEST(Config, SecondIouValues) {
     DetectorConfig c = load_config(cfg_path("kitti_models/second_iou.yaml"));
     EXPECT_EQ(c.model.name, "SECONDNetIoU");
     ASSERT_TRUE(c.model.roi_head.has_value());
-    const SECONDHeadConfig& r = *c.model.roi_head;
+    const RoiHeadConfig& r = *c.model.roi_head;
     EXPECT_EQ(r.target_config.roi_per_image, 128);
     EXPECT_EQ(r.target_config.cls_score_type, "roi_iou");
     EXPECT_DOUBLE_EQ(r.nms_config.train.nms_thresh, 0.8);

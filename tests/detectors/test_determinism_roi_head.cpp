@@ -26,7 +26,7 @@ struct HeadRun {
 HeadRun run_head(int threads) {
     const int prev = omp_get_max_threads();
     omp_set_num_threads(threads);
-    SECONDHeadConfig cfg;
+    RoiHeadConfig cfg;
     cfg.roi_grid_pool.in_channel = 256;  // sim/second_iou.yaml: K = 256 * 7 * 7 = 12544
     cfg.shared_fc = {128, 128};
     cfg.iou_fc = {128, 128};

@@ -183,7 +183,7 @@ TEST(ProposalTargetLayer, SamplesFgHardEasyAndLabels) {
 }
 
 TEST(SecondHead, KittiParameterCountAndNames) {
-    SECONDHeadConfig cfg;  // second_iou.yaml values
+    RoiHeadConfig cfg;  // second_iou.yaml values
     Rng rng(0);
     SECONDHead head(cfg, sparse::make_grid_info({0, -40, -3, 70.4, 40, 1}, {0.05, 0.05, 0.1}, 8), rng);
     EXPECT_EQ(head.num_parameters(), 6621441);  // docs/detectors.md

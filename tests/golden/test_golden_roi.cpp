@@ -23,7 +23,7 @@ using golden::GoldenFile;
 void check_second_head(const std::string& mode) {
     const GoldenFile& g = golden_file();
     const std::vector<int> c = g.ints("roi/cfg");  // C, H, W, GRID_SIZE, DOWNSAMPLE_RATIO, R
-    SECONDHeadConfig sc;
+    RoiHeadConfig sc;
     sc.shared_fc = g.ints("roi/cfg/SHARED_FC");
     sc.iou_fc = g.ints("roi/cfg/IOU_FC");
     sc.dp_ratio = 0.0;
