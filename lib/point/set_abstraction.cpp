@@ -128,10 +128,18 @@ Tensor stack_sa_msg_fused(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt
                       sc.mlp[l].weight.str().c_str(), (long long)sc.mlp[l - 1].weight.size(0));
         const Tensor w_xyz = slice(w0, 1, 0, 3);
         const Tensor first_f = C > 0 ? linear(features, slice(w0, 1, 3, 3 + C), Tensor()) : Tensor();  // (N, Cout0)
+        // Every pass has at least kMinRows grouped rows: oneDNN's sgemm computes a row with other bits
+        // below 16 rows (measured; from 16 rows on a row's bits do not depend on the row count, which
+        // the GEMM tiling of lib/kernels relies on too), so a small last chunk joins the one before.
+        constexpr int64_t kMinRows = 16;
+        const int64_t step_s = std::max(step, (kMinRows + sc.nsample - 1) / sc.nsample);
         std::vector<Tensor> parts;
-        for (int64_t c0 = 0; c0 < M; c0 += step)
-            parts.push_back(sa_scale_rows(xyz, xyz_cnt, centres, centre_cnt, c0, std::min(M, c0 + step), first_f, w_xyz,
-                                          sc, dtype, training, bn_momentum, bn_eps));
+        for (int64_t c0 = 0, c1 = 0; c0 < M; c0 = c1) {
+            c1 = std::min(M, c0 + step_s);
+            if ((M - c1) * sc.nsample < kMinRows) c1 = M;
+            parts.push_back(sa_scale_rows(xyz, xyz_cnt, centres, centre_cnt, c0, c1, first_f, w_xyz, sc, dtype, training,
+                                          bn_momentum, bn_eps));
+        }
         outs.push_back(parts.size() == 1 ? parts[0] : concat(parts, 0));
     }
     return outs.size() == 1 ? outs[0] : concat(outs, 1);

@@ -43,7 +43,8 @@ Tensor stack_sa_msg(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, cons
 // W_xyz (xyz[idx] - centre) + (features W_f^T)[idx], so the (M, nsample, 3 + C) grouped input is
 // never built (only (M * nsample, Cout) rows are); an empty ball still gives MLP(0). With training
 // false (BatchNorm on running statistics, every row independent) the centres run in chunks of
-// `chunk` (0: all at once) with the same bits as one pass; in training all positions go through
+// `chunk` (0: all at once; a pass has at least 16 grouped rows, where the f32 GEMM's row bits stop
+// depending on the row count) with the same bits as one pass; in training all positions go through
 // BatchNorm together, as upstream. Equal to stack_sa_msg up to float rounding (tested).
 Tensor stack_sa_msg_fused(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, const Tensor& centres,
                           const std::vector<int64_t>& centre_cnt, const Tensor& features,

@@ -6,7 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <map>
+#include <memory>
 
 #include "../test_util.h"
 #include "detectors/config/config.h"
@@ -475,3 +479,59 @@ TEST(PVRCNNHead, ThreadCountIndependentForwardAndBackward) {
     }
 }
 #endif
+
+// ---------------- memory (run by hand, one case per process) ----------------
+// build/bin/test_detectors --gtest_also_run_disabled_tests --gtest_filter='PVRCNNHeadMemory.*EvalChunked'
+// prints the peak resident set growth of one head forward at pv_rcnn.yaml's sizes: 2048 keypoints of
+// 128 channels, 128 ROIs, GRID_SIZE 6, two radii of nsample 16. Not part of the suite (it measures).
+namespace {
+
+int64_t status_kb(const char* key) {
+    FILE* f = std::fopen("/proc/self/status", "r");
+    if (!f) return -1;
+    char line[256];
+    int64_t v = -1;
+    while (std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, key, std::strlen(key)) == 0) v = std::atoll(line + std::strlen(key));
+    std::fclose(f);
+    return v;
+}
+
+void peak_rss_case(bool training, int64_t chunk, bool with_backward) {
+    const DetectorConfig c = pv_config();
+    Rng rng(1);
+    PVRCNNHead head(*c.model.roi_head, 128, rng);
+    head.train(training);
+    head.set_roi_chunk(chunk);
+    std::vector<std::vector<float>> boxes;
+    Rng br(2);
+    for (int i = 0; i < 128; ++i)
+        boxes.push_back({float(br.uniform(0, 70)), float(br.uniform(-35, 35)), -1.f, float(3.5 + br.uniform()), 1.7f,
+                         1.5f, float(br.uniform(-3, 3))});
+    const Rois rois = make_rois(boxes, 1);
+    Tensor coords, feats;
+    keypoints(rois, 2048, 128, 3, &coords, &feats);
+    feats.set_requires_grad(with_backward);
+    const int64_t before = status_kb("VmRSS:");
+    FILE* f = std::fopen("/proc/self/clear_refs", "w");  // "5": reset VmHWM to the current RSS
+    ASSERT_TRUE(f != nullptr);
+    std::fputs("5", f);
+    std::fclose(f);
+    {
+        std::unique_ptr<NoGradGuard> ng;
+        if (!with_backward) ng = std::make_unique<NoGradGuard>();
+        const PVRCNNHeadOutput o = head.forward(coords, feats, rois);
+        if (with_backward) backward(sum(o.rcnn_cls) + sum(o.rcnn_reg));
+    }
+    const int64_t peak = status_kb("VmHWM:");
+    std::printf("PVRCNNHead %s forward%s, roi_chunk %lld: RSS before %.1f MB, peak %.1f MB, growth %.1f MB\n",
+                training ? "train" : "eval", with_backward ? " + backward" : " (no grad)", (long long)chunk,
+                before / 1024.0, peak / 1024.0, (peak - before) / 1024.0);
+}
+
+}  // namespace
+
+TEST(PVRCNNHeadMemory, DISABLED_EvalChunked) { peak_rss_case(false, 16, false); }
+TEST(PVRCNNHeadMemory, DISABLED_EvalUnchunked) { peak_rss_case(false, 0, false); }
+TEST(PVRCNNHeadMemory, DISABLED_TrainForward) { peak_rss_case(true, 0, false); }
+TEST(PVRCNNHeadMemory, DISABLED_TrainForwardBackward) { peak_rss_case(true, 0, true); }

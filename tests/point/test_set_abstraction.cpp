@@ -137,3 +137,51 @@ TEST(StackSA, TwoScaleGradientsOnAFewCentres) {
     EXPECT_EQ(f(in).shape(), (Shape{5, 5}));
     test::gradcheck("stack_sa_msg", f, in, 1e-6, 1e-5);
 }
+
+// stack_sa_msg_fused (the first layer applied before grouping, centres chunked in eval mode) against
+// stack_sa_msg: outputs, BatchNorm running statistics and gradients, in f64 (train and eval), and in
+// f32 the chunked eval pass bit for bit equal to one pass.
+TEST(StackSAFused, MatchesTheReferenceAndChunksAreBitIdentical) {
+    Tensor xyz = points(90, 12, 0.8);
+    Tensor c = points(23, 13, 0.6);
+    c.data<float>()[0] = 40.f;  // an empty ball: MLP(0) in both
+    const std::vector<int64_t> xc = {50, 40}, cc = {13, 10};
+    const Tensor f = randn({90, 4}, 14);
+    auto scales = [](DType dt) {
+        std::vector<SAScale> s = {{0.7f, 5, {layer(7, 6, 50), layer(6, 4, 60)}}, {1.3f, 8, {layer(7, 3, 70)}}};
+        for (auto& sc : s)
+            for (auto& l : sc.mlp)
+                for (Tensor* t : {&l.weight, &l.gamma, &l.beta, &l.running_mean, &l.running_var}) *t = t->to(dt);
+        return s;
+    };
+    for (bool training : {true, false}) {
+        std::vector<SAScale> a = scales(DType::f64), b = scales(DType::f64);
+        Tensor fa = f.clone(), fb = f.clone();
+        fa.set_requires_grad(true);
+        fb.set_requires_grad(true);
+        for (auto* s : {&a, &b})
+            for (auto& sc : *s)
+                for (auto& l : sc.mlp) l.weight.set_requires_grad(true);
+        const Tensor ref = stack_sa_msg(xyz, xc, c, cc, fa, a, training);
+        const Tensor got = stack_sa_msg_fused(xyz, xc, c, cc, fb, b, training, training ? 0 : 4);
+        EXPECT_TENSOR_NEAR(got, ref, 1e-12);
+        const Tensor probe = randn(ref.shape(), 15);
+        backward(sum(ref * probe));
+        backward(sum(got * probe));
+        EXPECT_TENSOR_NEAR(fb.grad(), fa.grad(), 1e-12);
+        for (size_t s = 0; s < a.size(); ++s)
+            for (size_t l = 0; l < a[s].mlp.size(); ++l) {
+                EXPECT_TENSOR_NEAR(b[s].mlp[l].weight.grad(), a[s].mlp[l].weight.grad(), 1e-12);
+                EXPECT_TENSOR_NEAR(b[s].mlp[l].running_mean, a[s].mlp[l].running_mean, 1e-14);
+                EXPECT_TENSOR_NEAR(b[s].mlp[l].running_var, a[s].mlp[l].running_var, 1e-14);
+            }
+    }
+    NoGradGuard ng;
+    std::vector<SAScale> s32 = scales(DType::f32);
+    const Tensor f32 = f.to(DType::f32);
+    const std::vector<float> whole = stack_sa_msg_fused(xyz, xc, c, cc, f32, s32, false, 0).to_vector<float>();
+    for (int64_t chunk : {1, 5, 13, 22})
+        EXPECT_EQ(stack_sa_msg_fused(xyz, xc, c, cc, f32, s32, false, chunk).to_vector<float>(), whole) << chunk;
+    EXPECT_TENSOR_NEAR(stack_sa_msg_fused(xyz, xc, c, cc, f32, s32, false, 5), stack_sa_msg(xyz, xc, c, cc, f32, s32, false),
+                       1e-5);
+}
