@@ -8,6 +8,9 @@
 // BatchNorm running statistics after the step.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
+
 #include "detectors/roi_heads/pvrcnn_head.h"
 #include "lib/ops/ops.h"
 #include "nn/checkpoint.h"
@@ -97,6 +100,17 @@ void check_pvrcnn_head(const std::string& mode, int64_t roi_chunk) {
         ASSERT_TRUE(q.tensor.grad().defined()) << mode << ": no gradient for " << q.name;
         EXPECT_TRUE(all_close(mode + " d / d " + q.name, q.tensor.grad(), g.get(p + "grad/" + q.name)));
     }
+    double worst_out = 0, worst_grad = golden::max_scaled_error(feats.grad(), g.get(p + "grad/point_features"));
+    for (const char* k : {"pooled_features", "shared_features", "rcnn_cls", "rcnn_reg"}) {
+        const Tensor& got = std::string(k) == "pooled_features" ? o.pooled_features
+                            : std::string(k) == "shared_features" ? o.shared_features
+                            : std::string(k) == "rcnn_cls" ? o.rcnn_cls : o.rcnn_reg;
+        worst_out = std::max(worst_out, golden::max_scaled_error(got, g.get(p + "out/" + k)));
+    }
+    for (const nn::NamedTensor& q : net.named_parameters())
+        worst_grad = std::max(worst_grad, golden::max_scaled_error(q.tensor.grad(), g.get(p + "grad/" + q.name)));
+    std::printf("PVRCNNHead %s (roi_chunk %lld): outputs within %.2g, gradients within %.2g of max|ref|\n",
+                mode.c_str(), (long long)roi_chunk, worst_out, worst_grad);
     for (const nn::NamedTensor& b : net.named_buffers()) {
         const Tensor& ref = mode == "train" ? g.get("train/state/" + b.name) : g.get("init/" + b.name);
         if (b.tensor.dtype() == DType::i64)
