@@ -21,6 +21,10 @@ enum class ProposalMode { train, test };  // MODEL.ROI_HEAD.NMS_CONFIG.TRAIN or 
 struct TrunkOutput {     // the first stage: everything up to the RPN maps
     SECONDNetOutput rpn;  // vfe, backbone_3d, map_to_bev, backbone_2d, dense_head outputs
     const Tensor& bev() const { return rpn.backbone_2d.spatial_features_2d; }  // (B, C, H, W)
+    // PV-RCNN only (undefined otherwise): the keypoints PVRCNNHead pools from, as its
+    // roi_grid_pool takes them: (N, 4) [batch index, x, y, z] f32, and (N, C) the fused keypoint
+    // features already multiplied by sigmoid(point_cls_scores).
+    Tensor point_coords, point_features;
 };
 
 class TwoStageDetector {
@@ -32,8 +36,10 @@ public:
     virtual Rois proposals(const TrunkOutput& trunk, ProposalMode mode) const = 0;
     // ProposalTargetLayer: ROI_PER_IMAGE (128) ROIs per frame drawn from `rng`, with their labels.
     virtual RoiTargets sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const = 0;
-    // GRID_SIZE x GRID_SIZE bilinear ROI grid pooling of trunk.bev(): (B * R, C * G * G), frame-major.
-    // detach_bev true: what the ROI head sees (no gradient to the map); false: differentiable into it.
+    // The ROI head's pooling, (B * R, pooled channels), frame-major. SECOND-IoU: GRID_SIZE x GRID_SIZE
+    // bilinear pooling of trunk.bev() (C * G * G); detach_bev true: what the ROI head sees (no gradient
+    // to the map), false: differentiable into it. PV-RCNN: PVRCNNHead::roi_grid_pool of the keypoints
+    // (C_sa * G^3, differentiable into point_features; train mode updates its BN statistics).
     virtual Tensor pool_roi_features(const TrunkOutput& trunk, const Rois& rois, bool detach_bev) const = 0;
     // The ROI head's shared layers (shared_fc_layer) on pooled features: (B * R, SHARED_FC[-1]).
     // Train mode: BatchNorm batch statistics and dropout, as in the ROI head's own forward.
