@@ -18,6 +18,8 @@
 #include "detectors/roi_heads/second_head.h"
 #include "lib/geometry/anchors.h"
 #include "lib/ops/ops.h"
+#include "nn/optim/optimizer.h"
+#include "nn/param_store.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -414,6 +416,65 @@ TEST(PVRCNNHead, LossesAtExactTargetsAndLabels) {
     codes[0] += 0.05f;
     o.rcnn_reg = Tensor::from_vector<float>(codes, {3, 7});
     EXPECT_NEAR(head.loss(o, t).rcnn_loss_reg.item(), 0.5 * 0.0025 * 9 / 2, 1e-6);
+}
+
+TEST(PVRCNNHead, OverfitsSampledRoisWithAdam) {
+    // Two frames with two cars each, ROIs jittered around them plus background boxes, sampled once by
+    // the ProposalTargetLayer (16 per frame); keypoints on the cars with features that encode the
+    // offset to the car's centre. 60 Adam steps on these fixed targets: every loss term falls.
+    RoiHeadConfig cfg = small_config(3);
+    cfg.target_config.roi_per_image = 16;
+    Rng rng(21);
+    PVRCNNHead head(cfg, 5, rng);
+    std::vector<GtBoxes> gt(2);
+    gt[0].boxes = {0, 0, 0, 4, 1.8f, 1.5f, 0.3f, 8, 3, 0, 3.8f, 1.7f, 1.5f, -2.0f};
+    gt[1].boxes = {-5, 6, 0, 4.2f, 1.9f, 1.6f, 1.4f, 3, -7, 0, 4, 1.8f, 1.5f, 3.0f};
+    gt[0].labels = gt[1].labels = {1, 1};
+    std::vector<std::vector<float>> boxes;
+    Rng jr(22);
+    for (int b = 0; b < 2; ++b)
+        for (int i = 0; i < 24; ++i) {
+            const float* g = gt[size_t(b)].boxes.data() + (i % 2) * 7;
+            const double s = i < 16 ? 0.25 : 3.0;  // 16 near the cars, 8 background
+            boxes.push_back({float(g[0] + jr.normal(0, s)), float(g[1] + jr.normal(0, s)), float(g[2] + jr.normal(0, 0.1)),
+                             float(g[3] * (1 + jr.normal(0, 0.05))), float(g[4] * (1 + jr.normal(0, 0.05))),
+                             float(g[5] * (1 + jr.normal(0, 0.05))), float(g[6] + jr.normal(0, 0.2))});
+        }
+    const Rois proposals = make_rois(boxes, 2);
+    Rng sampler(23);
+    const RoiTargets t = head.target_layer().forward(proposals, gt, sampler);
+    ASSERT_EQ(t.rois.num_rois, 16);
+    std::vector<float> pc, fv;
+    for (int b = 0; b < 2; ++b)
+        for (int i = 0; i < 200; ++i) {
+            const float* g = gt[size_t(b)].boxes.data() + (i % 2) * 7;
+            const double u = jr.uniform(-0.5, 0.5), v = jr.uniform(-0.5, 0.5), w = jr.uniform(-0.5, 0.5);
+            const double c = std::cos(g[6]), s = std::sin(g[6]);
+            pc.insert(pc.end(), {float(b), float(g[0] + u * g[3] * c - v * g[4] * s), float(g[1] + u * g[3] * s + v * g[4] * c),
+                                 float(g[2] + w * g[5])});
+            fv.insert(fv.end(), {float(u), float(v), float(w), float(c), float(s)});
+        }
+    const Tensor coords = Tensor::from_vector<float>(pc, {400, 4}), feats = Tensor::from_vector<float>(fv, {400, 5});
+    nn::ParamStore store(head);
+    nn::Adam adam(store, 0.01, 0.9, 0.99);
+    std::vector<PVRCNNHeadLoss> hist;
+    for (int step = 0; step < 60; ++step) {
+        adam.zero_grad();
+        const PVRCNNHeadOutput o = head.forward(coords, feats, t.rois);
+        hist.push_back(head.loss(o, t));
+        ASSERT_TRUE(std::isfinite(hist.back().total.item())) << step;
+        backward(hist.back().total);
+        adam.step();
+    }
+    ASSERT_GT(hist.front().fg, 0);
+    EXPECT_LT(hist.back().rcnn_loss_cls.item(), 0.5 * hist.front().rcnn_loss_cls.item());
+    EXPECT_LT(hist.back().rcnn_loss_reg.item(), 0.5 * hist.front().rcnn_loss_reg.item());
+    EXPECT_LT(hist.back().rcnn_loss_corner.item(), 0.5 * hist.front().rcnn_loss_corner.item());
+    head.eval();
+    const PVRCNNHeadOutput o = head.forward(coords, feats, t.rois);
+    const std::vector<Detections> d = head.post_processing(o, PostProcessingConfig{});
+    ASSERT_EQ(d.size(), 2u);
+    EXPECT_FALSE(d[0].boxes.empty());
 }
 
 // ---------------- chunking and threads ----------------
