@@ -79,7 +79,9 @@ TEST(Beams, ScanOrderGivesExactly64BeamsOnRawKittiScans) {
         for (int b = 0; b < 64; ++b) {
             EXPECT_GE(cnt[size_t(b)], 700) << "frame " << f << " beam " << b;
             EXPECT_LE(cnt[size_t(b)], 2200);
-            if (b) EXPECT_LT(sum[size_t(b)] / cnt[size_t(b)], sum[size_t(b) - 1] / cnt[size_t(b) - 1]);
+            if (b) {
+                EXPECT_LT(sum[size_t(b)] / cnt[size_t(b)], sum[size_t(b) - 1] / cnt[size_t(b) - 1]);
+            }
         }
         EXPECT_NEAR(sum[63] / cnt[63] * 180 / M_PI, -23.55, 0.2);
     }

@@ -30,7 +30,7 @@ inline std::string write_sim_root(const std::string& name, const sim::SimProfile
     for (const char* d : {"velodyne", "ring", "label_2", "calib", "image_2"}) fs::create_directories(root / "training" / d);
     std::vector<std::string> ids;
     for (int i = 0; i < n; ++i) {
-        char id[8];
+        char id[16];  // "%06d" of any int fits
         std::snprintf(id, sizeof id, "%06d", i);
         sim::write_sim_frame(root.string(), id, sim::simulate_frame(p, seed, i));
         ids.push_back(id);

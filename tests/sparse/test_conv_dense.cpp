@@ -90,8 +90,9 @@ void run_case(const Case& c, uint32_t seed) {
             std::set<int64_t> active;
             for (int64_t i = 0; i < nb; ++i) active.insert(dense_index(bs, &b_coords[size_t(4 * i)]));
             for (int64_t s = 0; s < int64_t(yd.size() / c.cout); ++s)
-                if (!active.count(s))
+                if (!active.count(s)) {
                     for (int co = 0; co < c.cout; ++co) ASSERT_EQ(yd[size_t(s) * c.cout + co], 0.0) << "site " << s;
+                }
         }
         dx_ref = at_sites(dense_conv_transposed(gd, bs, c.cout, wd, c.cin, true, g, as), a_coords, c.cin, as);
         dw_ref = dense_conv_dw(xd, as, c.cin, gd, c.cout, g, bs);
