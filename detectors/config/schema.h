@@ -51,6 +51,12 @@ struct AugmentorConfig {
     std::vector<double> size_res{-0.16, -0.15, -0.06};               // normalize_object_size (SN)
     double rot_prob = 0.8;                                           // random_object_rotation
     std::vector<double> rot_uniform_noise{-0.78539816, 0.78539816};
+    int beam = 64;                       // random_beam_downsample / random_beam_upsample (DTS RBRS)
+    std::vector<double> beam_prob;       // per beam (downsample) or beam pair (upsample), BEAM entries
+    double phi_threshold = 0.03;         // rad, upsample pairing (read, unused, by the downsample)
+    bool filter_gt_boxes = false;        // downsample: drop boxes left with < MIN_POINTS_OF_GT points
+    int beam_min_points_of_gt = 1;
+    std::string exp_name = "dropout_p02_swap_p02_mix_p02_sparse40_p01_noise10_p01";  // pa_aug (PA-AUG)
 };
 template <class V> void visit(AugmentorConfig& c, V& v) {
     v("NAME", c.name);
@@ -75,10 +81,20 @@ template <class V> void visit(AugmentorConfig& c, V& v) {
         v("SIZE_RES", c.size_res);
     } else if (n == "random_object_rotation") {
         v("ROT_PROB", c.rot_prob);                   v("ROT_UNIFORM_NOISE", c.rot_uniform_noise);
+    } else if (n == "random_beam_downsample") {
+        v("BEAM", c.beam);                           v("BEAM_PROB", c.beam_prob);
+        v("PHI_THRESHOLD", c.phi_threshold);         v("FILTER_GT_BOXES", c.filter_gt_boxes);
+        v("MIN_POINTS_OF_GT", c.beam_min_points_of_gt);
+    } else if (n == "random_beam_upsample") {
+        v("BEAM", c.beam);                           v("BEAM_PROB", c.beam_prob);
+        v("PHI_THRESHOLD", c.phi_threshold);
+    } else if (n == "pa_aug") {
+        v("EXP_NAME", c.exp_name);
     } else {
         v.invalid("unknown augmentor NAME '" + n + "' (known: gt_sampling, random_world_flip, "
                   "random_world_rotation, random_world_scaling, random_object_scaling, "
-                  "normalize_object_size, random_object_rotation)");
+                  "normalize_object_size, random_object_rotation, random_beam_downsample, "
+                  "random_beam_upsample, pa_aug)");
     }
 }
 

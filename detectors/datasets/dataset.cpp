@@ -18,77 +18,6 @@ namespace {
 
 bool in(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 
-// The world augmentations of DATA_AUGMENTOR as one GlobalAugConfig (lib/augment applies them in
-// OpenPCDet's order: flip, rotation, scaling). Anything else enabled is an error for now.
-augment::GlobalAugConfig global_aug(const DataAugmentorConfig& a, const std::string& where) {
-    augment::GlobalAugConfig g;
-    g.flip_x = g.flip_y = false;
-    g.rotation = {0, 0};
-    g.scaling = {1, 1};
-    for (const AugmentorConfig& c : a.aug_config_list) {
-        if (in(a.disable_aug_list, c.name)) continue;
-        if (c.name == "random_world_flip") {
-            for (const auto& axis : c.along_axis_list) {
-                LSF_CHECK(axis == "x" || axis == "y", "%s: ALONG_AXIS_LIST '%s'", where.c_str(), axis.c_str());
-                (axis == "x" ? g.flip_x : g.flip_y) = true;
-            }
-        } else if (c.name == "random_world_rotation") {
-            g.rotation = {c.world_rot_angle.at(0), c.world_rot_angle.at(1)};
-        } else if (c.name == "random_world_scaling") {
-            g.scaling = {c.world_scale_range.at(0), c.world_scale_range.at(1)};
-        } else if (c.name == "gt_sampling") {
-            continue;  // applied before the world augmentations (DetectionDataset::get_item)
-        } else {
-            LSF_FAIL("%s: augmentation '%s' is not wired into the training data pipeline yet; disable it with "
-                     "--set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST %s",
-                     where.c_str(), c.name.c_str(), c.name.c_str());
-        }
-    }
-    return g;
-}
-
-// "Car:15" -> {"Car", 15}; `what` names the key in errors.
-std::map<std::string, int> class_counts(const std::vector<std::string>& v, const char* what, const std::string& where) {
-    std::map<std::string, int> m;
-    for (const std::string& s : v) {
-        const size_t colon = s.find(':');
-        long long n = -1;
-        LSF_CHECK(colon != std::string::npos && colon > 0 && parse_int(s.substr(colon + 1), &n) && n >= 0 &&
-                      n <= 1000000,
-                  "%s: %s entry '%s' must be CLASS:COUNT, e.g. Car:15", where.c_str(), what, s.c_str());
-        m[s.substr(0, colon)] = int(n);
-    }
-    return m;
-}
-
-// The gt_sampling entry of DATA_AUGMENTOR (OpenPCDet database_sampler.py) as lib/augment's config.
-augment::GtSamplingConfig gt_sampling_config(const AugmentorConfig& c, const std::vector<std::string>& classes,
-                                             const std::string& where) {
-    augment::GtSamplingConfig g;
-    g.sample_groups.clear();
-    for (const auto& [name, n] : class_counts(c.sample_groups, "SAMPLE_GROUPS", where))
-        if (std::find(classes.begin(), classes.end(), name) != classes.end()) g.sample_groups[name] = n;
-    g.min_points = class_counts(c.prepare.filter_by_min_points, "PREPARE.filter_by_min_points", where);
-    const auto& d = c.prepare.filter_by_difficulty;
-    g.skip_no_difficulty = std::find(d.begin(), d.end(), -1) != d.end();
-    for (int v : d)
-        LSF_CHECK(v == -1, "%s: PREPARE.filter_by_difficulty supports [-1] (drop objects without a KITTI "
-                  "difficulty) or [], got %d", where.c_str(), v);
-    g.limit_whole_scene = c.limit_whole_scene;
-    g.place_on_ground = c.use_road_plane;
-    return g;
-}
-
-// DB_INFO_PATH relative to the data root; OpenPCDet's pickle name stands for lsf's database of
-// the training split (`lsf gt-database ROOT` writes ROOT/lsf_gt_database_<split>.bin).
-std::string gt_database_path(const AugmentorConfig& c, const std::string& root, const std::string& split) {
-    LSF_CHECK(c.db_info_path.size() == 1, "gt_sampling: DB_INFO_PATH must name one database, got %zu",
-              c.db_info_path.size());
-    const std::string& p = c.db_info_path[0];
-    if (p.size() > 4 && p.compare(p.size() - 4, 4, ".pkl") == 0) return root + "/lsf_gt_database_" + split + ".bin";
-    return p.front() == '/' ? p : root + "/" + p;
-}
-
 // The columns of src_feature_list that used_feature_list keeps, in its order.
 std::vector<int> used_columns(const DetectorConfig& cfg) {
     const auto& src = cfg.data_config.point_feature_encoding.src_feature_list;
@@ -129,10 +58,15 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
-    if (training && cfg.lsf) {  // LSF candidate views: beam labels of the raw scan, before the crops
-        const beams::BeamMethod m = beams::beam_method_from_name(cfg.lsf->beam_label);
-        o.label_beams = [m](PointCloud& pc) {
-            beams::BeamLabels l = beams::label_beams(pc, m);
+    std::unique_ptr<DataAugmentor> aug;
+    if (training) aug = std::make_unique<DataAugmentor>(cfg);  // validates DATA_AUGMENTOR before any file is read
+    // LSF candidate views and beam re-sampling: beam labels of the raw scan, before the crops (for
+    // RBRS K-means with its BEAM clusters when the scan has neither ring file nor scan order).
+    if (training && (cfg.lsf || aug->beam_label_count() > 0)) {
+        const beams::BeamMethod m = cfg.lsf ? beams::beam_method_from_name(cfg.lsf->beam_label) : beams::BeamMethod::Auto;
+        const int k = cfg.lsf ? 64 : aug->beam_label_count();
+        o.label_beams = [m, k](PointCloud& pc) {
+            beams::BeamLabels l = beams::label_beams(pc, m, k);
             pc.ring = std::move(l.ring);
             return l.beams;
         };
@@ -143,20 +77,14 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     used_columns_ = used_columns(cfg);
     voxels_ = voxel_config(cfg, grid_info(cfg));
     if (!training) return;
-    const std::string aug_where = config_origin(cfg, "DATA_CONFIG.DATA_AUGMENTOR");
-    global_ = global_aug(d.data_augmentor, aug_where);  // fails early on unsupported augmentations
-    for (const AugmentorConfig& c : d.data_augmentor.aug_config_list) {
-        if (c.name != "gt_sampling" || in(d.data_augmentor.disable_aug_list, c.name)) continue;
-        gt_cfg_ = gt_sampling_config(c, cfg.class_names, aug_where);
-        const std::string path = gt_database_path(c, root, o.split);
-        LSF_CHECK(file_exists(path),
-                  "%s: gt_sampling needs the database %s; build it with `lsf gt-database %s --split %s` "
-                  "(or disable it: --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST gt_sampling)",
-                  cfg.source_file.c_str(), path.c_str(), root.c_str(), o.split.c_str());
-        gt_db_ = std::make_shared<augment::GtDatabase>(augment::load_gt_database(path));
-        LSF_CHECK(gt_db_->dim == o.num_point_features, "%s: %d floats per point, the dataset has %d (src_feature_list)",
-                  path.c_str(), gt_db_->dim, o.num_point_features);
-    }
+    aug->load_gt_database(root, o.split, o.num_point_features);
+    global_ = aug->world();
+    std::string where;
+    const std::string other = aug->first_object_step(&where);
+    LSF_CHECK(!cfg.lsf || other.empty(), "%s: augmentation '%s' is not supported with the LSF candidate views (world "
+              "flip / rotation / scaling only); disable it (DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST)", where.c_str(),
+              other.c_str());
+    augmentor_ = std::move(aug);
 }
 
 augment::AugFrame DetectionDataset::load_frame(int64_t i, int* beams) const {
@@ -214,8 +142,7 @@ void DetectionDataset::fail_empty(int64_t i) const {
 FrameData DetectionDataset::load_item(int64_t i, Rng& rng) const {
     augment::AugFrame a = load_frame(i);
     if (training_) {
-        if (gt_db_) augment::gt_sample(*gt_db_, gt_cfg_, rng, &a);
-        augment::apply_global(augment::draw_global(global_, rng), &a);
+        augmentor_->forward(&a, rng);
     }
     return finish_frame(std::move(a), rng, "frame " + frame_id(i));
 }

@@ -1,8 +1,9 @@
 // A detection dataset as OpenPCDet's DatasetTemplate + KittiDataset see it (pcdet/datasets/
 // dataset.py prepare_data, kitti/kitti_dataset.py __getitem__): frames of a KITTI-format root
 // (real KITTI, converted Waymo or `lsf simulate` output; lib/io/kitti_dataset.h) filtered to
-// CLASS_NAMES, augmented in training (DATA_AUGMENTOR: gt_sampling from the database of
-// `lsf gt-database`, then world flip / rotation / scaling, replayed by lib/augment), reduced to
+// CLASS_NAMES, augmented in training (DATA_AUGMENTOR through augmentor/data_augmentor.h:
+// gt_sampling from the database of `lsf gt-database`, world flip / rotation / scaling, the object,
+// beam and part-aware augmentations of the baselines, in list order), reduced to
 // used_feature_list, then DATA_PROCESSOR (data_processor.h).
 // Each item draws from its own RNG stream (seed, epoch, index): results do not depend on order.
 #pragma once
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "detectors/config/schema.h"
+#include "detectors/datasets/augmentor/data_augmentor.h"
 #include "detectors/datasets/processor/data_processor.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
@@ -43,7 +45,8 @@ public:
     augment::AugFrame load_frame(int64_t i, int* beams = nullptr) const;
     FrameData finish_frame(augment::AugFrame a, Rng& rng, const std::string& what) const;
     const augment::GlobalAugConfig& global_augmentation() const { return global_; }
-    bool gt_sampling() const { return gt_db_ != nullptr; }
+    bool gt_sampling() const { return augmentor_ && augmentor_->gt_sampling(); }
+    const DataAugmentor* augmentor() const { return augmentor_.get(); }  // training only, else null
 
     // get_item's empty-frame rule for any item of frame i (one view or several): make(i, rng) builds
     // it; while empty(item) (a view without voxels) in training, the frame is named once and
@@ -63,8 +66,7 @@ private:
     std::vector<int> used_columns_;  // columns of the stored points that used_feature_list keeps
     sparse::VoxelConfig voxels_;     // the voxeliser's grid and caps (voxel_config)
     augment::GlobalAugConfig global_;  // the world augmentations (training)
-    std::shared_ptr<const augment::GtDatabase> gt_db_;  // training with gt_sampling enabled, else null
-    augment::GtSamplingConfig gt_cfg_;
+    std::shared_ptr<const DataAugmentor> augmentor_;  // DATA_AUGMENTOR (training), else null
 };
 
 template <class Make, class Empty>

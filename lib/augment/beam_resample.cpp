@@ -5,11 +5,12 @@
 #include <cmath>
 
 #include "lib/core/check.h"
+#include "lib/geometry/transforms.h"
 
 namespace lsf::augment {
 
 int random_beam_downsample(const BeamDownsampleConfig& cfg, Rng& rng, AugFrame* f) {
-    beams::BeamLabels l = beams::label_beams(f->points, cfg.method);
+    beams::BeamLabels l = beams::label_beams(f->points, cfg.method, cfg.kmeans_beams);
     const int B = l.beams;
     LSF_CHECK(cfg.keep_prob.empty() || int(cfg.keep_prob.size()) >= B,
               "beam downsample: keep_prob lists %zu beams, the cloud has %d", cfg.keep_prob.size(), B);
@@ -26,14 +27,23 @@ int random_beam_downsample(const BeamDownsampleConfig& cfg, Rng& rng, AugFrame* 
     std::vector<uint8_t> keep(l.ring.size());
     for (size_t i = 0; i < keep.size(); ++i) keep[i] = beam_kept[l.ring[i]];
     filter_points(&f->points, keep);
+    if (cfg.min_points_of_gt > 0 && !f->boxes.empty()) {
+        const std::vector<int> count =
+            count_points_in_boxes(f->points.data.data(), size_t(f->points.size()), size_t(f->points.dim), f->boxes);
+        std::vector<uint8_t> box_keep(f->boxes.size());
+        for (size_t j = 0; j < box_keep.size(); ++j) box_keep[j] = count[j] >= cfg.min_points_of_gt;
+        filter_boxes(f, box_keep);
+    }
     return kept;
 }
 
 int64_t random_beam_upsample(const BeamUpsampleConfig& cfg, Rng& rng, AugFrame* f) {
     PointCloud& pc = f->points;
-    beams::BeamLabels l = beams::label_beams(pc, cfg.method);
+    beams::BeamLabels l = beams::label_beams(pc, cfg.method, cfg.kmeans_beams);
     const int B = l.beams;
     const int dim = pc.dim;
+    LSF_CHECK(cfg.pair_prob.empty() || int(cfg.pair_prob.size()) >= B - 1,
+              "beam upsample: the pair probabilities list %zu pairs, the cloud has %d beams", cfg.pair_prob.size(), B);
     // Per beam: (azimuth, index) sorted by azimuth.
     std::vector<std::vector<std::pair<double, int64_t>>> per(static_cast<size_t>(B));
     for (int64_t i = 0; i < pc.size(); ++i) {
@@ -44,7 +54,7 @@ int64_t random_beam_upsample(const BeamUpsampleConfig& cfg, Rng& rng, AugFrame* 
     std::vector<float> added;
     std::vector<uint8_t> added_ring;
     for (int b = 0; b + 1 < B; ++b) {
-        if (!rng.bernoulli(cfg.pair_p)) continue;
+        if (!rng.bernoulli(cfg.pair_prob.empty() ? cfg.pair_p : cfg.pair_prob[size_t(b)])) continue;
         const auto& nxt = per[size_t(b) + 1];
         if (nxt.empty()) continue;
         for (const auto& [phi, i] : per[size_t(b)]) {

@@ -2,11 +2,18 @@
 // frame, p' = c + s (p - c) for x, y and z' = z_bottom + s (z - z_bottom): no rotation needed.
 #include "lib/augment/object_scaling.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "lib/core/check.h"
 #include "lib/geometry/iou.h"
 #include "lib/geometry/transforms.h"
 
 namespace lsf::augment {
+
+bool box_selected(const std::vector<std::string>& classes, const std::string& name) {
+    return classes.empty() || std::find(classes.begin(), classes.end(), name) != classes.end();
+}
 
 int random_object_scaling(const ObjectScalingConfig& cfg, Rng& rng, AugFrame* f) {
     LSF_CHECK(cfg.range[0] > 0 && cfg.range[0] <= cfg.range[1] && cfg.tries >= 1,
@@ -18,6 +25,7 @@ int random_object_scaling(const ObjectScalingConfig& cfg, Rng& rng, AugFrame* f)
     std::vector<uint8_t> keep(size_t(n), 1);
     int scaled = 0;
     for (size_t j = 0; j < f->boxes.size(); ++j) {
+        if (!box_selected(cfg.classes, f->names[j])) continue;
         const Box3D b = f->boxes[j];
         double s = 0;
         bool ok = false;
@@ -53,6 +61,49 @@ int random_object_scaling(const ObjectScalingConfig& cfg, Rng& rng, AugFrame* f)
     }
     filter_points(&pc, keep);
     return scaled;
+}
+
+int normalize_object_size(const ObjectSizeConfig& cfg, AugFrame* f) {
+    PointCloud& pc = f->points;
+    const int64_t n = pc.size();
+    const std::array<double, 3>& r = cfg.size_res;
+    const bool grows = r[0] > 0 || r[1] > 0 || r[2] > 0;
+    std::vector<uint8_t> keep(size_t(n), 1), box_kept(f->boxes.size(), 1);
+    int resized = 0;
+    for (size_t j = 0; j < f->boxes.size(); ++j) {
+        if (!box_selected(cfg.classes, f->names[j])) continue;
+        Box3D& b = f->boxes[j];
+        const double l = b.l + r[0], w = b.w + r[1], h = b.h + r[2];
+        if (l <= 0 || w <= 0 || h <= 0) {
+            box_kept[j] = 0;
+            continue;
+        }
+        // Points inside box j now (earlier boxes may have moved points; ST3D recounts per box too).
+        const std::vector<int32_t> in = points_in_boxes(pc.data.data(), size_t(n), size_t(pc.dim), {b});
+        const double c = std::cos(b.yaw), s = std::sin(b.yaw), zb = b.z - b.h / 2;
+        const double sl = l / b.l, sw = w / b.w, sh = h / b.h;
+        for (int64_t i = 0; i < n; ++i) {
+            if (in[size_t(i)] != 0 || !keep[size_t(i)]) continue;
+            float* p = pc.point(i);
+            const double dx = p[0] - b.x, dy = p[1] - b.y;
+            const double u = (dx * c + dy * s) * sl, v = (-dx * s + dy * c) * sw;
+            p[0] = float(b.x + u * c - v * s);
+            p[1] = float(b.y + u * s + v * c);
+            p[2] = float(zb + (p[2] - zb) * sh);
+        }
+        b.l = l;
+        b.w = w;
+        b.h = h;
+        b.z = zb + h / 2;
+        if (grows)
+            for (int64_t i = 0; i < n; ++i)
+                if (in[size_t(i)] != 0 && keep[size_t(i)] && point_in_box(b, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
+                    keep[size_t(i)] = 0;
+        ++resized;
+    }
+    filter_points(&pc, keep);
+    filter_boxes(f, box_kept);
+    return resized;
 }
 
 }  // namespace lsf::augment

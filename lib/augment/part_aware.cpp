@@ -213,4 +213,68 @@ void part_aware_augment(const PartAwareConfig& cfg, Rng& rng, AugFrame* f) {
     filter_boxes(f, keep_box);
 }
 
+namespace {
+
+bool all_digits(const std::string& s) {
+    if (s.empty()) return false;
+    for (char c : s)
+        if (c < '0' || c > '9') return false;
+    return true;
+}
+
+}  // namespace
+
+PartAwareConfig part_aware_config_from_string(const std::string& s) {
+    PartAwareConfig c;
+    c.dropout_p = c.swap_p = c.mix_p = c.sparse_p = c.jitter_p = c.noise_p = 0;
+    std::vector<std::string> tok;
+    for (size_t a = 0; a <= s.size();) {
+        size_t b = s.find('_', a);
+        if (b == std::string::npos) b = s.size();
+        tok.push_back(s.substr(a, b - a));
+        a = b + 1;
+    }
+    const char* const methods[] = {"dropout", "swap", "mix", "sparse", "noise", "jitter", "distance", "random"};
+    std::vector<std::string> seen;
+    for (size_t i = 0; i < tok.size(); ++i) {
+        const std::string& t = tok[i];
+        LSF_CHECK(!t.empty(), "PA-AUG '%s': empty token %zu", s.c_str(), i);
+        std::string m;
+        for (const char* name : methods)
+            if (t.rfind(name, 0) == 0) m = name;
+        LSF_CHECK(!m.empty(), "PA-AUG '%s': unknown token '%s' (known: dropout, swap, mix, sparse, noise, jitter, "
+                  "distance, each optionally followed by pXY)", s.c_str(), t.c_str());
+        LSF_CHECK(m != "random", "PA-AUG '%s': random partitions are not supported", s.c_str());
+        LSF_CHECK(std::find(seen.begin(), seen.end(), m) == seen.end(), "PA-AUG '%s': '%s' appears twice", s.c_str(),
+                  m.c_str());
+        seen.push_back(m);
+        const std::string num = t.substr(m.size());
+        LSF_CHECK(num.empty() || (all_digits(num) && num.size() <= 6), "PA-AUG '%s': token '%s': expected %s followed "
+                  "by digits", s.c_str(), t.c_str(), m.c_str());
+        double p = 1.0;
+        if (m != "distance" && i + 1 < tok.size() && !tok[i + 1].empty() && tok[i + 1][0] == 'p') {
+            const std::string d = tok[++i].substr(1);
+            LSF_CHECK(all_digits(d) && (d.size() == 2 || d.size() == 3), "PA-AUG '%s': probability '%s' must be pXY "
+                      "(X.Y) or pXYZ (X.YZ)", s.c_str(), tok[i].c_str());
+            p = std::stod(d) / (d.size() == 2 ? 10.0 : 100.0);
+            LSF_CHECK(p <= 1.0, "PA-AUG '%s': probability '%s' is above 1", s.c_str(), tok[i].c_str());
+        }
+        if (m == "jitter") {
+            c.jitter_sigma = num.empty() ? 0.1 : std::stod(num) / std::pow(10.0, double(num.size() - 1));
+            c.jitter_p = p;
+            continue;
+        }
+        const int k = num.empty() ? 1 : std::stoi(num);
+        if (m == "dropout") c.dropout_parts = k, c.dropout_p = k > 0 ? p : 0;
+        if (m == "sparse") c.sparse_points = k, c.sparse_p = p;
+        if (m == "noise") c.noise_points = k, c.noise_p = k > 0 ? p : 0;
+        if (m == "distance") c.max_x = k;
+        if (m == "swap" || m == "mix") {
+            LSF_CHECK(k <= 1, "PA-AUG '%s': %s of %d parts per box is not supported (1)", s.c_str(), m.c_str(), k);
+            (m == "swap" ? c.swap_p : c.mix_p) = k > 0 ? p : 0;
+        }
+    }
+    return c;
+}
+
 }  // namespace lsf::augment

@@ -41,4 +41,13 @@ int part_of(const std::string& name, double u, double v, double w);
 
 void part_aware_augment(const PartAwareConfig& cfg, Rng& rng, AugFrame* f);
 
+// The pa-aug string form (PA-AUG-MD3D's `pa_aug` augmentor, key EXP_NAME), read as upstream's
+// interpret_pa_aug_param: '_'-separated operator tokens dropout[N] swap[N] mix[N] sparse[N]
+// noise[N] jitter[D] distance[N], each optionally followed by its probability pXY (X.Y) or pXYZ
+// (X.YZ), default p 1; a bare count is 1, a bare jitter 0.1, jitterD... = D / 10^(digits - 1);
+// operators not named get probability 0. Stricter than upstream: an unknown or repeated token, a
+// probability of another digit count, `random` (random partitions) and swap / mix counts other than
+// 1 are errors (lsf::Error saying which token).
+PartAwareConfig part_aware_config_from_string(const std::string& s);
+
 }  // namespace lsf::augment
