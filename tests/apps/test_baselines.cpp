@@ -1,0 +1,90 @@
+// Smoke runs of the shipped baseline and LSF ablation configs (data/cfgs/sim/, docs/configs.md
+// "Baselines") through the built binary: 2 iterations of `lsf train` each, as shipped (batch 1),
+// on 4 small simulated frames with their gt_sampling database. Each run must finish with 2 finite
+// metrics rows, and the first iteration's loss must differ from the source-only run's on the same
+// seed (the config's augmentation reached the data).
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "tests/cli_util.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
+
+const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/";
+
+class BaselineCli : public ::testing::Test {
+protected:
+    static std::string tmp_, data_;
+    static void SetUpTestSuite() {
+        char name[48];
+        std::snprintf(name, sizeof name, "lsf_test_baselines_%010d", int(getpid()));
+        tmp_ = (fs::temp_directory_path() / name).string();
+        fs::create_directories(tmp_);
+        data_ = tmp_ + "/sim";
+        CmdResult r = lsf::test::simulate_profile(tmp_, lsf::test::kSmallProfile, 4, 0);
+        ASSERT_EQ(r.code, 0) << r.out;
+        r = run_lsf("gt-database " + data_);
+        ASSERT_EQ(r.code, 0) << r.out;
+    }
+    static void TearDownTestSuite() { fs::remove_all(tmp_); }
+
+    // 2 iterations of `cfg` (a file of data/cfgs/sim/) into tmp_/run; returns the loss column.
+    static std::vector<double> train(const std::string& cfg, const std::string& run, const std::string& extra = "") {
+        const CmdResult r = run_lsf("train --cfg " + kCfgs + cfg + " --data " + data_ + " --out " + tmp_ + "/" + run +
+                                    " --epochs 1 --max-iters 2 --no-progress --set OPTIMIZATION.BATCH_SIZE_PER_GPU=1" +
+                                    extra);
+        EXPECT_EQ(r.code, 0) << r.out;
+        std::ifstream f(tmp_ + "/" + run + "/metrics.csv");
+        std::string line, cell;
+        std::getline(f, line);
+        std::stringstream hs(line);
+        int col = -1;
+        for (int k = 0; std::getline(hs, cell, ','); ++k)
+            if (cell == "loss") col = k;
+        std::vector<double> loss;
+        while (std::getline(f, line)) {
+            std::stringstream ls(line);
+            for (int k = 0; std::getline(ls, cell, ','); ++k)
+                if (k == col) loss.push_back(std::stod(cell));
+        }
+        EXPECT_EQ(loss.size(), 2u) << cfg;
+        for (double l : loss) EXPECT_TRUE(std::isfinite(l)) << cfg;
+        return loss;
+    }
+};
+std::string BaselineCli::tmp_, BaselineCli::data_;
+
+}  // namespace
+
+TEST_F(BaselineCli, EachBaselineConfigTrains) {
+    const std::vector<double> source = train("second_iou.yaml", "source_only");
+    ASSERT_FALSE(source.empty());
+    for (const char* c : {"second_iou_ros", "second_iou_sn", "second_iou_rbrs", "second_iou_pa_aug"}) {
+        SCOPED_TRACE(c);
+        const std::vector<double> loss = train(std::string(c) + ".yaml", c);
+        ASSERT_FALSE(loss.empty());
+        EXPECT_NE(loss[0], source[0]);
+    }
+}
+
+TEST_F(BaselineCli, LsfAblationConfigsTrain) {
+    // The small sensor has 32 beams: candidates 32 and 16^ instead of KITTI's five.
+    const std::string cands = " --set LSF.CANDIDATES=32,16^";
+    train("lsf_second_iou_bds.yaml", "bds", cands);
+    train("lsf_second_iou_bds_cbs.yaml", "bds_cbs", cands);
+    const std::string s1 = tmp_ + "/bds_cbs/ckpt/checkpoint_epoch_1_iter_2.lsf";
+    ASSERT_TRUE(fs::exists(s1));
+    for (const char* c : {"lsf_second_iou_fca", "lsf_second_iou_gera"})
+        train(std::string(c) + ".yaml", c, cands + " --teacher " + s1 + " --pretrained_model " + s1);
+}
