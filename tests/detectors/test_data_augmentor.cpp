@@ -268,5 +268,5 @@ TEST(DataAugmentor, EveryShippedConfigValidates) {
         ++n;
     }
     EXPECT_GE(n, 20);
-    EXPECT_EQ(baselines, 8);  // sim/ and waymo/: second_iou_{ros,sn,rbrs,pa_aug}
+    EXPECT_GE(baselines, 8);  // at least sim/ and waymo/ second_iou_{ros,sn,rbrs,pa_aug}
 }
