@@ -1,6 +1,7 @@
 // Smoke runs of the shipped baseline and LSF ablation configs (data/cfgs/sim/, docs/configs.md
-// "Baselines") through the built binary: 2 iterations of `lsf train` each, as shipped (batch 1),
-// on 4 small simulated frames with their gt_sampling database. Each run must finish with 2 finite
+// "Baselines") through the built binary: 2 iterations of `lsf train` each, data pipeline as shipped,
+// the network shrunk to second_iou_tiny.yaml's size and batch 1 (a third of the time), on 4 small
+// simulated frames with their gt_sampling database. Each run must finish with 2 finite
 // metrics rows, and the first iteration's loss must differ from the source-only run's on the same
 // seed (the config's augmentation reached the data).
 #include <gtest/gtest.h>
@@ -22,6 +23,13 @@ using lsf::test::CmdResult;
 using lsf::test::run_lsf;
 
 const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/";
+// second_iou_tiny.yaml's window and network.
+const std::string kTiny =
+    " --set DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1 --set MODEL.BACKBONE_3D.NUM_FILTERS=4,8,16,16,32"
+    " --set MODEL.MAP_TO_BEV.NUM_BEV_FEATURES=64 --set MODEL.BACKBONE_2D.LAYER_NUMS=1,1"
+    " --set MODEL.BACKBONE_2D.NUM_FILTERS=32,64 --set MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=64,64"
+    " --set MODEL.ROI_HEAD.SHARED_FC=64,64 --set MODEL.ROI_HEAD.IOU_FC=64,64"
+    " --set MODEL.ROI_HEAD.ROI_GRID_POOL.IN_CHANNEL=128 --set OPTIMIZATION.BATCH_SIZE_PER_GPU=1";
 
 class BaselineCli : public ::testing::Test {
 protected:
@@ -42,8 +50,7 @@ protected:
     // 2 iterations of `cfg` (a file of data/cfgs/sim/) into tmp_/run; returns the loss column.
     static std::vector<double> train(const std::string& cfg, const std::string& run, const std::string& extra = "") {
         const CmdResult r = run_lsf("train --cfg " + kCfgs + cfg + " --data " + data_ + " --out " + tmp_ + "/" + run +
-                                    " --epochs 1 --max-iters 2 --no-progress --set OPTIMIZATION.BATCH_SIZE_PER_GPU=1" +
-                                    extra);
+                                    " --epochs 1 --max-iters 2 --no-progress" + kTiny + extra);
         EXPECT_EQ(r.code, 0) << r.out;
         std::ifstream f(tmp_ + "/" + run + "/metrics.csv");
         std::string line, cell;
