@@ -84,6 +84,11 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     LSF_CHECK(!cfg.lsf || other.empty(), "%s: augmentation '%s' is not supported with the LSF candidate views (world "
               "flip / rotation / scaling only); disable it (DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST)", where.c_str(),
               other.c_str());
+    int world_runs = 0;
+    for (const AugmentorStep& s : aug->steps()) world_runs += s.kind == AugmentorStep::Kind::World;
+    LSF_CHECK(!cfg.lsf || world_runs <= 1, "%s: the LSF candidate views replay one world transform: list "
+              "random_world_flip, random_world_rotation, random_world_scaling in that order",
+              config_origin(cfg, "DATA_CONFIG.DATA_AUGMENTOR.AUG_CONFIG_LIST").c_str());
     augmentor_ = std::move(aug);
 }
 

@@ -254,6 +254,13 @@ TEST(DataAugmentor, LsfCandidateViewsRefuseObjectAugmentations) {
     EXPECT_NE(e.find("random_object_scaling"), std::string::npos) << e;
     EXPECT_NE(e.find("aug_test.yaml"), std::string::npos) << e;
     EXPECT_NO_THROW(DetectionDataset(config_with(kRos, "['random_object_scaling']", lsf_section), root(), true));
+    const std::string rot_then_flip =
+        "            - NAME: random_world_rotation\n              WORLD_ROT_ANGLE: [-0.5, 0.5]\n"
+        "            - NAME: random_world_flip\n              ALONG_AXIS_LIST: ['x']\n";
+    const std::string w = lsf::test::error_of([&] { DetectionDataset d(config_with(rot_then_flip, "['placeholder']", lsf_section), root(), true); });
+    EXPECT_NE(w.find("one world transform"), std::string::npos) << w;
+    DetectionDataset plain(config_with(rot_then_flip), root(), true);  // without LSF: two steps, in list order
+    EXPECT_EQ(plain.augmentor()->steps().size(), 2u);
 }
 
 TEST(DataAugmentor, EveryShippedConfigValidates) {

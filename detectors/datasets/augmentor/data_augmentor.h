@@ -55,7 +55,8 @@ public:
     bool gt_sampling() const;
     // K-means cluster count for the beam labels a beam re-sampling step needs (its BEAM), 0 = none.
     int beam_label_count() const;
-    // Every enabled world entry as one GlobalAugConfig (identity when none).
+    // Every enabled world entry as one GlobalAugConfig (identity when none); it equals the one
+    // World step's config when the entries form one run (what the LSF candidate views require).
     const augment::GlobalAugConfig& world() const { return world_; }
     // The first enabled entry that is neither a world augmentation nor gt_sampling ("" = none), and
     // where it is: the LSF candidate views support world augmentations only.
