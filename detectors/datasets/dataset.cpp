@@ -63,7 +63,8 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     // LSF candidate views and beam re-sampling: beam labels of the raw scan, before the crops (for
     // RBRS K-means with its BEAM clusters when the scan has neither ring file nor scan order).
     if (training && (cfg.lsf || aug->beam_label_count() > 0)) {
-        const beams::BeamMethod m = cfg.lsf ? beams::beam_method_from_name(cfg.lsf->beam_label) : beams::BeamMethod::Auto;
+        const beams::BeamMethod m =
+            cfg.lsf ? beams::beam_method_from_name(cfg.lsf->beam_label) : beams::BeamMethod::Auto;
         const int k = cfg.lsf ? 64 : aug->beam_label_count();
         o.label_beams = [m, k](PointCloud& pc) {
             beams::BeamLabels l = beams::label_beams(pc, m, k);
@@ -82,8 +83,8 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     std::string where;
     const std::string other = aug->first_object_step(&where);
     LSF_CHECK(!cfg.lsf || other.empty(), "%s: augmentation '%s' is not supported with the LSF candidate views (world "
-              "flip / rotation / scaling only); disable it (DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST)", where.c_str(),
-              other.c_str());
+              "flip / rotation / scaling only); disable it (DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST)",
+              where.c_str(), other.c_str());
     int world_runs = 0;
     for (const AugmentorStep& s : aug->steps()) world_runs += s.kind == AugmentorStep::Kind::World;
     LSF_CHECK(!cfg.lsf || world_runs <= 1, "%s: the LSF candidate views replay one world transform: list "

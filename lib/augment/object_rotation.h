@@ -15,7 +15,7 @@
 namespace lsf::augment {
 
 struct ObjectRotationConfig {
-    double prob = 0.8;                                                          // per box
+    double prob = 0.8;                                                       // per box
     std::array<double, 2> range{-0.78539816339744831, 0.78539816339744831};  // rad
     int tries = 50;
     std::vector<std::string> classes;  // boxes turned; empty = every box (the others still collide)

@@ -97,7 +97,8 @@ int normalize_object_size(const ObjectSizeConfig& cfg, AugFrame* f) {
         b.z = zb + h / 2;
         if (grows)
             for (int64_t i = 0; i < n; ++i)
-                if (in[size_t(i)] != 0 && keep[size_t(i)] && point_in_box(b, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
+                if (in[size_t(i)] != 0 && keep[size_t(i)] &&
+                    point_in_box(b, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
                     keep[size_t(i)] = 0;
         ++resized;
     }

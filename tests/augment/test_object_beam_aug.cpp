@@ -120,8 +120,10 @@ TEST(ObjectRotation, TurnsBoxesWithTheirPointsAboutTheCentre) {
         for (size_t j = 0; j < f.boxes.size(); ++j) {
             const Box3D &a = before.boxes[j], &b = f.boxes[j];
             const double r = limit_period(b.yaw - a.yaw, 0.5, 2 * M_PI);
-            if (j == 5) EXPECT_EQ(r, 0.0);
-            else EXPECT_TRUE(std::fabs(r) <= 0.5 && r != 0.0) << r;
+            if (j == 5)
+                EXPECT_EQ(r, 0.0);
+            else
+                EXPECT_TRUE(std::fabs(r) <= 0.5 && r != 0.0) << r;
             EXPECT_EQ(b.x, a.x);
             EXPECT_EQ(b.l, a.l);
             for (size_t k = 0; k < j; ++k) EXPECT_EQ(iou_bev(b, f.boxes[k]), 0.0);
@@ -193,16 +195,15 @@ AugFrame ring_frame(int beams, int per_beam) {
     for (int b = 0; b < beams; ++b)
         for (int k = 0; k < per_beam; ++k) {
             const double el = (2.0 - b * 26.0 / (beams - 1)) * M_PI / 180, az = -0.6 + 1.2 * k / per_beam, r = 15;
-            f.points.data.insert(f.points.data.end(), {float(r * std::cos(el) * std::cos(az)),
-                                                       float(r * std::cos(el) * std::sin(az)), float(r * std::sin(el)),
-                                                       0.5f, float(f.points.size())});
+            f.points.data.insert(f.points.data.end(),
+                                 {float(r * std::cos(el) * std::cos(az)), float(r * std::cos(el) * std::sin(az)),
+                                  float(r * std::sin(el)), 0.5f, float(f.points.size())});
             f.points.ring.push_back(uint8_t(b));
         }
     // Box 0 holds points of beams 8..10 only, box 1 of many beams.
     // Box 0 holds points of beams 8..10 only (32 beams: 0.84 deg apart, z -1.23 / -1.45 / -1.67 at 15 m),
     // box 1 of many beams.
-    f.boxes = {Box3D{14.93, 0, -1.45, 2, 3, 0.5, 0},
-               Box3D{12, 6, -1, 8, 6, 8, 0}};
+    f.boxes = {Box3D{14.93, 0, -1.45, 2, 3, 0.5, 0}, Box3D{12, 6, -1, 8, 6, 8, 0}};
     f.names = {"Car", "Car"};
     return f;
 }
@@ -211,7 +212,8 @@ AugFrame ring_frame(int beams, int per_beam) {
 TEST(BeamResample, FilterGtBoxesDropsBoxesLeftWithFewPoints) {
     for (uint64_t seed = 0; seed < 12; ++seed) {
         AugFrame f = ring_frame(32, 200), kept_all = f;
-        const std::vector<int> before = count_points_in_boxes(f.points.data.data(), size_t(f.points.size()), 5, f.boxes);
+        const std::vector<int> before =
+            count_points_in_boxes(f.points.data.data(), size_t(f.points.size()), 5, f.boxes);
         ASSERT_GT(before[0], 0);
         BeamDownsampleConfig cfg;
         cfg.keep_prob.assign(32, 0.5);
@@ -221,8 +223,8 @@ TEST(BeamResample, FilterGtBoxesDropsBoxesLeftWithFewPoints) {
         cfg.min_points_of_gt = 0;
         random_beam_downsample(cfg, b, &kept_all);
         EXPECT_EQ(f.points.data, kept_all.points.data);  // the same beams (same draws)
-        const std::vector<int> n = count_points_in_boxes(kept_all.points.data.data(), size_t(kept_all.points.size()), 5,
-                                                         kept_all.boxes);
+        const std::vector<int> n =
+            count_points_in_boxes(kept_all.points.data.data(), size_t(kept_all.points.size()), 5, kept_all.boxes);
         std::vector<Box3D> want;
         for (size_t j = 0; j < n.size(); ++j)
             if (n[j] >= 20) want.push_back(kept_all.boxes[j]);

@@ -29,16 +29,20 @@ DetectorConfig config_with(const std::string& list, const std::string& disable =
                            const std::string& extra = "") {
     ConfigLoadOptions o;
     o.data_dir = kData;
-    DetectorConfig c = load_config_string("_BASE_CONFIG_: cfgs/sim/second.yaml\n"
-                                          "DATA_CONFIG:\n"
-                                          "    DATA_AUGMENTOR:\n"
-                                          "        DISABLE_AUG_LIST: " + disable + "\n"
-                                          "        AUG_CONFIG_LIST:\n" + list + extra,
-                                          "aug_test.yaml", o);
-    apply_overrides(c, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1",
-                        "MODEL.BACKBONE_3D.NUM_FILTERS=4,8,16,16,32", "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES=64",
-                        "MODEL.BACKBONE_2D.LAYER_NUMS=1,1", "MODEL.BACKBONE_2D.NUM_FILTERS=16,32",
-                        "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=32,32"});
+    DetectorConfig c = load_config_string(
+        "_BASE_CONFIG_: cfgs/sim/second.yaml\n"
+        "DATA_CONFIG:\n"
+        "    DATA_AUGMENTOR:\n"
+        "        DISABLE_AUG_LIST: " +
+            disable +
+            "\n"
+            "        AUG_CONFIG_LIST:\n" +
+            list + extra,
+        "aug_test.yaml", o);
+    apply_overrides(
+        c, {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1", "MODEL.BACKBONE_3D.NUM_FILTERS=4,8,16,16,32",
+            "MODEL.MAP_TO_BEV.NUM_BEV_FEATURES=64", "MODEL.BACKBONE_2D.LAYER_NUMS=1,1",
+            "MODEL.BACKBONE_2D.NUM_FILTERS=16,32", "MODEL.BACKBONE_2D.NUM_UPSAMPLE_FILTERS=32,32"});
     return c;
 }
 
@@ -56,13 +60,19 @@ std::string probs(int n, double p) {
 const char* kRos = "            - NAME: random_object_scaling\n              SCALE_UNIFORM_NOISE: [0.8, 1.2]\n";
 const char* kSn = "            - NAME: normalize_object_size\n              SIZE_RES: [0.3, 0.2, 0.1]\n";
 const char* kRot =
-    "            - NAME: random_object_rotation\n              ROT_PROB: 0.9\n              ROT_UNIFORM_NOISE: [-0.6, 0.6]\n";
-const std::string kDown = "            - NAME: random_beam_downsample\n              BEAM: 32\n"
-                          "              FILTER_GT_BOXES: True\n              MIN_POINTS_OF_GT: 10\n"
-                          "              BEAM_PROB: " + probs(32, 0.5) + "\n              PHI_THRESHOLD: 0.03\n";
-const std::string kUp = "            - NAME: random_beam_upsample\n              BEAM: 32\n"
-                        "              BEAM_PROB: " + probs(32, 0.5) + "\n              PHI_THRESHOLD: 0.03\n";
-const char* kPa = "            - NAME: pa_aug\n              EXP_NAME: 'dropout_p05_swap_p05_mix_p05_sparse20_p05_noise10_p05'\n";
+    "            - NAME: random_object_rotation\n              ROT_PROB: 0.9\n"
+    "              ROT_UNIFORM_NOISE: [-0.6, 0.6]\n";
+const std::string kDown =
+    "            - NAME: random_beam_downsample\n              BEAM: 32\n"
+    "              FILTER_GT_BOXES: True\n              MIN_POINTS_OF_GT: 10\n"
+    "              BEAM_PROB: " +
+    probs(32, 0.5) + "\n              PHI_THRESHOLD: 0.03\n";
+const std::string kUp =
+    "            - NAME: random_beam_upsample\n              BEAM: 32\n"
+    "              BEAM_PROB: " +
+    probs(32, 0.5) + "\n              PHI_THRESHOLD: 0.03\n";
+const char* kPa =
+    "            - NAME: pa_aug\n              EXP_NAME: 'dropout_p05_swap_p05_mix_p05_sparse20_p05_noise10_p05'\n";
 
 // Kernel configs written out by hand from the YAML above (not through the loader's translation).
 void ros(Rng& rng, augment::AugFrame* f) {
@@ -102,9 +112,8 @@ void pa(Rng& rng, augment::AugFrame* f) {  // on the Car boxes only; the pedestr
     std::vector<uint8_t> car(f->boxes.size());
     for (size_t j = 0; j < car.size(); ++j) car[j] = f->names[j] == "Car";
     augment::filter_boxes(f, car);
-    augment::part_aware_augment(augment::part_aware_config_from_string(
-                                    "dropout_p05_swap_p05_mix_p05_sparse20_p05_noise10_p05"),
-                                rng, f);
+    augment::part_aware_augment(
+        augment::part_aware_config_from_string("dropout_p05_swap_p05_mix_p05_sparse20_p05_noise10_p05"), rng, f);
 }
 
 using Kernel = void (*)(Rng&, augment::AugFrame*);
@@ -159,9 +168,10 @@ TEST(DataAugmentor, EachAugmentationIsItsKernelOnTheItemStream) {
 }
 
 TEST(DataAugmentor, StepsRunInListOrderWithTheWorldRunAsOneStep) {
-    const std::string world = "            - NAME: random_world_flip\n              ALONG_AXIS_LIST: ['x']\n"
-                              "            - NAME: random_world_rotation\n              WORLD_ROT_ANGLE: [-0.5, 0.5]\n"
-                              "            - NAME: random_world_scaling\n              WORLD_SCALE_RANGE: [0.9, 1.1]\n";
+    const std::string world =
+        "            - NAME: random_world_flip\n              ALONG_AXIS_LIST: ['x']\n"
+        "            - NAME: random_world_rotation\n              WORLD_ROT_ANGLE: [-0.5, 0.5]\n"
+        "            - NAME: random_world_scaling\n              WORLD_SCALE_RANGE: [0.9, 1.1]\n";
     DetectionDataset a(config_with(std::string(kRos) + kRot + world), root(), true);
     DetectionDataset b(config_with(std::string(kRot) + kRos + world), root(), true);
     ASSERT_EQ(a.augmentor()->steps().size(), 3u);
@@ -215,14 +225,16 @@ TEST(DataAugmentor, BadValuesNameTheFileAndKey) {
     const std::vector<Bad> bad = {
         {"            - NAME: random_object_scaling\n              SCALE_UNIFORM_NOISE: [1.2, 0.8]\n",
          "AUG_CONFIG_LIST.0.SCALE_UNIFORM_NOISE"},
-        {"            - NAME: normalize_object_size\n              SIZE_RES: [0.1, 0.2]\n", "AUG_CONFIG_LIST.0.SIZE_RES"},
+        {"            - NAME: normalize_object_size\n              SIZE_RES: [0.1, 0.2]\n",
+         "AUG_CONFIG_LIST.0.SIZE_RES"},
         {"            - NAME: random_object_rotation\n              ROT_PROB: 1.5\n", "AUG_CONFIG_LIST.0.ROT_PROB"},
         {"            - NAME: random_beam_downsample\n              BEAM: 32\n              BEAM_PROB: [0.5, 0.5]\n",
          "AUG_CONFIG_LIST.0.BEAM_PROB"},
         {"            - NAME: random_beam_downsample\n              BEAM: 300\n              BEAM_PROB: [0.5]\n",
          "AUG_CONFIG_LIST.0.BEAM"},
         {"            - NAME: random_beam_upsample\n              BEAM: 32\n              BEAM_PROB: [0.5]\n"
-         "              PHI_THRESHOLD: 0\n", "AUG_CONFIG_LIST.0.PHI_THRESHOLD"},
+         "              PHI_THRESHOLD: 0\n",
+         "AUG_CONFIG_LIST.0.PHI_THRESHOLD"},
         {"            - NAME: random_beam_downsample\n              BEAM: 2\n              BEAM_PROB: [0.5, 1.5]\n",
          "AUG_CONFIG_LIST.0.BEAM_PROB"},
         {std::string(kRos) + "            - NAME: pa_aug\n              EXP_NAME: 'dropout_p02_random'\n",
@@ -241,7 +253,8 @@ TEST(DataAugmentor, BadValuesNameTheFileAndKey) {
     EXPECT_NE(e.find("BEAM_PROBS"), std::string::npos) << e;
     // A frame with more beams than BEAM_PROB lists: the error names the entry.
     DetectionDataset few(config_with("            - NAME: random_beam_downsample\n              BEAM: 16\n"
-                                     "              BEAM_PROB: " + probs(16, 0.5) + "\n"),
+                                     "              BEAM_PROB: " +
+                                     probs(16, 0.5) + "\n"),
                          root(), true);
     const std::string f = lsf::test::error_of([&] { few.get_item(0, 1, 0); });
     EXPECT_NE(f.find("AUG_CONFIG_LIST.0"), std::string::npos) << f;
@@ -249,15 +262,18 @@ TEST(DataAugmentor, BadValuesNameTheFileAndKey) {
 }
 
 TEST(DataAugmentor, LsfCandidateViewsRefuseObjectAugmentations) {
-    const std::string lsf_section = "LSF:\n    CANDIDATES: ['32', '16']\n    FCA: {WEIGHT: 0.0}\n    GERA: {WEIGHT: 0.0}\n";
-    const std::string e = lsf::test::error_of([&] { DetectionDataset d(config_with(kRos, "['placeholder']", lsf_section), root(), true); });
+    const std::string lsf_section =
+        "LSF:\n    CANDIDATES: ['32', '16']\n    FCA: {WEIGHT: 0.0}\n    GERA: {WEIGHT: 0.0}\n";
+    const std::string e = lsf::test::error_of(
+        [&] { DetectionDataset d(config_with(kRos, "['placeholder']", lsf_section), root(), true); });
     EXPECT_NE(e.find("random_object_scaling"), std::string::npos) << e;
     EXPECT_NE(e.find("aug_test.yaml"), std::string::npos) << e;
     EXPECT_NO_THROW(DetectionDataset(config_with(kRos, "['random_object_scaling']", lsf_section), root(), true));
     const std::string rot_then_flip =
         "            - NAME: random_world_rotation\n              WORLD_ROT_ANGLE: [-0.5, 0.5]\n"
         "            - NAME: random_world_flip\n              ALONG_AXIS_LIST: ['x']\n";
-    const std::string w = lsf::test::error_of([&] { DetectionDataset d(config_with(rot_then_flip, "['placeholder']", lsf_section), root(), true); });
+    const std::string w = lsf::test::error_of(
+        [&] { DetectionDataset d(config_with(rot_then_flip, "['placeholder']", lsf_section), root(), true); });
     EXPECT_NE(w.find("one world transform"), std::string::npos) << w;
     DetectionDataset plain(config_with(rot_then_flip), root(), true);  // without LSF: two steps, in list order
     EXPECT_EQ(plain.augmentor()->steps().size(), 2u);

@@ -16,7 +16,9 @@ namespace {
 
 using Kind = AugmentorStep::Kind;
 
-bool in(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
+bool in(const std::vector<std::string>& v, const std::string& s) {
+    return std::find(v.begin(), v.end(), s) != v.end();
+}
 
 // "Car:15" -> {"Car", 15}; `what` names the key in errors.
 std::map<std::string, int> class_counts(const std::vector<std::string>& v, const char* what, const std::string& where) {
@@ -24,9 +26,9 @@ std::map<std::string, int> class_counts(const std::vector<std::string>& v, const
     for (const std::string& s : v) {
         const size_t colon = s.find(':');
         long long n = -1;
-        LSF_CHECK(colon != std::string::npos && colon > 0 && parse_int(s.substr(colon + 1), &n) && n >= 0 &&
-                      n <= 1000000,
-                  "%s.%s: entry '%s' must be CLASS:COUNT, e.g. Car:15", where.c_str(), what, s.c_str());
+        LSF_CHECK(
+            colon != std::string::npos && colon > 0 && parse_int(s.substr(colon + 1), &n) && n >= 0 && n <= 1000000,
+            "%s.%s: entry '%s' must be CLASS:COUNT, e.g. Car:15", where.c_str(), what, s.c_str());
         m[s.substr(0, colon)] = int(n);
     }
     return m;
@@ -43,8 +45,10 @@ augment::GtSamplingConfig gt_sampling_config(const AugmentorConfig& c, const std
     const auto& d = c.prepare.filter_by_difficulty;
     g.skip_no_difficulty = std::find(d.begin(), d.end(), -1) != d.end();
     for (int v : d)
-        LSF_CHECK(v == -1, "%s.PREPARE.filter_by_difficulty: supports [-1] (drop objects without a KITTI difficulty) "
-                  "or [], got %d", where.c_str(), v);
+        LSF_CHECK(v == -1,
+                  "%s.PREPARE.filter_by_difficulty: supports [-1] (drop objects without a KITTI difficulty) "
+                  "or [], got %d",
+                  where.c_str(), v);
     g.limit_whole_scene = c.limit_whole_scene;
     g.place_on_ground = c.use_road_plane;
     return g;
@@ -79,7 +83,8 @@ augment::GlobalAugConfig identity_world() {
 void add_world(const AugmentorConfig& c, const std::string& at, augment::GlobalAugConfig* g) {
     if (c.name == "random_world_flip") {
         for (const auto& axis : c.along_axis_list) {
-            LSF_CHECK(axis == "x" || axis == "y", "%sALONG_AXIS_LIST: '%s' (expected x or y)", at.c_str(), axis.c_str());
+            LSF_CHECK(axis == "x" || axis == "y", "%sALONG_AXIS_LIST: '%s' (expected x or y)", at.c_str(),
+                      axis.c_str());
             (axis == "x" ? g->flip_x : g->flip_y) = true;
         }
     } else if (c.name == "random_world_rotation") {
@@ -111,8 +116,10 @@ AugmentorStep make_step(const AugmentorConfig& c, const DetectorConfig& cfg, con
         LSF_CHECK(c.size_res.size() == 3, "%sSIZE_RES: expected [dl, dw, dh], got %zu values", at.c_str(),
                   c.size_res.size());
         for (int k = 0; k < 3; ++k) {
-            LSF_CHECK(std::isfinite(c.size_res[k]) && std::fabs(c.size_res[k]) <= 20, "%sSIZE_RES: %g is not a size "
-                      "residual in metres (|x| <= 20)", at.c_str(), c.size_res[k]);
+            LSF_CHECK(std::isfinite(c.size_res[k]) && std::fabs(c.size_res[k]) <= 20,
+                      "%sSIZE_RES: %g is not a size "
+                      "residual in metres (|x| <= 20)",
+                      at.c_str(), c.size_res[k]);
             s.object_size.size_res[k] = c.size_res[k];
         }
         s.object_size.classes = cfg.class_names;
@@ -132,8 +139,8 @@ AugmentorStep make_step(const AugmentorConfig& c, const DetectorConfig& cfg, con
                   c.beam_prob.size(), c.beam, down ? "" : " or per adjacent pair");
         check_probs(c.beam_prob, at + "BEAM_PROB");
         // DTS also takes one number for every beam (its dts.yaml: BEAM_PROB: 0.80), written [0.8] here.
-        const std::vector<double> prob = c.beam_prob.size() == 1 ? std::vector<double>(size_t(c.beam), c.beam_prob[0])
-                                                                 : c.beam_prob;
+        const std::vector<double> prob =
+            c.beam_prob.size() == 1 ? std::vector<double>(size_t(c.beam), c.beam_prob[0]) : c.beam_prob;
         LSF_CHECK(c.phi_threshold > 0 && c.phi_threshold <= M_PI, "%sPHI_THRESHOLD: %g rad is outside (0, pi]",
                   at.c_str(), c.phi_threshold);
         if (down) {
@@ -219,7 +226,9 @@ void DataAugmentor::load_gt_database(const std::string& root, const std::string&
                   s.db_info_path.size());
         const std::string& p = s.db_info_path[0];
         const bool pkl = p.size() > 4 && p.compare(p.size() - 4, 4, ".pkl") == 0;
-        const std::string path = pkl ? root + "/lsf_gt_database_" + split + ".bin" : p.front() == '/' ? p : root + "/" + p;
+        const std::string path = pkl                ? root + "/lsf_gt_database_" + split + ".bin"
+                                 : p.front() == '/' ? p
+                                                    : root + "/" + p;
         LSF_CHECK(file_exists(path),
                   "%s: gt_sampling needs the database %s; build it with `lsf gt-database %s --split %s` "
                   "(or disable it: --set DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST gt_sampling)",

@@ -23,13 +23,14 @@ namespace lsf::det {
 
 // One enabled AUG_CONFIG_LIST entry (or run of world entries) as its kernel's config.
 struct AugmentorStep {
-    enum class Kind { GtSampling, World, ObjectScaling, ObjectSize, ObjectRotation, BeamDownsample, BeamUpsample, PartAware };
+    enum class Kind { GtSampling, World, ObjectScaling, ObjectSize, ObjectRotation, BeamDownsample, BeamUpsample,
+                      PartAware };
     Kind kind = Kind::World;
     std::string name;   // NAME (a world run: its NAMEs joined by '+')
     std::string where;  // "config FILE: DATA_CONFIG.DATA_AUGMENTOR.AUG_CONFIG_LIST.<i>", for errors
     augment::GtSamplingConfig gt_sampling;
     std::vector<std::string> db_info_path;  // gt_sampling's DB_INFO_PATH
-    augment::GlobalAugConfig world;  // identity but for the run's own parts
+    augment::GlobalAugConfig world;         // identity but for the run's own parts
     augment::ObjectScalingConfig object_scaling;
     augment::ObjectSizeConfig object_size;
     augment::ObjectRotationConfig object_rotation;
