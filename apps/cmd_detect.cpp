@@ -12,6 +12,7 @@
 #include "apps/cli.h"
 #include "apps/trainer.h"
 #include "detectors/datasets/dataset.h"
+#include "detectors/datasets/kitti/cross_domain.h"
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "lib/core/check.h"
 #include "lib/geometry/transforms.h"
@@ -101,8 +102,10 @@ int run_detect(int argc, char** argv) {
     if (b.frames[0].voxels.num_voxels == 0)
         std::fprintf(stderr, "warning: %s: no point inside POINT_CLOUD_RANGE; the detections come from the "
                      "network's biases alone\n", points.c_str());
-    const det::Detections d = m.det->predict(b).at(0);
+    det::Detections d = m.det->predict(b).at(0);
     check_finite_detections(d, points, a.str("--ckpt"));
+    const det::Detections net = d;  // the network's frame, drawn over its (shifted) input points
+    det::unshift_detections(m.cfg.data_config.shift_coor, &d);  // DATA_CONFIG.SHIFT_COOR
 
     for (size_t i = 0; i < d.boxes.size(); ++i) {
         const Box3D& x = d.boxes[i];
@@ -114,7 +117,7 @@ int run_detect(int argc, char** argv) {
     if (a.has("--out"))
         write_kitti_result(a.str("--out"), det::to_kitti_objects(d, m.cfg.class_names, calib, wh[0], wh[1]));
     if (a.has("--render"))
-        app::render_frame_png(a.str("--render"), m.cfg, b.frames[0], d, a.number("--render-score", 0.3, 0, 1));
+        app::render_frame_png(a.str("--render"), m.cfg, b.frames[0], net, a.number("--render-score", 0.3, 0, 1));
     std::fprintf(stderr, "lsf detect: %s: %zu detections (%lld points)%s%s\n", points.c_str(), d.boxes.size(),
                  (long long)pc.size(), a.has("--out") ? ", result file " : "", a.str("--out", "").c_str());
     return 0;

@@ -26,12 +26,14 @@ using namespace lsf::eval;
 static const char* kUsage =
     "usage: lsf eval --labels LABEL_DIR --results RESULT_DIR [--frames FILE]\n"
     "                [--classes Car,Pedestrian,Cyclist] [--metric r40|r11] [--json OUT]\n"
-    "                [--range-bins 0,30,50,80] [--threads T]\n"
+    "                [--range-bins 0,30,50,80] [--eval-mode kitti|overall] [--threads T]\n"
     "       lsf eval --closed-gap SOURCE.json ORACLE.json MODEL.json\n"
     "       lsf eval --write-jittered OUT_DIR --labels LABEL_DIR [--frames FILE] [--seed S] [--noise K]\n"
     "  KITTI devkit rules (bbox / bev / 3d / aos; Easy / Moderate / Hard); prints OpenPCDet's table.\n"
     "  --json writes the first overlap set's AP (percent) for --metric; --range-bins adds AP per\n"
-    "  distance bin [a, b) of hypot(x, z) of the camera-frame box location.\n";
+    "  distance bin [a, b) of hypot(x, z) of the camera-frame box location. --eval-mode overall:\n"
+    "  ST3D's 360-degree protocol (dummy 2-D boxes [0, 0, 50, 50], truncation and occlusion 0 on\n"
+    "  labels and results; one value, printed in every difficulty column).\n";
 
 static std::vector<std::string> split_commas(const std::string& s) {
     std::vector<std::string> out;
@@ -54,7 +56,8 @@ static ApTable read_ap_json(const std::string& path) {
               path.c_str());
     ApTable t;
     for (const auto& cls : root) {
-        if (!cls.second.IsMap()) continue;
+        const std::string key = cls.first.as<std::string>();
+        if (!cls.second.IsMap() || key == "protocol" || key == "reported") continue;  // lsf test's extras
         for (const auto& metric : cls.second) {
             const std::string m = metric.first.as<std::string>();
             if (m == "by_range" || !metric.second.IsMap()) continue;
@@ -124,7 +127,7 @@ static void print_ranges(const std::vector<RangeResult>& ranges, bool r40) {
 static int run_eval(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--labels", "--results", "--frames", "--classes", "--metric", "--json",
-                 "--range-bins", "--threads", "--write-jittered", "--seed", "--noise"},
+                 "--range-bins", "--threads", "--write-jittered", "--seed", "--noise", "--eval-mode"},
                 {"--help", "--closed-gap"});
     if (a.has("--help")) {
         std::printf("%s", kUsage);
@@ -152,7 +155,15 @@ static int run_eval(int argc, char** argv) {
     LSF_CHECK(!opt.classes.empty(), "eval: --classes is empty");
 
     const auto t0 = std::chrono::steady_clock::now();
-    const EvalSet set = load_eval_set(a.str("--labels"), a.str("--results"), a.str("--frames", ""));
+    const std::string mode = a.str("--eval-mode", "kitti");
+    LSF_CHECK(mode == "kitti" || mode == "overall", "eval: --eval-mode must be kitti or overall, got '%s'",
+              mode.c_str());
+    EvalSet set = load_eval_set(a.str("--labels"), a.str("--results"), a.str("--frames", ""));
+    if (mode == "overall")
+        for (size_t i = 0; i < set.frames.size(); ++i) {
+            set.gt[i] = to_overall_objects(set.gt[i], opt.classes);
+            set.det[i] = to_overall_objects(set.det[i], opt.classes);
+        }
     const auto t1 = std::chrono::steady_clock::now();
     const EvalResult res = evaluate_kitti(set.gt, set.det, opt);
     std::vector<RangeResult> ranges;
@@ -180,9 +191,12 @@ static int run_eval(int argc, char** argv) {
         if (!c.evaluated)
             std::printf("%s: no detections, not evaluated (KITTI devkit rule)\n", c.name.c_str());
     if (!ranges.empty()) print_ranges(ranges, r40);
+    std::printf("%s", reported_summary(res, r40, mode).c_str());
     if (a.has("--json")) {
         const std::string path = a.str("--json");
-        write_file_atomic(path, eval_json(res, r40, ranges));
+        EvalProtocol protocol;
+        protocol.eval_mode = mode;
+        write_file_atomic(path, eval_json(res, r40, ranges, &protocol));
         std::printf("wrote %s (%s, first overlap set, percent)\n", path.c_str(), metric.c_str());
     }
     using sec = std::chrono::duration<double>;

@@ -1,7 +1,8 @@
 // `lsf test`: OpenPCDet's tools/test.py on the CPU (docs/training.md). Rebuilds the
 // detector from a checkpoint (its own config, or --cfg / --set), predicts every frame of a split
 // (apps/trainer.h run_inference): one KITTI result file per frame in OUT/final_result/data/, the
-// KITTI evaluation (OUT/result.txt = OpenPCDet's AP table, printed; OUT/eval.json = AP_R40),
+// KITTI evaluation (OUT/result.txt = OpenPCDet's AP table, printed; OUT/eval.json = AP_R40 with the
+// cross-domain protocol and the reported values, docs/eval.md),
 // per-stage timings, and with --render N BEV pictures of the first N frames in OUT/bev/.
 #include <algorithm>
 #include <cstdio>
@@ -23,8 +24,11 @@ const char* kTestUsage =
     "usage: lsf test --ckpt CKPT --data ROOT [--split val] [--out DIR] [--render N] [--render-score 0.3]\n"
     "                [--cfg CFG] [--set K=V ...] [--no-eval] [--threads N] [--no-progress]\n"
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
-    "  DIR/eval.json (AP_R40) and DIR/bev/NNNNNN.png (the first N frames: ground truth green,\n"
-    "  detections red). The config comes from the checkpoint unless --cfg is given. --split: an\n"
+    "  DIR/eval.json (AP_R40, protocol, reported values; docs/eval.md) and DIR/bev/NNNNNN.png (the\n"
+    "  first N frames: ground truth green, detections red). The config comes from the checkpoint\n"
+    "  unless --cfg is given; --set applies to it, e.g. another domain's DATA_CONFIG.SHIFT_COOR=[0,0,1.6],\n"
+    "  DATA_CONFIG.FOV_POINTS_ONLY, DATA_CONFIG.EVAL_MODE=kitti|overall,\n"
+    "  DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER, MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes. --split: an\n"
     "  ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
     "  DATA_SPLIT.test). DIR default: next to the checkpoint, <ckpt dir>/../eval/<ckpt name>/<split>;\n"
     "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n";
@@ -36,6 +40,41 @@ void print_timings(const app::StageTimes& t) {
     std::printf("  forward by stage:");
     for (const auto& [name, s] : t.stages) std::printf("  %s %.1f", name.c_str(), 1e3 * s / n);
     std::printf("\n");
+}
+
+// The "protocol" entry of eval.json (docs/eval.md): what a cross-domain table must state.
+eval::EvalProtocol protocol_of(const det::DetectorConfig& cfg, const std::string& ckpt, const std::string& root,
+                               const std::string& split) {
+    const det::DataConfig& d = cfg.data_config;
+    auto str = [](const std::string& s) {
+        std::string q = "\"";
+        for (char c : s) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+        return q + "\"";
+    };
+    auto list = [](const std::vector<double>& v) {
+        std::string q = "[";
+        for (size_t i = 0; i < v.size(); ++i) q += strprintf("%s%g", i ? ", " : "", v[i]);
+        return q + "]";
+    };
+    std::string anchors = "[";
+    for (size_t i = 0; i < cfg.model.dense_head.anchor_generator_config.size(); ++i) {
+        const det::AnchorGeneratorConfig& g = cfg.model.dense_head.anchor_generator_config[i];
+        anchors += strprintf("%s{\"class_name\": %s, \"anchor_sizes\": [", i ? ", " : "", str(g.class_name).c_str());
+        for (size_t k = 0; k < g.anchor_sizes.size(); ++k) anchors += (k ? ", " : "") + list(g.anchor_sizes[k]);
+        anchors += "], \"anchor_bottom_heights\": " + list(g.anchor_bottom_heights) + "}";
+    }
+    anchors += "]";
+    eval::EvalProtocol p;
+    p.eval_mode = d.eval_mode;
+    p.settings = {{"checkpoint", str(ckpt)},
+                  {"data", str(root)},
+                  {"split", str(split)},
+                  {"shift_coor", list(d.shift_coor)},
+                  {"fov_points_only", d.fov_points_only ? "true" : "false"},
+                  {"fov_filter", d.test.box_filter.fov_filter ? "true" : "false"},
+                  {"point_cloud_range", list(d.point_cloud_range)},
+                  {"anchors", anchors}};
+    return p;
 }
 
 int run_test(int argc, char** argv) {
@@ -82,13 +121,16 @@ int run_test(int argc, char** argv) {
     std::printf("%zu frames, %zu detections; result files: %s/final_result/data/\n", inf.ids.size(), boxes,
                 out.c_str());
     if (!a.has("--no-eval")) {
-        const eval::EvalResult r = app::evaluate_frames(root, inf, m.cfg.class_names);
+        const det::DataConfig& dc = m.cfg.data_config;
+        const eval::EvalResult r = app::evaluate_frames(root, inf, m.cfg.class_names, dc.eval_mode);
         const std::string table = eval::format_openpcdet_table(r);
         std::printf("%s", table.c_str());
         for (const eval::ClassResult& c : r.classes)
             if (!c.evaluated) std::printf("%s: no detections, not evaluated (KITTI devkit rule)\n", c.name.c_str());
+        std::printf("%s", eval::reported_summary(r, true, dc.eval_mode).c_str());
         write_file_atomic(out + "/result.txt", table);
-        write_file_atomic(out + "/eval.json", eval::eval_json(r, true, {}));
+        const eval::EvalProtocol protocol = protocol_of(m.cfg, ckpt, root, split);
+        write_file_atomic(out + "/eval.json", eval::eval_json(r, true, {}, &protocol));
         std::printf("AP table: %s/result.txt (JSON, AP_R40: %s/eval.json)\n", out.c_str(), out.c_str());
     }
     print_timings(inf.times);

@@ -12,6 +12,7 @@
 #include "apps/cli.h"
 #include "apps/render_bev.h"
 #include "detectors/config/config.h"
+#include "detectors/datasets/kitti/cross_domain.h"
 #include "detectors/datasets/kitti/kitti_results.h"
 #include "detectors/datasets/dataset.h"
 #include "lib/core/check.h"
@@ -82,11 +83,16 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
         const Calib calib = read_kitti_calib(calib_path);  // a KITTI root has one per frame
         std::array<int, 2> wh{0, 0};
         if (file_exists(image_path)) wh = read_png_size(image_path);
+        LSF_CHECK(!cfg.data_config.test.box_filter.fov_filter || wh[0] > 0,
+                  "DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER needs the image size: %s missing", image_path.c_str());
+        det::Detections net;  // the network's frame, for on_frame (drawn over the shifted input points)
+        if (on_frame) net = d[0];
+        det::to_dataset_frame(cfg.data_config, calib, wh[0], wh[1], &d[0]);  // SHIFT_COOR back, FOV filter
         std::vector<KittiObject> objs = det::to_kitti_objects(d[0], cfg.class_names, calib, wh[0], wh[1]);
         if (!result_dir.empty()) write_kitti_result(result_dir + "/" + id + ".txt", objs);
         out.times.write += now_s() - t0;
         out.times.frames++;
-        if (on_frame) on_frame(i, id, batch.frames[0], d[0]);
+        if (on_frame) on_frame(i, id, batch.frames[0], net);
         out.ids.push_back(id);
         out.detections.push_back(std::move(d[0]));
         out.objects.push_back(std::move(objs));
@@ -98,16 +104,23 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
 }
 
 eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes) {
-    std::vector<std::vector<KittiObject>> gt;
+                                 const std::vector<std::string>& classes, const std::string& eval_mode) {
+    LSF_CHECK(eval_mode == "kitti" || eval_mode == "overall", "evaluation: EVAL_MODE '%s' (kitti, overall)",
+              eval_mode.c_str());
+    std::vector<std::vector<KittiObject>> gt, det = inf.objects;
     for (const std::string& id : inf.ids) {
         const std::string p = root + "/training/label_2/" + id + ".txt";
         LSF_CHECK(file_exists(p), "evaluation: label file %s missing", p.c_str());
         gt.push_back(eval::parse_eval_objects(read_file_text(p), false, p));
     }
+    if (eval_mode == "overall")  // ST3D's 360-degree protocol (docs/eval.md)
+        for (size_t i = 0; i < gt.size(); ++i) {
+            gt[i] = eval::to_overall_objects(gt[i], classes);
+            det[i] = eval::to_overall_objects(det[i], classes);
+        }
     eval::EvalOptions opt;
     opt.classes = classes;
-    return eval::evaluate_kitti(gt, inf.objects, opt);
+    return eval::evaluate_kitti(gt, det, opt);
 }
 
 double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40) {
@@ -159,7 +172,7 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
     const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
     const double t0 = now_s();
     InferenceOutput inf = run_inference(*m.det, m.cfg, o.train.data_root, split, dir + "/final_result/data", false);
-    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names);
+    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names, m.cfg.data_config.eval_mode);
     write_file_atomic(dir + "/result.txt", eval::format_openpcdet_table(r));
     const std::string csv_path = o.train.out_dir + "/eval_metrics.csv";
     const bool fresh = !file_exists(csv_path);

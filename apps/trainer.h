@@ -46,8 +46,9 @@ struct StageTimes {
 };
 
 // Inference over a split, one frame at a time: one KITTI result file per frame in result_dir
-// (atomic; "" = none); detections and result objects per frame in split order. on_frame (optional)
-// sees each processed frame and its detections (pictures).
+// (atomic; "" = none); detections and result objects per frame in split order, in the dataset's
+// frame (DATA_CONFIG.SHIFT_COOR subtracted, TEST.BOX_FILTER.FOV_FILTER applied). on_frame
+// (optional) sees each processed frame and the network's detections in its frame (pictures).
 struct InferenceOutput {
     std::vector<std::string> ids;
     std::vector<det::Detections> detections;      // LiDAR frame
@@ -61,9 +62,10 @@ InferenceOutput run_inference(det::Detector3D& det, const det::DetectorConfig& c
                               const FrameCallback& on_frame = {});
 
 // KITTI evaluation of inference output against root/training/label_2 (all label objects, as the
-// devkit reads them) for the classes given.
+// devkit reads them) for the classes given; eval_mode "overall" (DATA_CONFIG.EVAL_MODE) first turns
+// labels and results into ST3D's dummy-box objects (eval::to_overall_objects).
 eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes);
+                                 const std::vector<std::string>& classes, const std::string& eval_mode = "kitti");
 // AP (percent) of class `cls`, metric (eval::k3d, kBev, kBbox), difficulty 0..2, first overlap set.
 double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40 = true);
 

@@ -163,6 +163,17 @@ template <class V> void visit(PointValueLimitsConfig& c, V& v) {
     v("ON_VIOLATION", c.on_violation);
 }
 
+// DATA_CONFIG.TEST (ST3D's target-dataset configs): BOX_FILTER.FOV_FILTER drops predictions whose
+// centre does not project into the image with a 5-px margin (docs/eval.md, cross-domain protocol).
+struct BoxFilterConfig {
+    bool fov_filter = false;
+};
+template <class V> void visit(BoxFilterConfig& c, V& v) { v("FOV_FILTER", c.fov_filter); }
+struct DatasetTestConfig {
+    BoxFilterConfig box_filter;
+};
+template <class V> void visit(DatasetTestConfig& c, V& v) { v("BOX_FILTER", c.box_filter); }
+
 struct DataConfig {
     std::string dataset = "KittiDataset";
     std::string data_path = "../data/kitti";
@@ -179,6 +190,12 @@ struct DataConfig {
     PointFeatureEncodingConfig point_feature_encoding;
     std::vector<DataProcessorConfig> data_processor = kitti_default_processors();
     PointValueLimitsConfig point_value_limits;
+    // Cross-domain evaluation (ST3D; docs/eval.md): SHIFT_COOR [dx, dy, dz] is added to points and GT
+    // at load and subtracted from predictions ([] = none); EVAL_MODE (lsf3d) kitti = the devkit's
+    // difficulties, overall = ST3D's Waymo / nuScenes conversion (dummy 2-D boxes, one value).
+    std::vector<double> shift_coor;
+    std::string eval_mode = "kitti";
+    DatasetTestConfig test;
 };
 template <class V> void visit(DataConfig& c, V& v) {
     v("DATASET", c.dataset);                         v("DATA_PATH", c.data_path);
@@ -190,6 +207,8 @@ template <class V> void visit(DataConfig& c, V& v) {
     v("POINT_FEATURE_ENCODING", c.point_feature_encoding);
     v("DATA_PROCESSOR", c.data_processor);
     v("POINT_VALUE_LIMITS", c.point_value_limits);
+    v("SHIFT_COOR", c.shift_coor);                   v("EVAL_MODE", c.eval_mode);
+    v("TEST", c.test);
 }
 
 // ---------------- MODEL ----------------

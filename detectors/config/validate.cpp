@@ -32,6 +32,11 @@ void check_data(const DetectorConfig& c, const Checker& check) {
     check(d.point_cloud_range.size() == 6, "DATA_CONFIG.POINT_CLOUD_RANGE", "needs 6 values");
     for (int i = 0; i < 3; ++i)
         check(d.point_cloud_range[i] < d.point_cloud_range[i + 3], "DATA_CONFIG.POINT_CLOUD_RANGE", "min >= max");
+    check(d.shift_coor.empty() || d.shift_coor.size() == 3, "DATA_CONFIG.SHIFT_COOR", "needs 3 values [dx, dy, dz] or []");
+    for (double s : d.shift_coor)
+        check(std::isfinite(s) && std::fabs(s) <= 100, "DATA_CONFIG.SHIFT_COOR", "values must be finite, |v| <= 100 m");
+    check(d.eval_mode == "kitti" || d.eval_mode == "overall", "DATA_CONFIG.EVAL_MODE",
+          "'" + d.eval_mode + "' (known: kitti, overall)");
     const DataProcessorConfig& v = voxel_processor(c);
     check(v.voxel_size.size() == 3 && v.voxel_size[0] > 0 && v.voxel_size[1] > 0 && v.voxel_size[2] > 0,
           "DATA_PROCESSOR.VOXEL_SIZE", "needs 3 positive values");

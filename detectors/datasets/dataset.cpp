@@ -6,6 +6,7 @@
 
 #include "detectors/config/grid_info.h"
 #include "detectors/config/config.h"
+#include "detectors/datasets/kitti/cross_domain.h"
 #include "lib/augment/aug_frame.h"
 #include "lib/augment/global.h"
 #include "lib/augment/gt_sampling.h"
@@ -166,6 +167,7 @@ augment::AugFrame DetectionDataset::load_frame(int64_t i, int* beams) const {
     a.points = std::move(k.points);
     a.boxes = std::move(k.boxes);
     for (const KittiObject& o : k.objects) a.names.push_back(o.type);
+    shift_points_and_boxes(cfg_.data_config.shift_coor, &a.points, &a.boxes);  // SHIFT_COOR (ST3D), after the crops
     return a;
 }
 
@@ -249,9 +251,12 @@ OutOfLimits out_of_limits_policy(const DetectorConfig& cfg) {
 
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc) {
     const std::vector<int> cols = used_columns(cfg);
+    PointCloud shifted = pc;  // SHIFT_COOR as for dataset frames (the caller shifts detections back)
+    std::vector<Box3D> no_boxes;
+    shift_points_and_boxes(cfg.data_config.shift_coor, &shifted, &no_boxes);
     FrameData f;
     f.num_point_features = int(cols.size());
-    f.points = used_points(pc, cols, "the point cloud");
+    f.points = used_points(shifted, cols, "the point cloud");
     Rng unused(0);
     process_frame(cfg, voxel_config(cfg, grid_info(cfg)), false, unused, f);
     return f;

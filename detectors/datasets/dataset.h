@@ -85,7 +85,7 @@ auto DetectionDataset::replace_empty(int64_t i, Rng& rng, const Make& make, cons
 }
 
 // One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time
-// pipeline: used features, crop, voxels. No labels.
+// pipeline: SHIFT_COOR, used features, crop, voxels. No labels.
 FrameData frame_from_cloud(const DetectorConfig& cfg, const PointCloud& pc);
 
 // DATA_CONFIG.POINT_VALUE_LIMITS as lib/io's limits: the intensity range applies to the column

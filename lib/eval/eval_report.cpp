@@ -2,6 +2,7 @@
 #include "lib/eval/eval_report.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 
@@ -113,7 +114,52 @@ void append_metrics(std::string* out, const std::map<std::string, std::map<std::
 
 }  // namespace
 
-std::string eval_json(const EvalResult& r, bool r40, const std::vector<RangeResult>& ranges) {
+std::vector<KittiObject> to_overall_objects(const std::vector<KittiObject>& objs,
+                                            const std::vector<std::string>& classes) {
+    auto same = [](const std::string& a, const std::string& b) {
+        return a.size() == b.size() &&
+               std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) { return std::tolower(x) == std::tolower(y); });
+    };
+    std::vector<KittiObject> out;
+    for (KittiObject o : objs) {
+        if (same(o.type, "DontCare")) continue;
+        std::string name = "Person_sitting";
+        for (const std::string& c : classes)
+            if (same(o.type, c)) name = c;
+        if (same(o.type, "Vehicle")) name = "Car";
+        o.type = name;
+        o.bbox = {0, 0, 50, 50};
+        o.truncated = 0;
+        o.occluded = 0;
+        out.push_back(o);
+    }
+    return out;
+}
+
+namespace {
+const char* reported_difficulty() { return "moderate"; }  // both modes: overall fills every column alike
+}  // namespace
+
+std::string reported_summary(const EvalResult& r, bool r40, const std::string& eval_mode) {
+    const ApTable t = ap_table(r, r40);
+    std::string out;
+    for (const ClassResult& c : r.classes) {
+        auto it = t.find(c.name);
+        if (it == t.end()) continue;
+        auto get = [&](const char* m) {
+            auto jt = it->second.find(m);
+            return jt == it->second.end() ? std::string("-") : strprintf("%.2f", jt->second.at(reported_difficulty()));
+        };
+        out += strprintf("%s %s@%.2f %s: BEV %s 3D %s\n", c.name.c_str(), r40 ? "AP_R40" : "AP_R11", c.overlap[0][k3d],
+                         eval_mode == "overall" ? "overall (dummy 2-D boxes; the Moderate column, = Easy = Hard)"
+                                                : "moderate",
+                         get("bev").c_str(), get("3d").c_str());
+    }
+    return out;
+}
+
+std::string eval_json(const EvalResult& r, bool r40, const std::vector<RangeResult>& ranges,
+                      const EvalProtocol* protocol) {
     const ApTable t = ap_table(r, r40);
     std::vector<ApTable> rt;
     for (const RangeResult& rr : ranges) rt.push_back(ap_table(rr.result, r40));
@@ -136,6 +182,28 @@ std::string eval_json(const EvalResult& r, bool r40, const std::vector<RangeResu
         }
         out += "}";
         first = false;
+    }
+    if (protocol) {
+        out += strprintf("%s\n  \"protocol\": {\"eval_mode\": \"%s\", \"metric\": \"%s\", \"reported_difficulty\": "
+                         "\"%s\", \"frames\": %zu",
+                         first ? "" : ",", protocol->eval_mode.c_str(), r40 ? "AP_R40" : "AP_R11", reported_difficulty(),
+                         r.num_frames);
+        for (const auto& [k, v] : protocol->settings) out += strprintf(", \"%s\": %s", k.c_str(), v.c_str());
+        out += "},\n  \"reported\": {";
+        bool first_cls = true;
+        for (const ClassResult& c : r.classes) {
+            auto it = t.find(c.name);
+            if (it == t.end()) continue;
+            std::string ms;
+            for (const char* m : {"bev", "3d"}) {
+                auto jt = it->second.find(m);
+                if (jt == it->second.end()) continue;
+                ms += strprintf("%s\"%s\": %.4f", ms.empty() ? "" : ", ", m, jt->second.at(reported_difficulty()));
+            }
+            out += strprintf("%s\"%s\": {%s}", first_cls ? "" : ", ", c.name.c_str(), ms.c_str());
+            first_cls = false;
+        }
+        out += "}";
     }
     out += "\n}\n";
     return out;

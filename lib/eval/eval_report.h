@@ -1,7 +1,8 @@
 // Around the KITTI evaluation: loading a label / result folder pair, the JSON report of
 // `lsf eval --json` (AP in percent), and ST3D's Closed Gap of three such reports.
 // JSON layout: {"Car": {"bbox": {"easy": .., "moderate": .., "hard": ..}, "bev": {..}, "3d": {..},
-//               "aos": {..}, "by_range": {"0-30": {"bbox": ..}, ..}}, ..}  (first overlap set).
+//               "aos": {..}, "by_range": {"0-30": {"bbox": ..}, ..}}, ..}  (first overlap set),
+// with an EvalProtocol also "protocol": {..} and "reported": {"Car": {"bev": .., "3d": ..}}.
 #pragma once
 #include <map>
 #include <string>
@@ -39,7 +40,29 @@ struct RangeResult {
     std::string label;
     EvalResult result;
 };
-std::string eval_json(const EvalResult& r, bool r40, const std::vector<RangeResult>& ranges);
+// ST3D's evaluation of Waymo and nuScenes with the KITTI code (kitti_utils.py
+// transform_annotations_to_kitti_format), for 360-degree targets: every object gets the dummy 2-D
+// box [0, 0, 50, 50], truncation 0 and occlusion 0, so Easy = Moderate = Hard and every labelled
+// object counts; a type equal (case-insensitively) to one of `classes` becomes that class,
+// "Vehicle" becomes "Car" (Waymo's name), any other type "Person_sitting" (never counted for Car);
+// DontCare lines (no 3-D box) are dropped.
+std::vector<KittiObject> to_overall_objects(const std::vector<KittiObject>& objs,
+                                            const std::vector<std::string>& classes);
+
+// How an evaluation was made, for the "protocol" and "reported" entries of the JSON report
+// (docs/eval.md): eval_mode "kitti" reports the Moderate column, "overall" the one value of the
+// dummy-box protocol (printed in the Moderate column; Easy and Hard are equal to it). `settings`
+// are extra "protocol" members, each a key and a JSON value written as it is.
+struct EvalProtocol {
+    std::string eval_mode = "kitti";
+    std::vector<std::pair<std::string, std::string>> settings;
+};
+// The one line per evaluated class that a cross-domain table quotes: BEV and 3-D AP at the reported
+// difficulty, e.g. "Car AP_R40@0.70 overall (dummy 2-D boxes; the Moderate column): BEV 43.09 3D 27.61".
+std::string reported_summary(const EvalResult& r, bool r40, const std::string& eval_mode);
+
+std::string eval_json(const EvalResult& r, bool r40, const std::vector<RangeResult>& ranges,
+                      const EvalProtocol* protocol = nullptr);
 
 // Closed Gap (ST3D): (AP_model - AP_source) / (AP_oracle - AP_source) x 100 for every entry
 // present in all three tables; the gap is reported as "n/a" when oracle == source.

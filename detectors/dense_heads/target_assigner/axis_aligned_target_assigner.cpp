@@ -1,8 +1,11 @@
 // AxisAlignedTargetAssigner: see axis_aligned_target_assigner.h. assign_one is
-// assign_targets_single line by line (argmax ties go to the lowest index, as torch on CPU).
+// assign_targets_single line by line (argmax ties go to the lowest index, as torch on CPU), with
+// ST3D's ignored GT: a negative label -k joins class k's matching and makes the anchors it wins
+// (forced or >= matched) ignored, as ST3D's label -k is (its loss weights only labels >= 0).
 #include "detectors/dense_heads/target_assigner/axis_aligned_target_assigner.h"
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "lib/core/check.h"
 #include "lib/geometry/anchors.h"
@@ -58,10 +61,11 @@ AnchorTargets AxisAlignedTargetAssigner::assign(const GtBoxes& gt) const {
         std::vector<Box3D> gts;
         std::vector<int64_t> gt_rows;
         for (int64_t g = 0; g < G; ++g) {
-            LSF_CHECK(gt.labels[size_t(g)] >= 1 && gt.labels[size_t(g)] <= int(classes_.size()),
-                      "target assigner: GT %lld has label %d, expected 1..%zu", (long long)g, gt.labels[size_t(g)],
-                      classes_.size());
-            if (gt.labels[size_t(g)] == int(c) + 1) {
+            const int l = gt.labels[size_t(g)];
+            LSF_CHECK(l != 0 && std::abs(l) <= int(classes_.size()),
+                      "target assigner: GT %lld has label %d, expected 1..%zu (or its negative: ignored)",
+                      (long long)g, l, classes_.size());
+            if (std::abs(l) == int(c) + 1) {  // ST3D: the class mask takes |label|
                 gts.push_back(to_box(gt.boxes.data() + g * 7));
                 gt_rows.push_back(g);
             }
@@ -86,8 +90,10 @@ AnchorTargets AxisAlignedTargetAssigner::assign(const GtBoxes& gt) const {
             bool forced = false;
             for (int64_t g = 0; g < Gc && !forced; ++g) forced = row[g] == g2a_max[size_t(g)];
             int32_t label = -1;
-            if (forced || a2g_max[size_t(i)] >= ca.matched) label = int32_t(c) + 1;
-            else if (a2g_max[size_t(i)] < ca.unmatched) label = 0;
+            if (forced || a2g_max[size_t(i)] >= ca.matched)  // the class of its best GT; an ignored one: -1
+                label = gt.labels[size_t(gt_rows[size_t(a2g[size_t(i)])])] > 0 ? int32_t(c) + 1 : -1;
+            else if (a2g_max[size_t(i)] < ca.unmatched)
+                label = 0;
             const int64_t n = ca.index[size_t(i)];
             t.labels[size_t(n)] = label;
             if (label > 0) {

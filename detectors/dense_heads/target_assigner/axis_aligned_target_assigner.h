@@ -2,7 +2,8 @@
 // POS_FRACTION -1, MATCH_HEIGHT False; docs/detectors.md): per class, anchors vs that class's GT by
 // nearest-BEV IoU; >= matched -> positive, < unmatched -> background, the rest ignored (-1); each
 // GT's best anchors (every anchor equal to its max IoU, if > 0) are forced positive. Positives get
-// ResidualCoder targets against their highest-IoU GT and a regression weight of 1.
+// ResidualCoder targets against their highest-IoU GT and a regression weight of 1. An anchor that
+// would be positive for an ignored GT (negative label, its highest-IoU GT) is ignored (-1) instead.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -13,9 +14,13 @@
 
 namespace lsf::det {
 
+// A negative label -k marks an *ignored* box of class k (ST3D negates the class of uncertain
+// pseudo-labels): the anchors and ROIs it matches are neither positive nor background. KITTI label
+// files cannot express it (their DontCare has no 3-D box); it exists only here, for code that makes
+// GtBoxes itself (pseudo-labels).
 struct GtBoxes {  // one frame's ground truth
     std::vector<float> boxes;  // (G, 7) x y z dx dy dz heading, LiDAR frame
-    std::vector<int> labels;   // (G) 1-based index into CLASS_NAMES
+    std::vector<int> labels;   // (G) 1-based index into CLASS_NAMES; -k = an ignored box of class k
     int64_t count() const { return int64_t(labels.size()); }
 };
 

@@ -3,6 +3,7 @@
 #include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 
 #include "detectors/train_utils/divergence.h"
@@ -107,7 +108,8 @@ RoiTargets ProposalTargetLayer::forward(const Rois& in, const std::vector<GtBoxe
         const std::vector<double> iou = gts.empty() ? std::vector<double>() : iou_matrix(rois, gts, IouKind::k3d);
         for (int64_t r = 0; r < M; ++r)
             for (int64_t k = 0; k < g.count(); ++k) {
-                if (cfg_.sample_roi_by_each_class && g.labels[size_t(k)] != in.labels[size_t(b * M + r)]) continue;
+                if (cfg_.sample_roi_by_each_class && std::abs(g.labels[size_t(k)]) != in.labels[size_t(b * M + r)])
+                    continue;
                 const double v = iou[size_t(r * g.count() + k)];
                 if (assign[size_t(r)] < 0 || v > max_iou[size_t(r)]) {
                     max_iou[size_t(r)] = float(v);
@@ -132,8 +134,14 @@ RoiTargets ProposalTargetLayer::forward(const Rois& in, const std::vector<GtBoxe
             float can[7];
             canonical(roi, gt8, can);
             t.gt_canonical.insert(t.gt_canonical.end(), can, can + 7);
-            t.reg_valid.push_back(v > cfg_.reg_fg_thresh);
-            if (cfg_.cls_score_type == "raw_roi_iou") {
+            // An ROI whose best GT is an ignored box (negative label) with IoU >= CLS_BG_THRESH, i.e. not a
+            // clear background, is ignored: no regression, IoU-head label -1 (SECONDHead weights labels >= 0).
+            const bool ignored = assign[size_t(i)] >= 0 && g.labels[size_t(assign[size_t(i)])] < 0 &&
+                                 v >= cfg_.cls_bg_thresh;
+            t.reg_valid.push_back(v > cfg_.reg_fg_thresh && !ignored);
+            if (ignored) {
+                t.cls_labels.push_back(-1.f);
+            } else if (cfg_.cls_score_type == "raw_roi_iou") {
                 t.cls_labels.push_back(v);
             } else {
                 LSF_CHECK(cfg_.cls_score_type == "roi_iou", "CLS_SCORE_TYPE '%s'", cfg_.cls_score_type.c_str());

@@ -3,6 +3,9 @@
 // with the same-class GT; ROI_PER_IMAGE ROIs sampled: fg (IoU >= min(REG_FG, CLS_FG)) without
 // replacement up to FG_RATIO, bg with replacement, HARD_BG_RATIO from [CLS_BG_THRESH_LO, REG_FG).
 // Labels: reg_valid = IoU > REG_FG_THRESH; cls label = IoU (raw_roi_iou) or the roi_iou ramp.
+// Ignored GT (negative label -k, GtBoxes): it matches class-k ROIs like any box; an ROI whose best GT
+// it is, with IoU >= CLS_BG_THRESH, gets cls label -1 and reg_valid 0 (sampling is unchanged).
+// (ST3D's published layer compares labels exactly, so there an ignored box matches no ROI.)
 // Also the canonical GT of each ROI (assign_targets of SECONDHead / PVRCNNHead). Seeded.
 // Non-finite or degenerate (NaN-IoU) proposals, which only a diverged model makes, throw
 // DivergedError (train_utils/divergence.h): the training loop stops with its divergence message.
@@ -22,7 +25,7 @@ struct RoiTargets {
     std::vector<float> gt_of_rois;    // (B, R, 8) assigned GT box + label (a zero row when no GT)
     std::vector<float> gt_canonical;  // (B, R, 7) GT in the ROI's frame, heading in [-pi/2, pi/2]
     std::vector<int> reg_valid;       // (B, R) IoU > REG_FG_THRESH
-    std::vector<float> cls_labels;    // (B, R) IoU-head targets in [0, 1]
+    std::vector<float> cls_labels;    // (B, R) IoU-head targets in [0, 1]; -1 = ignored (ignored GT)
 };
 
 class ProposalTargetLayer {
