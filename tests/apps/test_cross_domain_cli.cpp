@@ -1,0 +1,144 @@
+// The cross-domain evaluation through the built binary (docs/eval.md, cross-domain protocol): a
+// tiny SECOND-IoU trained on 4 small simulated frames is evaluated by `lsf test` with the target
+// domain's settings given as --set overrides of the checkpoint's config: the FOV prediction filter
+// (the filtered result files are exactly the unfiltered lines whose centre projects into the image
+// with 5 px to spare), SHIFT_COOR + EVAL_MODE overall + the test-time anchor of the →KITTI protocol
+// (eval.json's protocol and reported values, one value in every difficulty column, `lsf eval
+// --eval-mode overall` on the same files agreeing), and bad values refused.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "lib/geometry/transforms.h"
+#include "lib/io/io_util.h"
+#include "lib/io/kitti.h"
+#include "lib/io/kitti_dataset.h"
+#include "tests/cli_util.h"
+
+namespace fs = std::filesystem;
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
+
+namespace {
+
+class CrossDomainCli : public ::testing::Test {
+protected:
+    static std::string tmp_, data_, ckpt_;
+    static void SetUpTestSuite() {
+        tmp_ = (fs::temp_directory_path() / ("lsf_test_xdomain_" + std::to_string(getpid()))).string();
+        fs::create_directories(tmp_);
+        data_ = tmp_ + "/sim";
+        const CmdResult s = lsf::test::simulate_profile(tmp_, lsf::test::kSmallProfile, 4, 0);
+        ASSERT_EQ(s.code, 0) << s.out;
+        const CmdResult t = run_lsf(lsf::test::tiny_train_args(data_, tmp_ + "/run") + " --epochs 4");
+        ASSERT_EQ(t.code, 0) << t.out;
+        ckpt_ = tmp_ + "/run/ckpt/checkpoint_epoch_4.lsf";
+    }
+    static void TearDownTestSuite() { fs::remove_all(tmp_); }
+    // `lsf test` of the checkpoint on the 4 frames into OUT; every box kept (SCORE_THRESH 0, so an
+    // undertrained model still has detections everywhere in its window) and the whole window fed
+    // to the network (no camera-FOV crop), as for a 360-degree target.
+    static CmdResult test(const std::string& out, const std::string& extra) {
+        return run_lsf("test --ckpt " + ckpt_ + " --data " + data_ + " --split train --out " + tmp_ + "/" + out +
+                       " --no-progress --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0"
+                       " --set DATA_CONFIG.FOV_POINTS_ONLY=False" + extra);
+    }
+    static std::string results(const std::string& out, const std::string& id) {
+        return tmp_ + "/" + out + "/final_result/data/" + id + ".txt";
+    }
+};
+std::string CrossDomainCli::tmp_, CrossDomainCli::data_, CrossDomainCli::ckpt_;
+
+const char* const kIds[4] = {"000000", "000001", "000002", "000003"};
+
+// Does the box centre of a result line (camera frame, bottom centre + h/2 up) project into the
+// image with the margin (ST3D get_fov_flag)?
+bool centre_inside(const lsf::KittiObject& o, const lsf::Calib& c, int w, int h, double margin) {
+    const lsf::Vec3 uvd = lsf::rect_to_image({o.box.x, o.box.y - o.box.h / 2, o.box.z}, c);
+    return uvd[2] >= 0 && uvd[0] >= -margin && uvd[0] < w + margin && uvd[1] >= -margin && uvd[1] < h + margin;
+}
+
+}  // namespace
+
+TEST_F(CrossDomainCli, FovFilterKeepsExactlyTheLinesWhoseCentreIsInTheImage) {
+    const CmdResult base = test("base", ""), filt = test("filt", " --set DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True");
+    ASSERT_EQ(base.code, 0) << base.out;
+    ASSERT_EQ(filt.code, 0) << filt.out;
+    size_t outside = 0, kept = 0;
+    for (const char* id : kIds) {
+        const lsf::Calib c = lsf::read_kitti_calib(data_ + "/training/calib/" + id + ".txt");
+        const std::array<int, 2> wh = lsf::read_png_size(data_ + "/training/image_2/" + id + ".png");
+        const std::vector<std::string> all = lsf::split_lines(lsf::read_file_text(results("base", id)));
+        const std::vector<lsf::KittiObject> objs = lsf::read_kitti_result(results("base", id));
+        ASSERT_EQ(all.size(), objs.size());
+        std::string want;
+        for (size_t i = 0; i < objs.size(); ++i) {
+            if (centre_inside(objs[i], c, wh[0], wh[1], 5.0)) {
+                want += all[i] + "\n";
+                ++kept;
+            } else {
+                ++outside;
+            }
+        }
+        EXPECT_EQ(lsf::read_file_text(results("filt", id)), want) << id;
+    }
+    EXPECT_GT(outside, 0u) << "premise: the 25.6 m window reaches beyond the camera's field of view";
+    EXPECT_GT(kept, 0u);
+}
+
+TEST_F(CrossDomainCli, ShiftOverallModeAndTestTimeAnchorFromTheCommandLine) {
+    const std::string set = " --set DATA_CONFIG.SHIFT_COOR=[0,0,1.6] --set DATA_CONFIG.EVAL_MODE=overall"
+                            " --set MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]";
+    const CmdResult base = test("base2", ""), x = test("cross", set);
+    ASSERT_EQ(base.code, 0) << base.out;
+    ASSERT_EQ(x.code, 0) << x.out;
+    EXPECT_NE(x.out.find("Car AP_R40@0.70 overall"), std::string::npos) << x.out;
+    EXPECT_NE(base.out.find("Car AP_R40@0.70 moderate"), std::string::npos) << base.out;
+    const std::string js = lsf::read_file_text(tmp_ + "/cross/eval.json");
+    EXPECT_NE(js.find("\"eval_mode\": \"overall\""), std::string::npos) << js;
+    EXPECT_NE(js.find("\"shift_coor\": [0, 0, 1.6]"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"anchor_sizes\": [[4.2, 2, 1.6]]"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"fov_points_only\": false"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"reported\": {\"Car\": {"), std::string::npos) << js;
+    // one value in every column: "easy": v, "moderate": v, "hard": v for bev and 3d
+    for (const char* m : {"\"bev\": {\"easy\": ", "\"3d\": {\"easy\": "}) {
+        const size_t p = js.find(m);
+        ASSERT_NE(p, std::string::npos) << js;
+        double e = -1, mo = -2, h = -3;
+        ASSERT_EQ(std::sscanf(js.c_str() + p + std::string(m).size(), "%lf, \"moderate\": %lf, \"hard\": %lf", &e, &mo, &h),
+                  3);
+        EXPECT_EQ(e, mo);
+        EXPECT_EQ(mo, h);
+    }
+    EXPECT_NE(lsf::read_file_text(tmp_ + "/base2/eval.json").find("\"eval_mode\": \"kitti\""), std::string::npos);
+    // The overrides reached the loaded checkpoint's model: other network input and anchors, other boxes.
+    EXPECT_NE(lsf::read_file_text(results("cross", "000000")), lsf::read_file_text(results("base2", "000000")));
+
+    // `lsf eval --eval-mode overall` on the same label and result folders reports the same values.
+    const CmdResult ev = run_lsf("eval --labels " + data_ + "/training/label_2 --results " + tmp_ +
+                                 "/cross/final_result/data --frames " + data_ + "/ImageSets/train.txt --classes Car"
+                                 " --eval-mode overall --json " + tmp_ + "/cross_eval.json");
+    ASSERT_EQ(ev.code, 0) << ev.out;
+    const std::string ej = lsf::read_file_text(tmp_ + "/cross_eval.json");
+    const size_t a = js.find("\"reported\""), b = ej.find("\"reported\"");
+    ASSERT_NE(b, std::string::npos) << ej;
+    EXPECT_EQ(ej.substr(b), js.substr(a));
+    EXPECT_NE(ev.out.find("Car AP_R40@0.70 overall"), std::string::npos) << ev.out;
+}
+
+TEST_F(CrossDomainCli, BadValuesAreRefused) {
+    const CmdResult m = test("bad1", " --set DATA_CONFIG.EVAL_MODE=waymo");
+    EXPECT_EQ(m.code, 2) << m.out;
+    EXPECT_NE(m.out.find("EVAL_MODE"), std::string::npos) << m.out;
+    const CmdResult s = test("bad2", " --set DATA_CONFIG.SHIFT_COOR=[0,1.6]");
+    EXPECT_EQ(s.code, 2) << s.out;
+    EXPECT_NE(s.out.find("SHIFT_COOR"), std::string::npos) << s.out;
+    const CmdResult e = run_lsf("eval --labels " + data_ + "/training/label_2 --results " + data_ +
+                                "/training/label_2 --eval-mode waymo");
+    EXPECT_NE(e.code, 0);
+    EXPECT_NE(e.out.find("--eval-mode"), std::string::npos) << e.out;
+}
