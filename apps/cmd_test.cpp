@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "apps/cli.h"
+#include "apps/target_cfg.h"
 #include "apps/trainer.h"
 #include "lib/core/check.h"
 #include "lib/eval/eval_report.h"
@@ -22,14 +23,17 @@ namespace {
 
 const char* kTestUsage =
     "usage: lsf test --ckpt CKPT --data ROOT [--split val] [--out DIR] [--render N] [--render-score 0.3]\n"
-    "                [--cfg CFG] [--set K=V ...] [--no-eval] [--threads N] [--no-progress]\n"
+    "                [--cfg CFG] [--target-cfg DATASET.yaml] [--set K=V ...] [--no-eval] [--threads N]\n"
+    "                [--no-progress]\n"
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
     "  DIR/eval.json (AP_R40, protocol, reported values; docs/eval.md) and DIR/bev/NNNNNN.png (the\n"
     "  first N frames: ground truth green, detections red). The config comes from the checkpoint\n"
     "  unless --cfg is given; --set applies to it, e.g. another domain's DATA_CONFIG.SHIFT_COOR=[0,0,1.6],\n"
     "  DATA_CONFIG.FOV_POINTS_ONLY, DATA_CONFIG.EVAL_MODE=kitti|overall,\n"
-    "  DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER, MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes. --split: an\n"
-    "  ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
+    "  DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER, MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes.\n"
+    "  --target-cfg: a file of DATA_CONFIG keys (data/cfgs/dataset_targets/) applied as --set before the\n"
+    "  --set options; POINT_CLOUD_RANGE, DATA_PROCESSOR, DATA_AUGMENTOR, POINT_FEATURE_ENCODING stay\n"
+    "  the model's. --split: an ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
     "  DATA_SPLIT.test). DIR default: next to the checkpoint, <ckpt dir>/../eval/<ckpt name>/<split>;\n"
     "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n";
 
@@ -80,7 +84,7 @@ eval::EvalProtocol protocol_of(const det::DetectorConfig& cfg, const std::string
 int run_test(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--data", "--split", "--out", "--render", "--render-score", "--cfg", "--cfg_file",
-                 "--set", "--threads"},
+                 "--set", "--threads", "--target-cfg"},
                 {"--no-eval", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTestUsage, stdout);
@@ -93,7 +97,15 @@ int run_test(int argc, char** argv) {
     const int64_t render = a.integer("--render", 0, 0, 1000000000);  // every option before the checkpoint
     const double render_score = a.number("--render-score", 0.3, 0, 1);
     const std::string data = a.str("--data", ""), split_opt = a.str("--split", ""), out_opt = a.str("--out", "");
-    det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
+    std::vector<std::string> overrides, kept;  // --target-cfg first, so --set wins
+    if (a.has("--target-cfg")) overrides = app::target_cfg_overrides(a.str("--target-cfg"), &kept);
+    for (const std::string& s : a.all("--set")) overrides.push_back(s);
+    det::LoadedDetector m = det::load_detector(ckpt, cfg_path, overrides);
+    if (!kept.empty()) {
+        std::string k;
+        for (const std::string& s : kept) k += (k.empty() ? "" : ", ") + s;
+        std::printf("--target-cfg: %s kept from the model\n", k.c_str());
+    }
     const std::string root = data.empty() ? m.cfg.data_config.data_path : data;
     const std::string split = split_opt.empty() ? m.cfg.data_config.data_split.test : split_opt;
     const std::string out = !out_opt.empty() ? out_opt :

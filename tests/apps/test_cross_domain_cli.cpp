@@ -4,12 +4,14 @@
 // (the filtered result files are exactly the unfiltered lines whose centre projects into the image
 // with 5 px to spare), SHIFT_COOR + EVAL_MODE overall + the test-time anchor of the →KITTI protocol
 // (eval.json's protocol and reported values, one value in every difficulty column, `lsf eval
-// --eval-mode overall` on the same files agreeing), and bad values refused.
+// --eval-mode overall` on the same files agreeing), a --target-cfg file (model keys kept, --set
+// winning over it), and bad values refused.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -141,4 +143,34 @@ TEST_F(CrossDomainCli, BadValuesAreRefused) {
                                 "/training/label_2 --eval-mode waymo");
     EXPECT_NE(e.code, 0);
     EXPECT_NE(e.out.find("--eval-mode"), std::string::npos) << e.out;
+}
+
+TEST_F(CrossDomainCli, TargetCfgFileAppliesItsKeysAndKeepsTheModelsRange) {
+    const std::string f = tmp_ + "/target.yaml";
+    std::ofstream(f) << "POINT_CLOUD_RANGE: [0, -40, -3, 70.4, 40, 1]\n"
+                        "SHIFT_COOR: [0.0, 0.0, 1.8]\n"
+                        "EVAL_MODE: overall\n"
+                        "TEST:\n"
+                        "    BOX_FILTER: {FOV_FILTER: True}\n";
+    const CmdResult r = test("tcfg", " --target-cfg " + f + " --set DATA_CONFIG.EVAL_MODE=kitti");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("--target-cfg: POINT_CLOUD_RANGE kept from the model"), std::string::npos) << r.out;
+    const std::string js = lsf::read_file_text(tmp_ + "/tcfg/eval.json");
+    EXPECT_NE(js.find("\"shift_coor\": [0, 0, 1.8]"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"fov_filter\": true"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"eval_mode\": \"kitti\""), std::string::npos) << js;  // --set wins
+    EXPECT_NE(js.find("\"point_cloud_range\": [0, -12.8, -3, 25.6, 12.8, 1]"), std::string::npos) << js;
+
+    std::ofstream(tmp_ + "/bad_target.yaml") << "SHIFT_COOR: [0.0, 0.0, 1.6]\nFOV_FILTR: True\n";
+    const CmdResult b = test("tcfg_bad", " --target-cfg " + tmp_ + "/bad_target.yaml");
+    EXPECT_EQ(b.code, 2) << b.out;
+    EXPECT_NE(b.out.find("bad_target.yaml:2"), std::string::npos) << b.out;
+    EXPECT_NE(b.out.find("FOV_FILTR"), std::string::npos) << b.out;
+    // the shipped target files load
+    for (const char* t : {"kitti_from_waymo", "nuscenes_from_waymo", "sim_kitti_like_from_waymo_like",
+                          "sim_nuscenes_like_from_waymo_like"}) {
+        const CmdResult s = test(std::string("ship_") + t, std::string(" --no-eval --target-cfg ") + LSF_SOURCE_DIR +
+                                                               "/data/cfgs/dataset_targets/" + t + ".yaml");
+        EXPECT_EQ(s.code, 0) << t << s.out;
+    }
 }
