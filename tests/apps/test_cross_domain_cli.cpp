@@ -64,6 +64,29 @@ bool centre_inside(const lsf::KittiObject& o, const lsf::Calib& c, int w, int h,
     return uvd[2] >= 0 && uvd[0] >= -margin && uvd[0] < w + margin && uvd[1] >= -margin && uvd[1] < h + margin;
 }
 
+// The filtered result folder holds exactly the unfiltered lines whose centre is inside (per frame,
+// in order); counts the lines kept and dropped.
+void expect_fov_filtered(const std::string& root, const std::vector<std::string>& ids, const std::string& base_dir,
+                         const std::string& filt_dir, size_t* kept, size_t* outside) {
+    for (const std::string& id : ids) {
+        const lsf::Calib c = lsf::read_kitti_calib(root + "/training/calib/" + id + ".txt");
+        const std::array<int, 2> wh = lsf::read_png_size(root + "/training/image_2/" + id + ".png");
+        const std::vector<std::string> all = lsf::split_lines(lsf::read_file_text(base_dir + "/" + id + ".txt"));
+        const std::vector<lsf::KittiObject> objs = lsf::read_kitti_result(base_dir + "/" + id + ".txt");
+        ASSERT_EQ(all.size(), objs.size());
+        std::string want;
+        for (size_t i = 0; i < objs.size(); ++i) {
+            if (centre_inside(objs[i], c, wh[0], wh[1], 5.0)) {
+                want += all[i] + "\n";
+                ++*kept;
+            } else {
+                ++*outside;
+            }
+        }
+        EXPECT_EQ(lsf::read_file_text(filt_dir + "/" + id + ".txt"), want) << id;
+    }
+}
+
 }  // namespace
 
 TEST_F(CrossDomainCli, FovFilterKeepsExactlyTheLinesWhoseCentreIsInTheImage) {
@@ -71,25 +94,36 @@ TEST_F(CrossDomainCli, FovFilterKeepsExactlyTheLinesWhoseCentreIsInTheImage) {
     ASSERT_EQ(base.code, 0) << base.out;
     ASSERT_EQ(filt.code, 0) << filt.out;
     size_t outside = 0, kept = 0;
-    for (const char* id : kIds) {
-        const lsf::Calib c = lsf::read_kitti_calib(data_ + "/training/calib/" + id + ".txt");
-        const std::array<int, 2> wh = lsf::read_png_size(data_ + "/training/image_2/" + id + ".png");
-        const std::vector<std::string> all = lsf::split_lines(lsf::read_file_text(results("base", id)));
-        const std::vector<lsf::KittiObject> objs = lsf::read_kitti_result(results("base", id));
-        ASSERT_EQ(all.size(), objs.size());
-        std::string want;
-        for (size_t i = 0; i < objs.size(); ++i) {
-            if (centre_inside(objs[i], c, wh[0], wh[1], 5.0)) {
-                want += all[i] + "\n";
-                ++kept;
-            } else {
-                ++outside;
-            }
-        }
-        EXPECT_EQ(lsf::read_file_text(results("filt", id)), want) << id;
-    }
+    expect_fov_filtered(data_, {kIds, kIds + 4}, tmp_ + "/base/final_result/data", tmp_ + "/filt/final_result/data",
+                        &kept, &outside);
     EXPECT_GT(outside, 0u) << "premise: the 25.6 m window reaches beyond the camera's field of view";
     EXPECT_GT(kept, 0u);
+}
+
+// Real KITTI frames (LSF_REAL_DATA_DIR) as the target, with the shipped Waymo -> KITTI target file:
+// the same commands run on real calibrations and image sizes, and the filter holds there too.
+TEST_F(CrossDomainCli, RealKittiTargetWithTheShippedTargetFile) {
+    const std::string real = std::string(LSF_REAL_DATA_DIR) + "/kitti_openpcdet_pr653";
+    if (!fs::exists(real + "/training/velodyne/000000.bin")) GTEST_SKIP() << "real data not found at " << real;
+    const std::string tgt = std::string(LSF_SOURCE_DIR) + "/data/cfgs/dataset_targets/kitti_from_waymo.yaml";
+    auto run = [&](const std::string& out, const std::string& extra) {
+        return run_lsf("test --ckpt " + ckpt_ + " --data " + real + " --split all --out " + tmp_ + "/" + out +
+                       " --no-progress --target-cfg " + tgt + " --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0" + extra);
+    };
+    const CmdResult filt = run("real_filt", ""),
+                    base = run("real_base", " --set DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=False");
+    ASSERT_EQ(filt.code, 0) << filt.out;
+    ASSERT_EQ(base.code, 0) << base.out;
+    EXPECT_NE(filt.out.find("Car AP_R40@0.70 moderate"), std::string::npos) << filt.out;
+    const std::string js = lsf::read_file_text(tmp_ + "/real_filt/eval.json");
+    EXPECT_NE(js.find("\"shift_coor\": [0, 0, 1.6]"), std::string::npos) << js;
+    EXPECT_NE(js.find("\"frames\": 6"), std::string::npos) << js;
+    size_t kept = 0, outside = 0;
+    std::vector<std::string> ids;
+    for (int i = 0; i < 6; ++i) ids.push_back("00000" + std::to_string(i));
+    expect_fov_filtered(real, ids, tmp_ + "/real_base/final_result/data", tmp_ + "/real_filt/final_result/data",
+                        &kept, &outside);
+    std::printf("real KITTI target: %zu detections kept by the FOV filter, %zu dropped\n", kept, outside);
 }
 
 TEST_F(CrossDomainCli, ShiftOverallModeAndTestTimeAnchorFromTheCommandLine) {
