@@ -118,7 +118,9 @@ std::vector<KittiObject> to_overall_objects(const std::vector<KittiObject>& objs
                                             const std::vector<std::string>& classes) {
     auto same = [](const std::string& a, const std::string& b) {
         return a.size() == b.size() &&
-               std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) { return std::tolower(x) == std::tolower(y); });
+               std::equal(a.begin(), a.end(), b.begin(), [](unsigned char x, unsigned char y) {
+                   return std::tolower(x) == std::tolower(y);
+               });
     };
     std::vector<KittiObject> out;
     for (KittiObject o : objs) {
