@@ -241,8 +241,11 @@ TEST(TargetAssignerIgnore, AnchorsAnIgnoredBoxWinsAreIgnored) {
     EXPECT_EQ(f.labels[idx(1, 1, 0)], -1);
     EXPECT_EQ(f.labels[idx(1, 2, 0)], -1);
     EXPECT_EQ(f.num_positives(), 0);
-    for (int64_t i = 0; i < s7.count(); ++i)
-        if (i != idx(1, 1, 0) && i != idx(1, 2, 0)) EXPECT_EQ(f.labels[size_t(i)], 0) << i;
+    for (int64_t i = 0; i < s7.count(); ++i) {
+        if (i != idx(1, 1, 0) && i != idx(1, 2, 0)) {
+            EXPECT_EQ(f.labels[size_t(i)], 0) << i;
+        }
+    }
 
     // An ignored Pedestrian (-2) ignores Pedestrian anchors only; 0 and |label| > classes are errors.
     AnchorHeadConfig h2;
@@ -327,6 +330,9 @@ TEST(ProposalTargetLayerIgnore, RoisOnAnIgnoredBoxAreIgnored) {
     gt.labels = {1, 1};
     Rng rng(3);
     const RoiTargets t = ProposalTargetLayer(ProposalTargetConfig{}).forward(r, {gt}, rng);
-    for (size_t i = 0; i < t.ious.size(); ++i)
-        if (t.rois.boxes[i * 7] == 30.f) EXPECT_FLOAT_EQ(t.cls_labels[i], 1.f);
+    for (size_t i = 0; i < t.ious.size(); ++i) {
+        if (t.rois.boxes[i * 7] == 30.f) {
+            EXPECT_FLOAT_EQ(t.cls_labels[i], 1.f);
+        }
+    }
 }
