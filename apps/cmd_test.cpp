@@ -111,7 +111,7 @@ int run_test(int argc, char** argv) {
     const std::string out = !out_opt.empty() ? out_opt :
         (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string();
     // The result folders must not be input folders (by file identity: a symlink counts).
-    for (const std::string& sub : {"/final_result/data", "/bev", ""})
+    for (const char* sub : {"/final_result/data", "/bev", ""})
         for (const char* in : {"training/label_2", "training/velodyne", "training/calib", "training/image_2", "ImageSets",
                                ""})
             check_not_same(out + sub, root + "/" + in, "test: --out");

@@ -37,7 +37,11 @@ SECONDNetIoUOutput SECONDNetIoU::forward_iou(const std::vector<const sparse::Vox
     return o;
 }
 
-TrunkOutput SECONDNetIoU::trunk(const Batch& batch, StageObserver* obs) { return {forward_rpn(batch.voxels(), obs)}; }
+TrunkOutput SECONDNetIoU::trunk(const Batch& batch, StageObserver* obs) {
+    TrunkOutput t;  // no keypoints: SECOND-IoU's second stage pools the BEV map
+    t.rpn = forward_rpn(batch.voxels(), obs);
+    return t;
+}
 
 Rois SECONDNetIoU::proposals(const TrunkOutput& t, ProposalMode mode) const {
     const ProposalNmsConfig& nms = roi_head_->config().nms_config;

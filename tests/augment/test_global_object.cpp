@@ -141,7 +141,9 @@ TEST(ObjectScaling, ScalesObjectsWithTheirPointsOnTheGround) {
         // Background points inside a grown box were removed.
         for (int64_t i = 0; i < f.points.size(); ++i) {
             int id = int(f.points.point(i)[4]);
-            if (own[size_t(id)] < 0) EXPECT_EQ(after[size_t(id)], -1);
+            if (own[size_t(id)] < 0) {
+                EXPECT_EQ(after[size_t(id)], -1);
+            }
         }
     }
     EXPECT_GT(total_removed, 0);  // some box grew over the background points next to it

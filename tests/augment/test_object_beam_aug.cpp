@@ -143,7 +143,9 @@ TEST(ObjectRotation, TurnsBoxesWithTheirPointsAboutTheCentre) {
         // Remaining background points are outside every turned box.
         const std::vector<int> after = owners_by_id(f, own.size());
         for (size_t id = 0; id < own.size(); ++id)
-            if (own[id] < 0 && point_by_id(f, int(id))) EXPECT_EQ(after[id], -1);
+            if (own[id] < 0 && point_by_id(f, int(id))) {
+                EXPECT_EQ(after[id], -1);
+            }
     }
     AugFrame f = make_scene(1), before = f;
     ObjectRotationConfig off;

@@ -278,8 +278,9 @@ TEST(BeamResample, DownsampleKeepsWholeBeamsWithTheirProbability) {
         for (int64_t i = 0; i < f.points.size(); ++i) {  // untouched points, still in their box
             int id = int(f.points.point(i)[4]);
             EXPECT_EQ(f.points.ring[size_t(i)], id / 720);
-            if (own[size_t(id)] >= 0)
+            if (own[size_t(id)] >= 0) {
                 EXPECT_TRUE(point_in_box(f.boxes[0], f.points.point(i)[0], f.points.point(i)[1], f.points.point(i)[2]));
+            }
         }
     }
     EXPECT_NEAR(kept_sum / 40, 64 * 0.34, 2.0);  // mean of the 0.53 -> 0.15 ramp

@@ -109,7 +109,9 @@ TEST(TargetAssigner, ForcedMatchesIncludeTies) {
     EXPECT_EQ(t.labels[idx(1, 2, 0)], 1);
     EXPECT_EQ(t.num_positives(), 2);
     for (int64_t i = 0; i < s.count(); ++i)
-        if (i != idx(1, 1, 0) && i != idx(1, 2, 0)) EXPECT_EQ(t.labels[size_t(i)], 0) << i;
+        if (i != idx(1, 1, 0) && i != idx(1, 2, 0)) {
+            EXPECT_EQ(t.labels[size_t(i)], 0) << i;
+        }
     const double d = std::sqrt(2.0 * 2.0 + 1.0);  // anchor diagonal
     EXPECT_NEAR(t.reg_targets[idx(1, 1, 0) * 7 + 0], 0.5 / d, 1e-6);
     EXPECT_NEAR(t.reg_targets[idx(1, 2, 0) * 7 + 0], -0.5 / d, 1e-6);

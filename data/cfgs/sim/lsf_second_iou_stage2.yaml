@@ -1,7 +1,7 @@
 # LSF stage 2, alignment training (docs/lsf.md; LSF paper Sec. IV-B, IV-C), demo-sized: teacher and
 # student both start from the stage-1 checkpoint, the teacher frozen; L = L_det + 1 FCA + 5 GERA on
 # 128 shared ROIs per frame sampled by the teacher. 2 epochs (stage 1: 5) because a stage-2 step
-# costs the selection, the teacher and the student forwards.
+# costs the selection, the teacher and the student forwards; LR 0.0015 as the paper's stage 2.
 #   lsf train --cfg data/cfgs/sim/lsf_second_iou_stage2.yaml --teacher S1.lsf --pretrained_model S1.lsf
 _BASE_CONFIG_: cfgs/sim/lsf_second_iou_stage1.yaml
 
@@ -12,3 +12,4 @@ LSF:
 
 OPTIMIZATION:
     NUM_EPOCHS: 2
+    LR: 0.0015  # the paper's stage-2 LR for both detectors (stage 1 and Source Only: 0.003)
