@@ -28,10 +28,12 @@ namespace {
 const char* kDetectUsage =
     "usage: lsf detect --ckpt CKPT --points FILE [--format auto|kitti|nuscenes|pcd|ply]\n"
     "                  [--calib CALIB.txt] [--image-size 1242,375] [--out RESULT.txt] [--render OUT.png]\n"
-    "                  [--render-score 0.3] [--cfg CFG] [--set K=V ...] [--threads N]\n"
+    "                  [--render-score 0.3] [--cfg CFG] [--set K=V ...] [--threads N] [--precision f32|bf16]\n"
     "  Prints: class x y z dx dy dz heading score (LiDAR frame, metres / radians). --out: a KITTI\n"
     "  result file (camera frame; --calib, else a nominal KITTI calibration; 2-D boxes clipped to\n"
-    "  --image-size, default KITTI's 1242,375). The config comes from the checkpoint unless --cfg.\n";
+    "  --image-size, default KITTI's 1242,375). The config comes from the checkpoint unless --cfg.\n"
+    "  --precision bf16: the BEV backbone and dense head in bf16 with f32 accumulation (needs a CPU\n"
+    "  with AVX512_BF16; docs/performance.md).\n";
 
 std::array<int, 2> parse_image_size(const std::string& s) {
     int w = 0, h = 0;
@@ -71,7 +73,7 @@ void check_finite_detections(const det::Detections& d, const std::string& points
 int run_detect(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--points", "--format", "--calib", "--image-size", "--out", "--render", "--render-score",
-                 "--cfg", "--cfg_file", "--set", "--threads"},
+                 "--cfg", "--cfg_file", "--set", "--threads", "--precision"},
                 {"--help"});
     if (a.has("--help")) {
         std::fputs(kDetectUsage, stdout);
@@ -79,11 +81,13 @@ int run_detect(int argc, char** argv) {
     }
     LSF_CHECK(a.positional().empty(), "detect: unexpected argument '%s'", a.positional()[0].c_str());
     app::set_threads(a);
+    const nn::Precision precision = app::precision_option(a);
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     for (const char* o : {"--out", "--render"})  // by file identity, not path text
         for (const char* i : {"--ckpt", "--points", "--calib", "--cfg", "--cfg_file"})
             if (a.has(o) && a.has(i)) check_not_same(a.str(o), a.str(i), strprintf("detect: %s", o));
     det::LoadedDetector m = det::load_detector(a.str("--ckpt"), cfg_path, a.all("--set"));
+    m.det->set_inference_precision(precision);
     const std::string points = a.str("--points");
     PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
     enforce_point_limits(pc, det::point_limits(m.cfg), det::out_of_limits_policy(m.cfg), points);

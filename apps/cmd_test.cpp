@@ -22,12 +22,15 @@ namespace {
 const char* kTestUsage =
     "usage: lsf test --ckpt CKPT --data ROOT [--split val] [--out DIR] [--render N] [--render-score 0.3]\n"
     "                [--cfg CFG] [--set K=V ...] [--no-eval] [--threads N] [--no-progress]\n"
+    "                [--precision f32|bf16]\n"
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
     "  DIR/eval.json (AP_R40) and DIR/bev/NNNNNN.png (the first N frames: ground truth green,\n"
     "  detections red). The config comes from the checkpoint unless --cfg is given. --split: an\n"
     "  ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
     "  DATA_SPLIT.test). DIR default: next to the checkpoint, <ckpt dir>/../eval/<ckpt name>/<split>;\n"
-    "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n";
+    "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n"
+    "  --precision bf16: the BEV backbone and dense head in bf16 with f32 accumulation (needs a CPU\n"
+    "  with AVX512_BF16; docs/performance.md).\n";
 
 void print_timings(const app::StageTimes& t) {
     const double n = double(std::max<int64_t>(t.frames, 1));
@@ -41,7 +44,7 @@ void print_timings(const app::StageTimes& t) {
 int run_test(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--data", "--split", "--out", "--render", "--render-score", "--cfg", "--cfg_file",
-                 "--set", "--threads"},
+                 "--set", "--threads", "--precision"},
                 {"--no-eval", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTestUsage, stdout);
@@ -49,12 +52,14 @@ int run_test(int argc, char** argv) {
     }
     LSF_CHECK(a.positional().empty(), "test: unexpected argument '%s'", a.positional()[0].c_str());
     app::set_threads(a);
+    const nn::Precision precision = app::precision_option(a);
     const std::string ckpt = a.str("--ckpt");
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     const int64_t render = a.integer("--render", 0, 0, 1000000000);  // every option before the checkpoint
     const double render_score = a.number("--render-score", 0.3, 0, 1);
     const std::string data = a.str("--data", ""), split_opt = a.str("--split", ""), out_opt = a.str("--out", "");
     det::LoadedDetector m = det::load_detector(ckpt, cfg_path, a.all("--set"));
+    m.det->set_inference_precision(precision);
     const std::string root = data.empty() ? m.cfg.data_config.data_path : data;
     const std::string split = split_opt.empty() ? m.cfg.data_config.data_split.test : split_opt;
     const std::string out = !out_opt.empty() ? out_opt :
@@ -68,8 +73,8 @@ int run_test(int argc, char** argv) {
     check_not_same(out + "/eval.json", ckpt, "test: --out");
     fs::create_directories(out);
     if (render > 0) fs::create_directories(out + "/bev");
-    std::printf("lsf test: %s (%s) on %s split '%s' -> %s\n", ckpt.c_str(), m.cfg.model.name.c_str(), root.c_str(),
-                split.c_str(), out.c_str());
+    std::printf("lsf test: %s (%s, %s) on %s split '%s' -> %s\n", ckpt.c_str(), m.cfg.model.name.c_str(),
+                nn::precision_name(precision), root.c_str(), split.c_str(), out.c_str());
     std::fflush(stdout);
 
     auto on_frame = [&](int64_t i, const std::string& id, const det::FrameData& f, const det::Detections& d) {

@@ -16,6 +16,7 @@
 #include "detectors/datasets/dataset.h"
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
+#include "lib/core/cpu_features.h"
 #include "lib/eval/eval_report.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
@@ -48,6 +49,12 @@ void RunLog::line(const std::string& s) {
 }
 
 // ---------------- result files ----------------
+nn::Precision precision_option(const Args& a) {
+    const nn::Precision p = nn::parse_precision(a.str("--precision", "f32"));
+    if (p == nn::Precision::bf16) require_avx512_bf16("--precision bf16");
+    return p;
+}
+
 Calib nominal_calib() {
     Calib c;
     c.P2 = {721.5377, 0, 609.5593, 0, 0, 721.5377, 172.854, 0, 0, 0, 1, 0};

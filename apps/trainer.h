@@ -16,6 +16,7 @@
 #include "detectors/train_utils/train_utils.h"
 #include "lib/eval/kitti_eval.h"
 #include "lib/io/kitti_label.h"
+#include "nn/precision.h"
 
 namespace lsf::app {
 
@@ -31,6 +32,11 @@ private:
     FILE* f_ = nullptr;
     bool echo_;
 };
+
+// --precision f32|bf16 of `lsf detect`, `lsf test` and `lsf bench detector` (default f32); bf16 is
+// checked against the CPU here (lsf::Error naming the missing feature: exit 2) before any work.
+class Args;
+nn::Precision precision_option(const Args& a);
 
 // A nominal calibration for frames without one (`lsf detect` on a bare point file): KITTI's axis
 // change (x_cam = -y, y_cam = -z, z_cam = x), R0 = I and a 721.5 px KITTI P2 at (609.6, 172.9).

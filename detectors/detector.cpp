@@ -44,6 +44,9 @@ public:
         return post_process_stage(net_, net_.forward(b.voxels(), obs), obs);
     }
 
+    void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
+    nn::Precision inference_precision() const override { return net_.inference_precision(); }
+
 private:
     SECONDNet net_;
 };
@@ -71,6 +74,8 @@ public:
     }
     std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.roi_sampler_rng()}}; }
     TwoStageDetector* two_stage() override { return &net_; }
+    void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
+    nn::Precision inference_precision() const override { return net_.inference_precision(); }
 
 private:
     SECONDNetIoU net_;

@@ -16,6 +16,7 @@
 #include "detectors/stage_observer.h"
 #include "lib/core/rng.h"
 #include "nn/module.h"
+#include "nn/precision.h"
 
 namespace lsf::det {
 
@@ -39,6 +40,13 @@ public:
     virtual std::vector<std::pair<std::string, Rng*>> rngs() { return {}; }
     // The two-stage API (trunk, proposals, ROI sampling, ROI features), nullptr for one-stage detectors.
     virtual TwoStageDetector* two_stage() { return nullptr; }
+    // The arithmetic of predict (nn/precision.h; f32 by default, training is always f32). bf16 throws
+    // lsf::Error naming the missing CPU feature on CPUs without AVX512_BF16, and for detectors
+    // without a bf16 path.
+    virtual void set_inference_precision(nn::Precision p) {
+        LSF_CHECK(p == nn::Precision::f32, "this detector has no %s inference path", nn::precision_name(p));
+    }
+    virtual nn::Precision inference_precision() const { return nn::Precision::f32; }
 };
 
 // MODEL.NAME: SECONDNet or SECONDNetIoU. Weights are initialised from rng.

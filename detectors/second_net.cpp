@@ -3,6 +3,7 @@
 
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
+#include "lib/core/cpu_features.h"
 
 namespace lsf::det {
 
@@ -46,6 +47,17 @@ SECONDNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>&
     end_stage(obs, "dense_head", {{"cls_preds", &o.rpn.cls_preds}, {"box_preds", &o.rpn.box_preds},
                                   {"dir_cls_preds", &o.rpn.dir_cls_preds}});
     return o;
+}
+
+void SECONDNet::set_inference_precision(nn::Precision p) {
+    if (p == nn::Precision::bf16) {
+        require_avx512_bf16(cfg_.model.name + " --precision bf16");
+#ifndef LSF_WITH_ONEDNN
+        LSF_FAIL("%s --precision bf16 needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", cfg_.model.name.c_str());
+#endif
+    }
+    backbone_2d_->set_inference_precision(p);
+    dense_head_->set_inference_precision(p);
 }
 
 SECONDNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {

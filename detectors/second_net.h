@@ -37,6 +37,12 @@ public:
     const DetectorConfig& config() const { return cfg_; }
     const sparse::GridInfo& grid() const { return grid_; }  // grid_info(config()), made once here
     AnchorHeadSingle& dense_head() { return *dense_head_; }
+    // The arithmetic of eval-mode forwards (nn/precision.h): bf16 runs BaseBEVBackbone and
+    // AnchorHeadSingle's convs in bf16 with f32 accumulation; the sparse 3-D stages, the box decoding
+    // and post-processing stay f32. bf16 throws lsf::Error on CPUs without AVX512_BF16 (or with
+    // LSF_FORCE_NO_BF16=1) and in builds without oneDNN.
+    void set_inference_precision(nn::Precision p);
+    nn::Precision inference_precision() const { return backbone_2d_->inference_precision(); }
     BaseBEVBackbone& backbone_2d() { return *backbone_2d_; }
 
 protected:

@@ -5,7 +5,8 @@
 // (blocks.0.1.weight, deblocks.1.0.weight, ...). BN eps 1e-3, momentum 0.01. The blocks and deblocks
 // are nn::FusedSequential and the forward is nn::forward_pyramid (nn/fused/): one oneDNN chain in
 // eval mode without autograd, each block one autograd op in training mode.
-// set_fused_inference(false) / set_fused_training(false) force the layer-by-layer path.
+// set_fused_inference(false) / set_fused_training(false) force the layer-by-layer path;
+// set_inference_precision(bf16) runs the eval chain in bf16 (nn/precision.h, docs/performance.md).
 #pragma once
 #include <memory>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "lib/core/rng.h"
 #include "nn/fused/fused_sequential.h"
 #include "nn/module.h"
+#include "nn/precision.h"
 
 namespace lsf::det {
 
@@ -31,11 +33,14 @@ public:
     int64_t input_channels() const { return input_channels_; }
     void set_fused_inference(bool on) { fused_inference_ = on; }
     void set_fused_training(bool on);
+    void set_inference_precision(nn::Precision p) { precision_ = p; }
+    nn::Precision inference_precision() const { return precision_; }
 
 private:
     BaseBEVBackboneConfig cfg_;
     int64_t input_channels_, num_bev_features_ = 0;
     bool fused_inference_ = true;
+    nn::Precision precision_ = nn::Precision::f32;
     std::shared_ptr<nn::ModuleList<nn::FusedSequential>> blocks_, deblocks_;
 };
 

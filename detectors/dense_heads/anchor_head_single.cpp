@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "lib/geometry/anchors.h"
+#include "lib/kernels/conv1x1_bf16_onednn.h"
 #include "lib/kernels/conv2d_1x1_nhwc.h"
 #include "lib/ops/dispatch.h"
 #include "lib/ops/ops.h"
@@ -63,6 +64,12 @@ DenseHeadOutput AnchorHeadSingle::forward(const Tensor& x) {
         const Tensor w1 = reshape(w, {1, O, C});
         const Tensor y = matmul(B == 1 ? w1 : concat(std::vector<Tensor>(size_t(B), w1), 0), reshape(x, {B, C, HW}));
         t = permute(add(y, reshape(b, {O, 1})), {0, 2, 1});
+    } else if (precision_ == nn::Precision::bf16 && x.dtype() == DType::f32) {  // inference in bf16, f32 out
+        t = Tensor::empty({B, HW, O}, DType::f32);
+        LSF_CHECK(kernels::conv2d_1x1_to_nhwc_bf16(x.data<float>(), w.data<float>(), b.data<float>(), B, C, HW, O,
+                                                   t.data<float>()),
+                  "AnchorHeadSingle: oneDNN has no bf16 matmul for (%lld, %lld) x (%lld, %lld)", (long long)(B * HW),
+                  (long long)C, (long long)C, (long long)O);
     } else {  // no history to record: straight into anchor order, t = x^T W^T + b
         t = Tensor::empty({B, HW, O}, x.dtype());
         LSF_DISPATCH_FLOAT(x.dtype(), T, {

@@ -15,6 +15,7 @@
 #include "detectors/dense_heads/target_assigner/axis_aligned_target_assigner.h"
 #include "lib/core/rng.h"
 #include "nn/layers.h"
+#include "nn/precision.h"
 
 namespace lsf::det {
 
@@ -41,8 +42,10 @@ public:
     AnchorHeadSingle(const AnchorHeadConfig& cfg, const std::vector<std::string>& class_names, int64_t input_channels,
                      const sparse::GridInfo& grid, Rng& rng);
 
-    // spatial_features_2d (B, C_in, ny, nx) f32.
+    // spatial_features_2d (B, C_in, ny, nx) f32. With inference precision bf16 and no gradient to
+    // record, the three 1x1 convs take bf16 inputs and weights, accumulate in f32 and return f32.
     DenseHeadOutput forward(const Tensor& spatial_features_2d);
+    void set_inference_precision(nn::Precision p) { precision_ = p; }
     std::vector<AnchorTargets> assign_targets(const std::vector<GtBoxes>& gt) const;
     RpnLoss loss(const DenseHeadOutput& out, const std::vector<AnchorTargets>& targets) const;
     PredictedBoxes predict_boxes(const DenseHeadOutput& out) const;
@@ -62,6 +65,7 @@ private:
     AnchorSet anchors_;
     std::unique_ptr<AxisAlignedTargetAssigner> assigner_;
     std::shared_ptr<nn::Conv2d> conv_cls_, conv_box_, conv_dir_cls_;
+    nn::Precision precision_ = nn::Precision::f32;
 };
 
 }  // namespace lsf::det

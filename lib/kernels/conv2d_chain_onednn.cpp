@@ -51,8 +51,9 @@ struct Plan {
     size_t scratch_bytes = 64;
 };
 
-// One block conv on a (B, c.ci, h, w) source in layout `src` (blocked_act_md when null).
-Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory::desc* src) {
+// One block conv on a (B, c.ci, h, w) source in layout `src` (blocked_act_md of `act` when null),
+// weights and activations of type `act` (f32 or bf16), destination of type `out`, f32 bias.
+Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory::desc* src, dt act, dt out) {
     Step s;
     const int64_t k = c.k, st = c.stride, p = c.pad;
     s.ho = (h + 2 * p - k) / st + 1, s.wo = (w + 2 * p - k) / st + 1;
@@ -60,8 +61,8 @@ Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory
     const memory::dims pad_r{(s.ho - 1) * st + k - h - p, (s.wo - 1) * st + k - w - p};  // floor of the tail
     s.w_user = memory::desc({c.co, c.ci, k, k}, dt::f32, tag::oihw);
     s.b_md = memory::desc({c.co}, dt::f32, tag::x);
-    const memory::desc src_md = src ? *src : blocked_act_md(B, c.ci, h, w);
-    const memory::desc w_any({c.co, c.ci, k, k}, dt::f32, tag::any), dst_md = blocked_act_md(B, c.co, s.ho, s.wo);
+    const memory::desc src_md = src ? *src : blocked_act_md(B, c.ci, h, w, act);
+    const memory::desc w_any({c.co, c.ci, k, k}, act, tag::any), dst_md = blocked_act_md(B, c.co, s.ho, s.wo, out);
     dnnl::primitive_attr attr;
     attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
     if (c.relu) {
@@ -80,7 +81,8 @@ Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory
 }
 
 std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<ChainLevel>& levels,
-                                int64_t Ctot, int64_t Ho, int64_t Wo) {
+                                int64_t Ctot, int64_t Ho, int64_t Wo, bool bf16) {
+    const dt act = bf16 ? dt::bf16 : dt::f32;
     auto plan = std::make_unique<Plan>();
     plan->x_user = memory::desc({B, C, H, W}, dt::f32, tag::nchw);
     const memory::desc* src = nullptr;  // level 0's first layer picks its source layout
@@ -90,7 +92,7 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, cons
         LevelPlan lp;
         for (const ChainConv& c : lv.block) {
             if (c.transposed) return nullptr;
-            lp.block.push_back(make_step(c, B, h, w, src));
+            lp.block.push_back(make_step(c, B, h, w, src, act, act));
             src = &lp.block.back().dst_md;
             h = lp.block.back().ho, w = lp.block.back().wo;
         }
@@ -108,7 +110,7 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, cons
         if (!lp.group) return nullptr;
         ChainConv up;
         up.ci = co, up.co = lp.group * kk, up.k = 1, up.relu = d.relu;
-        lp.up = make_step(up, B, h, w, src);
+        lp.up = make_step(up, B, h, w, src, act, dt::f32);
         if (lp.up.dst_md == memory::desc({B, up.co, h, w}, dt::f32, tag::nChw16c)) lp.cbs = 16;
         if (lp.up.dst_md == memory::desc({B, up.co, h, w}, dt::f32, tag::nhwc)) lp.cbs = up.co;
         if (!lp.cbs) return nullptr;
@@ -135,15 +137,15 @@ PlanCache<Plan>& plans() {
 
 // The plan for this chain, created on first use; nullptr when oneDNN cannot run it.
 Plan* get_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<ChainLevel>& levels, int64_t Ctot,
-               int64_t Ho, int64_t Wo) {
-    std::vector<int64_t> key{B, C, H, W, Ctot, Ho, Wo};
+               int64_t Ho, int64_t Wo, bool bf16) {
+    std::vector<int64_t> key{B, C, H, W, Ctot, Ho, Wo, int64_t(bf16)};
     for (const ChainLevel& lv : levels) {
         key.push_back(int64_t(lv.block.size()));
         for (const ChainConv& c : lv.block) push_conv_key(key, c);
         push_conv_key(key, lv.deblock);
         key.push_back(lv.out_c0);
     }
-    return plans().get(key, [&] { return make_plan(B, C, H, W, levels, Ctot, Ho, Wo); });
+    return plans().get(key, [&] { return make_plan(B, C, H, W, levels, Ctot, Ho, Wo, bf16); });
 }
 
 // Run one (non-transposed) conv: src (step.src_md) -> a new buffer in step.dst_md, returned.
@@ -223,9 +225,9 @@ void scatter_patches(const float* R, int64_t B, int64_t gkk, int64_t cbs, int64_
 
 bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
-                               ChainOutput* result) {
+                               ChainOutput* result, bool bf16) {
     if (levels.empty()) return false;
-    Plan* p = get_plan(B, C, H, W, levels, Ctot, Ho, Wo);
+    Plan* p = get_plan(B, C, H, W, levels, Ctot, Ho, Wo, bf16);
     if (!p) return false;
     std::lock_guard<std::mutex> lock(p->mu);
     dnnl::stream st(cpu_engine());

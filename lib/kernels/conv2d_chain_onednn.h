@@ -42,9 +42,13 @@ struct ChainOutput {  // buffers from the caching allocator (lib/core/allocator.
 // Intermediates and the scratchpad are released as soon as the next layer has consumed them, and
 // the output is allocated only when the first deblock needs it (lower peak memory). Returns false
 // when oneDNN has no primitive for a layer, a deblock is not of that form or not Ho x Wo.
+// bf16 = true: the inference-only bf16 chain (docs/performance.md): x, the folded weights and every
+// activation between layers in bf16 (round to nearest even, by oneDNN's reorders), f32 biases and
+// f32 accumulation inside the convolutions; the block outputs and the deblocks' results (the 1x1
+// convs' destinations) are f32, so `result` is f32 as in the f32 chain.
 bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
-                               ChainOutput* result);
+                               ChainOutput* result, bool bf16 = false);
 // Number of chain plans created so far (tests check that the fused path ran and reuses its plan).
 int conv_chain_onednn_plan_count();
 

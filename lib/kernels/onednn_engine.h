@@ -25,9 +25,11 @@ inline dnnl::reorder make_reorder(const dnnl::memory::desc& from, const dnnl::me
 // An activation layout: nChw16c when the channels fill whole 16-float blocks, else format `any`
 // (the primitive's pick). With `any`, forward_inference would pick nhwc and brgconv; nChw16c takes
 // jit:avx512_core, the training kernels' layout, which was not slower in the same runs.
-inline dnnl::memory::desc blocked_act_md(int64_t B, int64_t c, int64_t h, int64_t w) {
+// The same layouts for bf16 activations (the bf16 chain: jit_bf16:avx512_core_bf16 kernels).
+inline dnnl::memory::desc blocked_act_md(int64_t B, int64_t c, int64_t h, int64_t w,
+                                         dnnl::memory::data_type dt = dnnl::memory::data_type::f32) {
     using tag = dnnl::memory::format_tag;
-    return dnnl::memory::desc({B, c, h, w}, dnnl::memory::data_type::f32, c % 16 == 0 ? tag::nChw16c : tag::any);
+    return dnnl::memory::desc({B, c, h, w}, dt, c % 16 == 0 ? tag::nChw16c : tag::any);
 }
 
 // Plans (primitives + layouts for one shape) keyed by a vector of integers, created on first use by

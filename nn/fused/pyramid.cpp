@@ -68,7 +68,7 @@ std::string fold_sequential(const FusedSequential& seq, std::vector<FoldedConv>*
 
 // *out from the eval chain, or why it cannot run ("" = it ran).
 std::string run_chain(const ModuleList<FusedSequential>& blocks, const ModuleList<FusedSequential>& deblocks,
-                      const Tensor& x, PyramidOutput* out) {
+                      const Tensor& x, PyramidOutput* out, bool bf16) {
     if (x.dtype() != DType::f32 || x.dim() != 4) return "input " + x.str() + " is not (B, C, H, W) f32";
     if (blocks.size() == 0 || blocks.size() != deblocks.size()) return "not one deblock per block";
     std::vector<std::vector<FoldedConv>> folded(blocks.size()), up(blocks.size());  // own the scales / biases
@@ -98,8 +98,8 @@ std::string run_chain(const ModuleList<FusedSequential>& blocks, const ModuleLis
     }
     kernels::ChainOutput r;
     if (!kernels::conv_chain_forward_onednn(B, x.size(1), x.size(2), x.size(3), x.data<float>(), levels, c_total, Ho,
-                                            Wo, &r))
-        return "oneDNN has no primitive for input " + x.str();
+                                            Wo, &r, bf16))
+        return std::string("oneDNN has no ") + (bf16 ? "bf16 " : "") + "primitive for input " + x.str();
     out->out = Tensor::from_storage(std::move(r.out), {B, c_total, Ho, Wo});
     out->block_outputs.clear();
     for (size_t i = 0; i < block_shapes.size(); ++i)
@@ -108,7 +108,7 @@ std::string run_chain(const ModuleList<FusedSequential>& blocks, const ModuleLis
 }
 #else
 std::string run_chain(const ModuleList<FusedSequential>&, const ModuleList<FusedSequential>&, const Tensor&,
-                      PyramidOutput*) {
+                      PyramidOutput*, bool) {
     return "built without oneDNN";
 }
 #endif
@@ -127,10 +127,18 @@ bool records_grad(const ModuleList<FusedSequential>& blocks, const ModuleList<Fu
 }  // namespace
 
 PyramidOutput forward_pyramid(const ModuleList<FusedSequential>& blocks, const ModuleList<FusedSequential>& deblocks,
-                              const Tensor& x, bool fused_inference, const std::string& label) {
+                              const Tensor& x, bool fused_inference, const std::string& label,
+                              Precision precision) {
     PyramidOutput out;
-    if (fused_inference && !blocks.is_training() && !deblocks.is_training() && !records_grad(blocks, deblocks, x)) {
-        const std::string why = run_chain(blocks, deblocks, x, &out);
+    const bool eval = !blocks.is_training() && !deblocks.is_training() && !records_grad(blocks, deblocks, x);
+    if (eval && precision == Precision::bf16) {  // no f32 stand-in: the caller asked for bf16
+        const std::string why = run_chain(blocks, deblocks, x, &out, true);
+        LSF_CHECK(why.empty(), "%s: the bf16 inference chain cannot run: %s", label.c_str(), why.c_str());
+        count_fused_inference();
+        return out;
+    }
+    if (fused_inference && eval) {
+        const std::string why = run_chain(blocks, deblocks, x, &out, false);
         if (why.empty()) {
             count_fused_inference();
             return out;

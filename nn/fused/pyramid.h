@@ -12,6 +12,7 @@
 
 #include "lib/core/tensor.h"
 #include "nn/fused/fused_sequential.h"
+#include "nn/precision.h"
 
 namespace lsf::nn {
 
@@ -22,8 +23,12 @@ struct PyramidOutput {
 
 // x (B, C, H, W). fused_inference = false: never the eval chain. `label` names the pyramid in
 // messages ("BaseBEVBackbone"); a fallback from the eval chain is reported and counted
-// (fused_sequential.h) like the training chain's.
+// (fused_sequential.h) like the training chain's. precision = bf16: the eval chain runs in bf16
+// (conv2d_chain_onednn.h; outputs f32); it has no layer-by-layer fallback, so when the chain cannot
+// run in eval mode without autograd it is an error; in training mode or when a gradient is
+// recorded the f32 path runs (bf16 is inference-only).
 PyramidOutput forward_pyramid(const ModuleList<FusedSequential>& blocks, const ModuleList<FusedSequential>& deblocks,
-                              const Tensor& x, bool fused_inference, const std::string& label);
+                              const Tensor& x, bool fused_inference, const std::string& label,
+                              Precision precision = Precision::f32);
 
 }  // namespace lsf::nn
