@@ -10,7 +10,9 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -21,6 +23,7 @@
 #include "apps/bench/lsf_bench.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
+#include "apps/trainer.h"
 #include "detectors/backbones_3d/spconv_backbone.h"
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
@@ -46,7 +49,9 @@ namespace {
 const char* kUsage =
     "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
-    "                          [--lsf [--candidates 64,32,16^]]\n"
+    "                          [--lsf [--candidates 64,32,16^]] [--precision f32|bf16]\n"
+    "  --precision bf16: the eval forward in f32 and in bf16 interleaved (A B A B), per stage, with\n"
+    "  the f32 / bf16 ratios and the dense 2-D stages against the FMA and bf16 dot-product peaks\n"
     "  --lsf: the plain, LSF stage-1 and stage-2 training steps on the same frame, split into data,\n"
     "  selection, teacher, student forward and backward (docs/lsf.md)\n"
     "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n"
@@ -134,6 +139,68 @@ std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& bat
         rates->sample();
     }
     return rows;
+}
+
+// --precision bf16: eval-mode predict in f32 and in bf16 on the same frame, interleaved A B A B
+// (two warm-ups of each), stage by stage; the f32 rows double as the forward rows of the report.
+struct PrecisionRows {
+    std::vector<StageRow> f32, bf16;
+    size_t boxes_f32 = 0, boxes_bf16 = 0;
+};
+PrecisionRows time_forward_precisions(det::Detector3D& model, const det::Batch& batch, int reps, RateSamples* rates,
+                                      std::vector<double>* faults) {
+    model.module().eval();
+    PrecisionRows out;
+    for (int r = 0; r < reps + 2; ++r)
+        for (nn::Precision p : {nn::Precision::f32, nn::Precision::bf16}) {
+            model.set_inference_precision(p);
+            const bool is_f32 = p == nn::Precision::f32;
+            det::StageTimer t;
+            const long f0 = minor_faults();
+            (is_f32 ? out.boxes_f32 : out.boxes_bf16) = model.predict(batch, &t)[0].boxes.size();
+            if (r < 2) continue;  // warm-ups
+            if (is_f32) faults->push_back(double(minor_faults() - f0));
+            std::vector<StageRow>& rows = is_f32 ? out.f32 : out.bf16;
+            const auto& stages = t.stages();
+            for (size_t k = 0; k < stages.size(); ++k) {
+                if (rows.size() <= k) rows.push_back({stages[k].first, {}});
+                rows[k].t.s.push_back(stages[k].second);
+            }
+            if (rows.size() <= stages.size()) rows.push_back({"total", {}});
+            rows.back().t.s.push_back(t.total());
+            if (is_f32) rates->sample();
+        }
+    model.set_inference_precision(nn::Precision::f32);
+    return out;
+}
+
+// The comparison table: per stage median [min - max] of each precision and of the per-repetition
+// ratio f32 / bf16; the dense 2-D stages' GFLOP/s against the same run's FMA and bf16 peaks.
+void print_precisions(const PrecisionRows& p, double bev_macs, double head_macs, double fma, double bf16_peak) {
+    auto range = [](const std::vector<double>& v, double scale) {
+        return strprintf("%7.1f [%6.1f - %6.1f]", scale * median_of(v), scale * min_of(v),
+                         scale * *std::max_element(v.begin(), v.end()));
+    };
+    std::printf("\nforward f32 vs bf16, interleaved A B A B (%zu repetitions each; median [min - max])\n",
+                p.f32.empty() ? size_t(0) : p.f32[0].t.s.size());
+    std::printf("  %-18s %-27s %-27s %s\n", "stage", "f32 ms", "bf16 ms", "f32 / bf16 per repetition");
+    for (size_t k = 0; k < p.f32.size() && k < p.bf16.size(); ++k) {
+        std::vector<double> ratio;
+        for (size_t i = 0; i < p.f32[k].t.s.size() && i < p.bf16[k].t.s.size(); ++i)
+            ratio.push_back(p.f32[k].t.s[i] / std::max(p.bf16[k].t.s[i], 1e-9));
+        std::printf("  %-18s %-27s %-27s %s\n", p.f32[k].name.c_str(), range(p.f32[k].t.s, 1e3).c_str(),
+                    range(p.bf16[k].t.s, 1e3).c_str(), ratio.empty() ? "" : strprintf("%.2f [%.2f - %.2f]",
+                    median_of(ratio), min_of(ratio), *std::max_element(ratio.begin(), ratio.end())).c_str());
+    }
+    for (size_t k = 0; k < p.f32.size() && k < p.bf16.size(); ++k) {
+        const double macs = p.f32[k].name == "backbone_2d" ? bev_macs : p.f32[k].name == "dense_head" ? head_macs : 0;
+        if (macs <= 0) continue;
+        const double g32 = 2 * macs / median_of(p.f32[k].t.s) * 1e-9, g16 = 2 * macs / median_of(p.bf16[k].t.s) * 1e-9;
+        std::printf("  %s (%.2f GMAC): f32 %.0f GFLOP/s = %.0f %% of the FMA peak; bf16 %.0f GFLOP/s = %.0f %% of "
+                    "the FMA peak, %.0f %% of the bf16 dot-product peak\n", p.f32[k].name.c_str(), macs / 1e9, g32,
+                    100 * g32 / fma, g16, 100 * g16 / fma, bf16_peak > 0 ? 100 * g16 / bf16_peak : 0.0);
+    }
+    std::printf("  detections: f32 %zu boxes, bf16 %zu boxes\n", p.boxes_f32, p.boxes_bf16);
 }
 
 // Training-mode forward + loss, and backward, per repetition (gradients land in the ParamStore).
@@ -263,10 +330,11 @@ std::vector<double> inference_memory_child(const app::Args& a, const std::string
 }
 
 int run_bench_detector(int argc, char** argv) {
-    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates"},
+    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates", "--precision"},
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
+    const bool compare = app::precision_option(a) == nn::Precision::bf16;
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
     det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
     // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
@@ -286,7 +354,7 @@ int run_bench_detector(int argc, char** argv) {
         return app::run_lsf_bench(cfg, root, what, i, reps, a.str("--candidates", "64,32,16^"));
     }
     const std::vector<double> child_mem = inference_memory_child(a, root, reps);
-    const double fma0 = bench::fma_peak_gflops(0.5);
+    const double fma0 = bench::fma_peak_gflops(0.5), bf16_peak0 = compare ? bench::bf16_dot_peak_gflops(0.5) : 0;
 
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
@@ -312,7 +380,10 @@ int run_bench_detector(int argc, char** argv) {
     size_t boxes = 0;
     RateSamples fwd_rates, train_rates;
     std::vector<double> fwd_faults, train_faults;
-    const std::vector<StageRow> fwd = time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
+    PrecisionRows prec;
+    if (compare) prec = time_forward_precisions(*model, batch, reps, &fwd_rates, &fwd_faults), boxes = prec.boxes_f32;
+    const std::vector<StageRow> fwd =
+        compare ? prec.f32 : time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
     const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = bench::peak_rss_mb();
     std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes; %.0f minor page faults per repetition, "
                 "median)   min ms   median ms\n", load_ms, boxes, median_of(fwd_faults));
@@ -385,6 +456,15 @@ int run_bench_detector(int argc, char** argv) {
         std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (PyTorch / ours = %.2f), "
                     "forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
     const double fma1 = bench::fma_peak_gflops(0.5);
+    if (compare) {
+        const double bf16_peak1 = bench::bf16_dot_peak_gflops(0.5);
+        const double head_macs = double(c.H * c.W) * double(c.head_out) *
+                                 double(std::accumulate(cfg.model.backbone_2d.num_upsample_filters.begin(),
+                                                        cfg.model.backbone_2d.num_upsample_filters.end(), 0));
+        print_precisions(prec, c.macs - head_macs, head_macs, std::max(fma0, fma1), std::max(bf16_peak0, bf16_peak1));
+        std::printf("bf16 dot-product peak (vdpbf16ps, 12 chains per thread) start %.1f / end %.1f GFLOP/s\n",
+                    bf16_peak0, bf16_peak1);
+    }
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
 

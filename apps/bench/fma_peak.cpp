@@ -5,12 +5,14 @@
 #include <chrono>
 #include <cstdint>
 
-#if defined(__AVX512F__) || defined(__AVX2__)
+#if defined(__x86_64__)
 #include <immintrin.h>
 #endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+
+#include "lib/core/cpu_features.h"
 
 namespace lsf::bench {
 namespace {
@@ -53,7 +55,50 @@ double fma_chains(int64_t iters) {
 #endif
 }
 
+#if defined(__x86_64__)
+// `iters` steps of 12 vdpbf16ps chains (acc += 1.0 * 2^-20 twice per lane: finite for 2^40 steps).
+__attribute__((target("avx512f,avx512bf16"))) double bf16_chains(int64_t iters) {
+    __m512 a[12];
+    for (int k = 0; k < 12; ++k) a[k] = _mm512_set1_ps(float(k));
+    const __m512bh one = (__m512bh)_mm512_set1_epi16(0x3f80), tiny = (__m512bh)_mm512_set1_epi16(0x3580);
+    for (int64_t i = 0; i < iters; ++i)
+        for (int k = 0; k < 12; ++k) a[k] = _mm512_dpbf16_ps(a[k], one, tiny);
+    __m512 s = a[0];
+    for (int k = 1; k < 12; ++k) s = _mm512_add_ps(s, a[k]);
+    g_sink = g_sink + _mm512_reduce_add_ps(s);
+    return double(iters) * 12 * 64;
+}
+#endif
+
+// Every thread runs chunks of `chains` until its own clock passes `seconds`; the sum of the rates.
+template <class Chains> double per_thread_rate(double seconds, Chains chains) {
+    using clock = std::chrono::steady_clock;
+    double total = 0;
+#pragma omp parallel reduction(+ : total)
+    {
+        chains(1 << 16);  // wake the wide units
+        const auto t0 = clock::now();
+        double flops = 0, elapsed = 0;
+        while (elapsed < seconds) {
+            flops += chains(1 << 18);
+            elapsed = std::chrono::duration<double>(clock::now() - t0).count();
+        }
+        total += flops / elapsed * 1e-9;
+    }
+    return total;
+}
+
 }  // namespace
+
+double bf16_dot_peak_gflops(double seconds) {
+#if defined(__x86_64__)
+    if (!cpu_has_avx512_bf16()) return 0;
+    return per_thread_rate(seconds, bf16_chains);
+#else
+    (void)seconds;
+    return 0;
+#endif
+}
 
 // Each thread runs chunks of FMA chains until its own clock passes `seconds`; the aggregate is the
 // sum of the per-thread rates (no barrier per chunk, so one descheduled thread does not stall the other).

@@ -9,5 +9,9 @@ namespace lsf::bench {
 
 double fma_peak_gflops(double seconds);
 const char* fma_peak_isa();  // "avx512f zmm", "avx2 ymm" or "scalar"
+// The bf16 dot-product peak the bf16 inference path is reported against: every OpenMP thread runs
+// 12 independent vdpbf16ps chains on zmm registers (32 bf16 products summed into 16 f32 lanes per
+// instruction = 64 FLOP) for about `seconds`; 0 when the CPU lacks AVX512_BF16.
+double bf16_dot_peak_gflops(double seconds);
 
 }  // namespace lsf::bench
