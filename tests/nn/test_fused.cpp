@@ -3,13 +3,16 @@
 // chain in the blocked layout) vs the unfused modules; the training chain (each block one autograd
 // op) vs the layer-by-layer ops (values, running statistics, batch counters, every gradient); the
 // fallbacks (reported once on stderr, counted in FusedPathStats) and BatchNorm::track_batch vs the
-// batch_norm op's own running-statistics update.
+// batch_norm op's own running-statistics update; the BN folding in double vs the unfolded modules,
+// and the bf16 eval chain vs its arithmetic emulated in double and vs the f32 chain.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 
 #include "../test_util.h"
+#include "lib/core/cpu_features.h"
+#include "lib/kernels/bf16.h"
 #include "lib/kernels/conv2d_chain_onednn.h"
 #include "lib/kernels/conv_bn_relu_train_onednn.h"
 #include "lib/kernels/norm_softmax_dropout.h"
@@ -52,6 +55,7 @@ void randomize_bn(nn::Module& m, uint64_t seed) {
 struct Pyramid : nn::Module {
     std::shared_ptr<nn::ModuleList<FusedSequential>> blocks, deblocks;
     bool fused_inference = true;
+    nn::Precision precision = nn::Precision::f32;
     std::string label;
     Pyramid(int64_t cin, std::vector<int64_t> filters, Rng& rng, const std::string& name = "TestPyramid",
             DType dt = DType::f32)
@@ -81,7 +85,7 @@ struct Pyramid : nn::Module {
         }
     }
     nn::PyramidOutput forward(const Tensor& x) {
-        return nn::forward_pyramid(*blocks, *deblocks, x, fused_inference, label);
+        return nn::forward_pyramid(*blocks, *deblocks, x, fused_inference, label, precision);
     }
     void set_fused_training(bool on) {
         for (size_t i = 0; i < blocks->size(); ++i) (*blocks)[i].set_fused_training(on);
@@ -337,4 +341,123 @@ TEST(FusedSequential, TrackBatchIsTheBatchNormOpsUpdate) {
     b.track_batch();
     EXPECT_EQ(test::max_abs_diff(before, b.running_mean), 0.0);
     EXPECT_EQ(b.num_batches_tracked.data<int64_t>()[0], 1);
+}
+
+// ---- bf16 inference (docs/performance.md, "bf16 inference") ----
+
+namespace {
+
+// t (any float dtype) -> f64, each value rounded to bf16 first when `bf16`.
+Tensor to_f64_rounded(const Tensor& t, bool bf16) {
+    const Tensor f = t.to(DType::f32);
+    Tensor r = Tensor::empty(t.shape(), DType::f64);
+    for (int64_t i = 0; i < t.numel(); ++i) {
+        const float v = f.data<float>()[i];
+        r.data<double>()[i] = bf16 ? kernels::bf16_to_f32(kernels::f32_to_bf16_ref(v)) : double(v);
+    }
+    return r;
+}
+
+// One [ZeroPad2d] conv BN [ReLU] group in double, BN folded as the chain folds it (f32 scale
+// gamma / sqrt(var + eps) multiplied into the f32 weights, f32 bias), the folded weights rounded to
+// bf16 when `bf16`; x f64. An independent composition of the f64 reference ops.
+Tensor folded_group_ref(const nn::ConvBnGroup& g, const Tensor& x, bool bf16) {
+    const Tensor& w = g.conv ? g.conv->weight : g.deconv->weight;
+    const int64_t co = g.conv ? w.size(0) : w.size(1), per = w.numel() / (g.conv ? co : w.size(0) * co);
+    const float *gm = g.bn->weight.data<float>(), *be = g.bn->bias.data<float>();
+    const float *rm = g.bn->running_mean.data<float>(), *rv = g.bn->running_var.data<float>();
+    std::vector<float> scale(static_cast<size_t>(co));
+    Tensor bias = Tensor::empty({co}, DType::f64);
+    for (int64_t o = 0; o < co; ++o) {
+        const double sc = double(gm[o]) / std::sqrt(double(rv[o]) + g.bn->eps);
+        scale[size_t(o)] = float(sc);
+        bias.data<double>()[o] = double(float(double(be[o]) - double(rm[o]) * sc));
+    }
+    Tensor ws = Tensor::empty(w.shape(), DType::f32);  // w * scale[output channel] in f32
+    for (int64_t i = 0; i < w.numel(); ++i) {
+        const int64_t o = g.conv ? i / per : (i / per) % co;
+        ws.data<float>()[i] = w.data<float>()[i] * scale[size_t(o)];
+    }
+    const Tensor wd = to_f64_rounded(ws, bf16);
+    Tensor y = g.conv ? conv2d(x, wd, bias, g.conv->stride, g.pad + g.conv->padding)
+                      : conv_transpose2d(x, wd, bias, g.deconv->stride, 0);
+    return g.relu ? relu(y) : y;
+}
+
+// The pyramid in double from the module parameters. bf16: the chain's roundings (input, folded
+// weights and every block layer's output rounded to bf16; deblock outputs f32).
+nn::PyramidOutput pyramid_ref(Pyramid& p, const Tensor& x, bool bf16) {
+    nn::PyramidOutput out;
+    std::vector<Tensor> ups;
+    Tensor h = to_f64_rounded(x, bf16);
+    for (size_t i = 0; i < p.blocks->size(); ++i) {
+        std::vector<nn::ConvBnGroup> gs, ds;
+        EXPECT_TRUE(nn::conv_bn_groups((*p.blocks)[i], &gs) && nn::conv_bn_groups((*p.deblocks)[i], &ds));
+        for (const nn::ConvBnGroup& g : gs) h = to_f64_rounded(folded_group_ref(g, h, bf16), bf16);
+        out.block_outputs.push_back(h);
+        ups.push_back(to_f64_rounded(folded_group_ref(ds.at(0), h, bf16), false));
+    }
+    out.out = concat(ups, 1);
+    return out;
+}
+
+}  // namespace
+
+// The BN folding itself: the folded composition in double (no bf16 rounding) equals the unfolded f32
+// modules (conv, then BatchNorm in eval mode, then ReLU) to f32 rounding. This is also the oracle's
+// own check for the bf16 test below.
+TEST(FusedPyramid, FoldedBatchNormEqualsUnfoldedModules) {
+    Rng rng(8);
+    Pyramid bev(48, {32, 64}, rng);
+    randomize_bn(bev, 300);
+    bev.eval();
+    bev.fused_inference = false;
+    const Tensor x = test::randn({1, 48, 18, 20}, 13, DType::f32);
+    NoGradGuard ng;
+    const nn::PyramidOutput unfolded = bev.forward(x), folded = pyramid_ref(bev, x, false);
+    const double scale = test::max_abs(unfolded.out), err = test::max_abs_diff(folded.out, unfolded.out);
+    std::printf("[folded BN] max |folded f64 - unfolded f32| / max = %.2e\n", err / scale);
+    ASSERT_GT(scale, 0.1);
+    EXPECT_LE(err, 1e-5 * scale);
+}
+
+// The bf16 eval chain against (1) the same arithmetic emulated in double (bf16 roundings at the
+// chain's points, exact sums): the difference is f32 accumulation plus a possible one-ulp flip of
+// an intermediate bf16 rounding, bounded here by 1e-4 of the output scale (measured 9e-8); a missed
+// rounding point, a wrong weight layout or a lost BN term would be far larger; and (2) the f32
+// chain, within the stated bf16 tolerance: 2e-2 of the output scale over 7 layers (measured 2.6e-3).
+TEST(FusedPyramid, Bf16ChainEqualsBf16ReferenceAndF32WithinTolerance) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no bf16 path";
+#endif
+    if (!cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU";
+    Rng rng(9);
+    Pyramid bev(48, {32, 64}, rng);
+    randomize_bn(bev, 400);
+    bev.eval();
+    const Tensor x = test::randn({2, 48, 20, 22}, 17, DType::f32);
+    NoGradGuard ng;
+    const nn::PyramidOutput f32 = bev.forward(x);
+    bev.precision = nn::Precision::bf16;
+    const nn::PyramidOutput bf = bev.forward(x);
+    const nn::PyramidOutput emu = pyramid_ref(bev, x, true);
+    ASSERT_EQ(bf.out.shape(), f32.out.shape());
+    ASSERT_EQ(bf.out.dtype(), DType::f32);
+    const double scale = test::max_abs(f32.out);
+    ASSERT_GT(scale, 0.1);
+    const double e_emu = test::max_abs_diff(bf.out, emu.out), e_f32 = test::max_abs_diff(bf.out, f32.out);
+    std::printf("[bf16 pyramid] max |bf16 - emulated bf16| / max = %.2e, max |bf16 - f32| / max = %.2e\n",
+                e_emu / scale, e_f32 / scale);
+    EXPECT_LE(e_emu, 1e-4 * scale);
+    EXPECT_LE(e_f32, 2e-2 * scale);
+    EXPECT_GT(e_f32, 10 * e_emu) << "the bf16 chain looks like f32";
+    for (size_t i = 0; i < 2; ++i)
+        EXPECT_LE(test::max_abs_diff(bf.block_outputs[i], emu.block_outputs[i]),
+                  1e-4 * test::max_abs(emu.block_outputs[i])) << "block " << i;
+    // Training mode (or recording) ignores the bf16 setting: the f32 autograd path runs.
+    bev.train();
+    const nn::PyramidOutput tr = bev.forward(x);
+    bev.precision = nn::Precision::f32;
+    const nn::PyramidOutput tr32 = bev.forward(x);
+    EXPECT_EQ(test::max_abs_diff(tr.out, tr32.out), 0.0);
 }
