@@ -2,7 +2,9 @@
 // apps/trainer.*), run through the built binary (LSF_BIN) on simulated frames written by
 // `lsf simulate`: the overfit check (4 dense frames of data/sim_profiles/overfit-dense.yaml,
 // data/cfgs/sim/second_iou_overfit.yaml, Car 3D AP_R40 moderate >= 90 by the built-in KITTI
-// evaluation, `lsf detect` agreeing with `lsf test` line for line), and on 4 small kitti-like
+// evaluation, `lsf detect` agreeing with `lsf test` line for line, `lsf detect --precision bf16`
+// agreeing with f32 within the bf16 tolerance), the bf16 error path without the CPU feature
+// (LSF_FORCE_NO_BF16=1), and on 4 small kitti-like
 // frames with data/cfgs/sim/second_iou_tiny.yaml: exact resumption (2 epochs straight == 1 +
 // resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the last good checkpoint, and
 // valid result files on a real KITTI frame.
@@ -20,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "lib/core/cpu_features.h"
 #include "lib/io/io_util.h"
 #include "tests/cli_util.h"
 
@@ -165,6 +168,57 @@ std::pair<double, double> head_tail_mean(const std::vector<double>& v, size_t k)
     return {first, last};
 }
 
+// The detections `lsf detect` prints: class x y z l w h heading score per line.
+struct PrintedBox {
+    double v[8];
+};
+std::vector<PrintedBox> printed_boxes(const std::string& out) {
+    std::vector<PrintedBox> b;
+    std::stringstream ss(out);
+    std::string line;
+    while (std::getline(ss, line)) {
+        PrintedBox p;
+        char cls[32];
+        if (std::sscanf(line.c_str(), "%31s %lf %lf %lf %lf %lf %lf %lf %lf", cls, &p.v[0], &p.v[1], &p.v[2], &p.v[3],
+                        &p.v[4], &p.v[5], &p.v[6], &p.v[7]) == 9 && std::string(cls) == "Car")
+            b.push_back(p);
+    }
+    return b;
+}
+
+// The bf16 end-to-end tolerance (docs/performance.md): every f32 detection scoring >= 0.3 has a
+// bf16 detection within 0.05 m (centre), 0.05 m (each size), 0.02 rad (heading) and 0.02 (score),
+// and the two lists hold as many detections scoring >= 0.3 (+-1 for a score sitting at the cut).
+void expect_bf16_matches_f32(const std::vector<PrintedBox>& f32, const std::vector<PrintedBox>& bf16) {
+    double worst[4] = {0, 0, 0, 0};  // centre, size, heading, score
+    int strong32 = 0, strong16 = 0;
+    for (const PrintedBox& b : bf16) strong16 += b.v[7] >= 0.3;
+    for (const PrintedBox& a : f32) {
+        if (a.v[7] < 0.3) continue;
+        ++strong32;
+        const PrintedBox* best = nullptr;
+        double dc = 1e9;
+        for (const PrintedBox& b : bf16) {
+            const double d = std::hypot(a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2]);
+            if (d < dc) dc = d, best = &b;
+        }
+        ASSERT_NE(best, nullptr) << "no bf16 detection at all";
+        double ds = 0;
+        for (int k = 3; k < 6; ++k) ds = std::max(ds, std::abs(a.v[k] - best->v[k]));
+        const double dh = std::abs(std::remainder(a.v[6] - best->v[6], 2 * M_PI));
+        const double d[4] = {dc, ds, dh, std::abs(a.v[7] - best->v[7])};
+        for (int k = 0; k < 4; ++k) worst[k] = std::max(worst[k], d[k]);
+    }
+    std::printf("bf16 vs f32 detect: %d / %d detections >= 0.3; worst centre %.4f m, size %.4f m, heading %.4f rad, "
+                "score %.4f\n", strong32, strong16, worst[0], worst[1], worst[2], worst[3]);
+    EXPECT_GT(strong32, 8);
+    EXPECT_LE(std::abs(strong32 - strong16), 1);
+    EXPECT_LE(worst[0], 0.05);
+    EXPECT_LE(worst[1], 0.05);
+    EXPECT_LE(worst[2], 0.02);
+    EXPECT_LE(worst[3], 0.02);
+}
+
 TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
     const std::string dense = tmp_ + "/dense", run = tmp_ + "/overfit";
     const CmdResult si = run_lsf("simulate --profile " + kDenseProfile + " --frames 4 --val-frames 0 --seed 45 --out " + dense);
@@ -213,6 +267,36 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
     EXPECT_GT(std::count(det1.begin(), det1.end(), '\n'), 8);  // frame 1 holds 15 moderate cars
     EXPECT_EQ(det1, read_file_text(tmp_ + "/test/final_result/data/000001.txt"));
     EXPECT_TRUE(fs::exists(tmp_ + "/det1.png"));
+
+    // The same frame with --precision bf16 (BEV backbone and dense head in bf16) against f32.
+    const std::string detect = "detect --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --points " + f +
+                               "/velodyne/000001.bin --calib " + f + "/calib/000001.txt";
+    const CmdResult d32 = run_lsf(detect + " --precision f32"), d16 = run_lsf(detect + " --precision bf16");
+    ASSERT_EQ(d32.code, 0) << d32.out;
+    if (!lsf::cpu_has_avx512_bf16()) {
+        EXPECT_EQ(d16.code, 2) << d16.out;
+        GTEST_SKIP() << "no AVX512_BF16 on this CPU: the bf16 comparison did not run";
+    }
+    ASSERT_EQ(d16.code, 0) << d16.out;
+    expect_bf16_matches_f32(printed_boxes(d32.out), printed_boxes(d16.out));
+}
+
+// --precision bf16 without the CPU feature (forced off): exit 2 and a message naming it, before any
+// input is read; an unknown precision is an error too.
+TEST(PrecisionCli, Bf16WithoutTheCpuFeatureExits2) {
+    setenv("LSF_FORCE_NO_BF16", "1", 1);
+    const CmdResult d = run_lsf("detect --ckpt /nonexistent.lsf --points /nonexistent.bin --precision bf16");
+    const CmdResult t = run_lsf("test --ckpt /nonexistent.lsf --data /nonexistent --precision bf16");
+    const CmdResult b = run_lsf("bench detector --cfg " + kTinyCfg + " --precision bf16 --reps 1 --no-torch");
+    unsetenv("LSF_FORCE_NO_BF16");
+    for (const CmdResult* r : {&d, &t, &b}) {
+        EXPECT_EQ(r->code, 2) << r->out;
+        EXPECT_NE(r->out.find("AVX512_BF16"), std::string::npos) << r->out;
+        EXPECT_EQ(r->out.find("nonexistent"), std::string::npos) << "the CPU is checked first: " << r->out;
+    }
+    const CmdResult u = run_lsf("detect --ckpt /nonexistent.lsf --points /nonexistent.bin --precision fp16");
+    EXPECT_EQ(u.code, 2) << u.out;
+    EXPECT_NE(u.out.find("unknown precision 'fp16'"), std::string::npos) << u.out;
 }
 
 TEST_F(TrainCli, ResumeIsExact) {
