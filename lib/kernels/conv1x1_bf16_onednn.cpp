@@ -1,6 +1,8 @@
 // conv2d_1x1_to_nhwc_bf16: see conv1x1_bf16_onednn.h. One plan per (B, C, HW, O): the matmul
 // primitive with src (B, HW, C) strides (C HW, 1, HW) over the bf16 copy of x, weights (1, C, O)
-// strides (., 1, C) over the bf16 copy of W, f32 bias (1, 1, O) and f32 dst (B, HW, O).
+// strides (., 1, C) over the bf16 copy of W, f32 bias (1, 1, O) and f32 dst (B, HW, O). On this
+// machine oneDNN 2.6 picks brg:avx512_core_bf16; a 1x1 bf16 convolution writing nhwc was not faster
+// (its f32 NCHW -> bf16 nhwc reorder costs as much as the GEMM), and one reading bf16 NCHW is ref:any.
 #include "lib/kernels/conv1x1_bf16_onednn.h"
 
 #ifdef LSF_WITH_ONEDNN
@@ -9,6 +11,7 @@
 #include <algorithm>
 #include <memory>
 #include <mutex>
+#include <string>
 
 #include "lib/core/allocator.h"
 #include "lib/kernels/bf16.h"
@@ -38,7 +41,9 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t HW, int64_t O) {
     p->bias = memory::desc({1, 1, O}, dt::f32, memory::dims{O, O, 1});
     p->dst = memory::desc({B, HW, O}, dt::f32, memory::dims{HW * O, O, 1});
     dnnl::matmul::desc d(p->src, p->wei, p->bias, p->dst);
-    p->prim = dnnl::matmul(dnnl::matmul::primitive_desc(d, cpu_engine()));
+    const dnnl::matmul::primitive_desc pd(d, cpu_engine());
+    if (std::string(pd.impl_info_str()).rfind("ref", 0) == 0) return nullptr;  // no JIT kernel: not worth it
+    p->prim = dnnl::matmul(pd);
     return p;
 }
 

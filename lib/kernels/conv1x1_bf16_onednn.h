@@ -2,7 +2,8 @@
 // cls / box / dir 1x1 convs into anchor order): y (B, HW, O) f32 = x_b^T W^T + b with x (B, C, HW)
 // and W (O, C) rounded to bf16 (round to nearest even, bf16.h), products accumulated in f32 and the
 // bias added in f32, as one oneDNN bf16 matmul per call (src read transposed from the NCHW buffer,
-// no permute). Returns false when oneDNN has no bf16 matmul for the shape. Tested against the f32
+// no permute). Returns false when oneDNN has no JIT bf16 matmul for the shape (only its reference
+// implementation). Tested against the f32
 // kernel on bf16-rounded inputs (tests/core/test_bf16.cpp).
 #pragma once
 #include <cstdint>

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <memory>
 #include <mutex>
+#include <string>
 
 #include "lib/core/allocator.h"
 #include "lib/kernels/onednn_engine.h"
@@ -73,6 +74,9 @@ Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory
     dnnl::convolution_forward::desc d(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src_md,
                                       w_any, s.b_md, dst_md, strides, pad_l, pad_r);
     dnnl::convolution_forward::primitive_desc pd(d, attr, cpu_engine());
+    // bf16 only where oneDNN has a JIT kernel (jit_bf16 / brgconv on AVX512_BF16), never its reference loops.
+    if (act == dt::bf16 && std::string(pd.impl_info_str()).rfind("ref", 0) == 0)
+        throw dnnl::error(dnnl_unimplemented, "bf16 convolution without a JIT kernel");
     s.src_md = pd.src_desc(), s.w_md = pd.weights_desc(), s.dst_md = pd.dst_desc();
     s.scratch_md = pd.scratchpad_desc();
     s.prim = dnnl::convolution_forward(pd);
