@@ -499,6 +499,15 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("fma_end_gflops", fma1);
         rep.kv("fused_inference", double(fp.fused_inference)), rep.kv("fused_training", double(fp.fused_training));
         rep.kv("fused_fallback", double(fp.fallback));
+        for (size_t k = 0; compare && k < prec.f32.size() && k < prec.bf16.size(); ++k) {
+            std::vector<double> ratio;
+            for (size_t i = 0; i < prec.f32[k].t.s.size() && i < prec.bf16[k].t.s.size(); ++i)
+                ratio.push_back(prec.f32[k].t.s[i] / std::max(prec.bf16[k].t.s[i], 1e-9));
+            rep.kv("bf16_forward_median_ms/" + prec.bf16[k].name, prec.bf16[k].t.med_ms());
+            rep.kv("f32_forward_median_ms/" + prec.f32[k].name, prec.f32[k].t.med_ms());
+            rep.kv("f32_over_bf16_median/" + prec.f32[k].name, ratio.empty() ? 0.0 : median_of(ratio));
+        }
+        if (compare) rep.kv("bf16_dot_peak_start_gflops", bf16_peak0);
         rep.write(a.str("--json"));
     }
     if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);
