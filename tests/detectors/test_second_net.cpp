@@ -1,16 +1,21 @@
 // SECONDNet end to end on a tiny config (sim/second.yaml shrunk with --set overrides): the data
 // processor, state_dict names and parameter counts of the published configs, a forward/backward
 // whose gradients reach the 3-D backbone, a few Adam steps lowering the loss, post-processing, and
-// run-to-run determinism.
+// run-to-run determinism; the bf16 inference option (set_inference_precision) against f32.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <tuple>
 
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
 #include "detectors/datasets/processor/data_processor.h"
 #include "detectors/second_net.h"
+#include "../test_util.h"
+#include "lib/autograd/autograd.h"
+#include "lib/core/cpu_features.h"
 #include "lib/ops/ops.h"
 #include "nn/optim/optimizer.h"
 #include "nn/param_store.h"
@@ -197,4 +202,59 @@ TEST(SecondNet, SameSeedSameLoss) {
         if (run == 0) first = l;
         else EXPECT_EQ(l, first);
     }
+}
+
+// The embedders' API of the bf16 path (docs/performance.md): SECONDNet::set_inference_precision.
+// Without the CPU feature (forced off) bf16 is refused and f32 kept; with it, the eval forward's head
+// outputs stay f32 and match the f32 forward within the bf16 tolerance, and training-mode forwards
+// are unaffected (f32).
+TEST(SecondNet, Bf16InferencePrecision) {
+    DetectorConfig c = tiny_second();
+    Rng rng(43);
+    SECONDNet net(c, rng);
+    std::vector<FrameData> frames = {synthetic_frame(8, 2, 0.3f, 1)};
+    Rng data_rng(3);
+    process_frame(c, voxel_config(c, net.grid()), false, data_rng, frames[0]);
+    const std::vector<const sparse::Voxels*> vox = {&frames[0].voxels};
+
+    setenv("LSF_FORCE_NO_BF16", "1", 1);
+    EXPECT_THROW(net.set_inference_precision(nn::Precision::bf16), Error);
+    unsetenv("LSF_FORCE_NO_BF16");
+    EXPECT_EQ(net.inference_precision(), nn::Precision::f32);
+    if (!cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU";
+
+    net.eval();
+    NoGradGuard ng;
+    const SECONDNetOutput f32 = net.forward(vox);
+    net.set_inference_precision(nn::Precision::bf16);
+    EXPECT_EQ(net.inference_precision(), nn::Precision::bf16);
+    const SECONDNetOutput bf = net.forward(vox);
+    ASSERT_EQ(bf.rpn.cls_preds.dtype(), DType::f32);
+    ASSERT_EQ(bf.rpn.box_preds.dtype(), DType::f32);
+    EXPECT_EQ(test::max_abs_diff(bf.spatial_features, f32.spatial_features), 0.0) << "the 3-D part stays f32";
+    // The synthetic frame's BEV features are tiny at initialisation (the head outputs are its biases):
+    // compare the 2-D stages on a unit-scale BEV map instead.
+    const Tensor x = test::randn({1, 64, 32, 32}, 5, DType::f32);
+    const Backbone2dOutput m16 = net.backbone_2d().forward(x);
+    const DenseHeadOutput h16 = net.dense_head().forward(m16.spatial_features_2d);
+    net.set_inference_precision(nn::Precision::f32);
+    const Backbone2dOutput m32 = net.backbone_2d().forward(x);
+    const DenseHeadOutput h32 = net.dense_head().forward(m32.spatial_features_2d);
+    // Heads on the same (f32) map: their own bf16 error only, without the backbone's.
+    net.set_inference_precision(nn::Precision::bf16);
+    const DenseHeadOutput h16_same = net.dense_head().forward(m32.spatial_features_2d);
+    net.set_inference_precision(nn::Precision::f32);
+    for (const auto& [name, a, b] : {std::tuple<const char*, const Tensor*, const Tensor*>{
+                                         "spatial_features_2d", &m16.spatial_features_2d, &m32.spatial_features_2d},
+                                     {"cls_preds", &h16.cls_preds, &h32.cls_preds},
+                                     {"box_preds", &h16.box_preds, &h32.box_preds},
+                                     {"box_preds (head alone)", &h16_same.box_preds, &h32.box_preds}}) {
+        const double scale = test::max_abs(*b), err = test::max_abs_diff(*a, *b);
+        std::printf("[SECONDNet bf16] %s: max |bf16 - f32| = %.2e of max %.2e\n", name, err, scale);
+        EXPECT_GT(err, 0.0) << name << ": bf16 did not run";
+        EXPECT_LE(err, 2e-2 * scale) << name;
+    }
+    net.set_inference_precision(nn::Precision::f32);
+    const SECONDNetOutput again = net.forward(vox);
+    EXPECT_EQ(test::max_abs_diff(again.rpn.box_preds, f32.rpn.box_preds), 0.0) << "f32 is unchanged";
 }
