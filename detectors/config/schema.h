@@ -51,6 +51,12 @@ struct AugmentorConfig {
     std::vector<double> size_res{-0.16, -0.15, -0.06};               // normalize_object_size (SN)
     double rot_prob = 0.8;                                           // random_object_rotation
     std::vector<double> rot_uniform_noise{-0.78539816, 0.78539816};
+    int beam = 64;                       // random_beam_downsample / random_beam_upsample (DTS RBRS)
+    std::vector<double> beam_prob;       // per beam (downsample) or beam pair (upsample), BEAM entries
+    double phi_threshold = 0.03;         // rad, upsample pairing (read, unused, by the downsample)
+    bool filter_gt_boxes = false;        // downsample: drop boxes left with < MIN_POINTS_OF_GT points
+    int beam_min_points_of_gt = 1;
+    std::string exp_name = "dropout_p02_swap_p02_mix_p02_sparse40_p01_noise10_p01";  // pa_aug (PA-AUG)
 };
 template <class V> void visit(AugmentorConfig& c, V& v) {
     v("NAME", c.name);
@@ -75,10 +81,20 @@ template <class V> void visit(AugmentorConfig& c, V& v) {
         v("SIZE_RES", c.size_res);
     } else if (n == "random_object_rotation") {
         v("ROT_PROB", c.rot_prob);                   v("ROT_UNIFORM_NOISE", c.rot_uniform_noise);
+    } else if (n == "random_beam_downsample") {
+        v("BEAM", c.beam);                           v("BEAM_PROB", c.beam_prob);
+        v("PHI_THRESHOLD", c.phi_threshold);         v("FILTER_GT_BOXES", c.filter_gt_boxes);
+        v("MIN_POINTS_OF_GT", c.beam_min_points_of_gt);
+    } else if (n == "random_beam_upsample") {
+        v("BEAM", c.beam);                           v("BEAM_PROB", c.beam_prob);
+        v("PHI_THRESHOLD", c.phi_threshold);
+    } else if (n == "pa_aug") {
+        v("EXP_NAME", c.exp_name);
     } else {
         v.invalid("unknown augmentor NAME '" + n + "' (known: gt_sampling, random_world_flip, "
                   "random_world_rotation, random_world_scaling, random_object_scaling, "
-                  "normalize_object_size, random_object_rotation)");
+                  "normalize_object_size, random_object_rotation, random_beam_downsample, "
+                  "random_beam_upsample, pa_aug)");
     }
 }
 
@@ -163,6 +179,17 @@ template <class V> void visit(PointValueLimitsConfig& c, V& v) {
     v("ON_VIOLATION", c.on_violation);
 }
 
+// DATA_CONFIG.TEST (ST3D's target-dataset configs): BOX_FILTER.FOV_FILTER drops predictions whose
+// centre does not project into the image with a 5-px margin (docs/eval.md, cross-domain protocol).
+struct BoxFilterConfig {
+    bool fov_filter = false;
+};
+template <class V> void visit(BoxFilterConfig& c, V& v) { v("FOV_FILTER", c.fov_filter); }
+struct DatasetTestConfig {
+    BoxFilterConfig box_filter;
+};
+template <class V> void visit(DatasetTestConfig& c, V& v) { v("BOX_FILTER", c.box_filter); }
+
 struct DataConfig {
     std::string dataset = "KittiDataset";
     std::string data_path = "../data/kitti";
@@ -179,6 +206,12 @@ struct DataConfig {
     PointFeatureEncodingConfig point_feature_encoding;
     std::vector<DataProcessorConfig> data_processor = kitti_default_processors();
     PointValueLimitsConfig point_value_limits;
+    // Cross-domain evaluation (ST3D; docs/eval.md): SHIFT_COOR [dx, dy, dz] is added to points and GT
+    // at load and subtracted from predictions ([] = none); EVAL_MODE (lsf3d) kitti = the devkit's
+    // difficulties, overall = ST3D's Waymo / nuScenes conversion (dummy 2-D boxes, one value).
+    std::vector<double> shift_coor;
+    std::string eval_mode = "kitti";
+    DatasetTestConfig test;
 };
 template <class V> void visit(DataConfig& c, V& v) {
     v("DATASET", c.dataset);                         v("DATA_PATH", c.data_path);
@@ -190,6 +223,8 @@ template <class V> void visit(DataConfig& c, V& v) {
     v("POINT_FEATURE_ENCODING", c.point_feature_encoding);
     v("DATA_PROCESSOR", c.data_processor);
     v("POINT_VALUE_LIMITS", c.point_value_limits);
+    v("SHIFT_COOR", c.shift_coor);                   v("EVAL_MODE", c.eval_mode);
+    v("TEST", c.test);
 }
 
 // ---------------- MODEL ----------------
@@ -327,12 +362,28 @@ template <class V> void visit(ProposalNmsConfig& c, V& v) {
     v("TEST", c.test);
 }
 
+// ROI_HEAD.ROI_GRID_POOL. SECONDHead: a BEV grid (GRID_SIZE, IN_CHANNEL, DOWNSAMPLE_RATIO).
+// PVRCNNHead: RoI-grid set abstraction over the keypoints (GRID_SIZE, NAME, MLPS, POOL_RADIUS,
+// NSAMPLE, POOL_METHOD; pointnet2_stack build_local_aggregation_module). `head` is not a key: the
+// ROI_HEAD NAME, which chooses the keys (set by RoiHeadConfig's visit).
 struct RoiGridPoolConfig {
+    std::string head = "SECONDHead";
     int grid_size = 7, in_channel = 512, downsample_ratio = 8;
+    std::string name = "StackSAModuleMSG";
+    std::vector<std::vector<int>> mlps{{64, 64}, {64, 64}};
+    std::vector<double> pool_radius{0.8, 1.6};
+    std::vector<int> nsample{16, 16};
+    std::string pool_method = "max_pool";
 };
 template <class V> void visit(RoiGridPoolConfig& c, V& v) {
-    v("GRID_SIZE", c.grid_size);                     v("IN_CHANNEL", c.in_channel);
-    v("DOWNSAMPLE_RATIO", c.downsample_ratio);
+    v("GRID_SIZE", c.grid_size);
+    if (c.head == "PVRCNNHead") {
+        v("NAME", c.name);                           v("MLPS", c.mlps);
+        v("POOL_RADIUS", c.pool_radius);             v("NSAMPLE", c.nsample);
+        v("POOL_METHOD", c.pool_method);
+    } else {
+        v("IN_CHANNEL", c.in_channel);               v("DOWNSAMPLE_RATIO", c.downsample_ratio);
+    }
 }
 
 struct ProposalTargetConfig {  // ROI_HEAD.TARGET_CONFIG (docs/detectors.md)
@@ -352,36 +403,65 @@ template <class V> void visit(ProposalTargetConfig& c, V& v) {
     v("HARD_BG_RATIO", c.hard_bg_ratio);             v("REG_FG_THRESH", c.reg_fg_thresh);
 }
 
+// ROI_HEAD.LOSS_CONFIG; `head` (not a key) is the ROI_HEAD NAME choosing the keys.
 struct RoiLossWeights {
-    double rcnn_iou_weight = 1.0;
+    std::string head = "SECONDHead";
+    double rcnn_iou_weight = 1.0;                                          // SECONDHead
+    double rcnn_cls_weight = 1.0, rcnn_reg_weight = 1.0, rcnn_corner_weight = 1.0;  // PVRCNNHead
     std::vector<double> code_weights{1, 1, 1, 1, 1, 1, 1};
 };
 template <class V> void visit(RoiLossWeights& c, V& v) {
-    v("rcnn_iou_weight", c.rcnn_iou_weight);
+    if (c.head == "PVRCNNHead") {
+        v("rcnn_cls_weight", c.rcnn_cls_weight);     v("rcnn_reg_weight", c.rcnn_reg_weight);
+        v("rcnn_corner_weight", c.rcnn_corner_weight);
+    } else {
+        v("rcnn_iou_weight", c.rcnn_iou_weight);
+    }
     v("code_weights", c.code_weights);
 }
 struct RoiLossConfig {
-    std::string iou_loss = "BinaryCrossEntropy";
+    std::string head = "SECONDHead";
+    std::string iou_loss = "BinaryCrossEntropy";                 // SECONDHead
+    std::string cls_loss = "BinaryCrossEntropy", reg_loss = "smooth-l1";  // PVRCNNHead
+    bool corner_loss_regularization = true;
     RoiLossWeights loss_weights;
 };
 template <class V> void visit(RoiLossConfig& c, V& v) {
-    v("IOU_LOSS", c.iou_loss);
+    c.loss_weights.head = c.head;
+    if (c.head == "PVRCNNHead") {
+        v("CLS_LOSS", c.cls_loss);                   v("REG_LOSS", c.reg_loss);
+        v("CORNER_LOSS_REGULARIZATION", c.corner_loss_regularization);
+    } else {
+        v("IOU_LOSS", c.iou_loss);
+    }
     v("LOSS_WEIGHTS", c.loss_weights);
 }
 
-struct SECONDHeadConfig {  // ROI_HEAD of SECONDNetIoU (ST3D second_head.py)
+// ROI_HEAD, its keys chosen by NAME: SECONDHead (SECOND-IoU, ST3D second_head.py) or PVRCNNHead
+// (pcdet/models/roi_heads/pvrcnn_head.py); detectors/roi_heads/roi_heads.h builds the head by NAME.
+struct RoiHeadConfig {
     std::string name = "SECONDHead";
     bool class_agnostic = true;
-    std::vector<int> shared_fc{256, 256}, iou_fc{256, 256};
+    std::vector<int> shared_fc{256, 256};
+    std::vector<int> iou_fc{256, 256};                   // SECONDHead
+    std::vector<int> cls_fc{256, 256}, reg_fc{256, 256}; // PVRCNNHead
     double dp_ratio = 0.3;
     ProposalNmsConfig nms_config;
     RoiGridPoolConfig roi_grid_pool;
     ProposalTargetConfig target_config;
     RoiLossConfig loss_config;
 };
-template <class V> void visit(SECONDHeadConfig& c, V& v) {
-    v("NAME", c.name);                               v("CLASS_AGNOSTIC", c.class_agnostic);
-    v("SHARED_FC", c.shared_fc);                     v("IOU_FC", c.iou_fc);
+template <class V> void visit(RoiHeadConfig& c, V& v) {
+    v("NAME", c.name);
+    if (c.name != "SECONDHead" && c.name != "PVRCNNHead")
+        v.invalid("unknown ROI_HEAD NAME '" + c.name + "' (known: SECONDHead, PVRCNNHead)");
+    c.roi_grid_pool.head = c.loss_config.head = c.loss_config.loss_weights.head = c.name;
+    v("CLASS_AGNOSTIC", c.class_agnostic);           v("SHARED_FC", c.shared_fc);
+    if (c.name == "PVRCNNHead") {
+        v("CLS_FC", c.cls_fc);                       v("REG_FC", c.reg_fc);
+    } else {
+        v("IOU_FC", c.iou_fc);
+    }
     v("DP_RATIO", c.dp_ratio);                       v("NMS_CONFIG", c.nms_config);
     v("ROI_GRID_POOL", c.roi_grid_pool);             v("TARGET_CONFIG", c.target_config);
     v("LOSS_CONFIG", c.loss_config);
@@ -407,7 +487,7 @@ struct ModelConfig {
     MapToBevConfig map_to_bev;
     BaseBEVBackboneConfig backbone_2d;
     AnchorHeadConfig dense_head;
-    std::optional<SECONDHeadConfig> roi_head;  // present for SECONDNetIoU
+    std::optional<RoiHeadConfig> roi_head;  // present for two-stage detectors (NAME chooses the head)
     PostProcessingConfig post_processing;
 };
 template <class V> void visit(ModelConfig& c, V& v) {
