@@ -167,10 +167,11 @@ int run_train(int argc, char** argv) {
         lo.teacher_ckpt = teacher;
         lo.log = [&log](const std::string& s) { log.line(s); };
         o.train.step = det::lsf_step_factory(lo);
-        log.line(strprintf("LSF training: candidates %zu, selection %s, FCA %g (%s), GERA %g, teacher %s (%s)",
+        log.line(strprintf("LSF training: candidates %zu, selection %s, FCA %g (%s), GERA %g, teacher %s (%s, TEACHER_INIT %s)",
                            cfg.lsf->candidates.size(), cfg.lsf->selection.c_str(), cfg.lsf->fca.weight,
                            cfg.lsf->fca.mode.c_str(), cfg.lsf->gera.weight,
-                           lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str()));
+                           lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str(),
+                           cfg.lsf->teacher_init.c_str()));
     }
     try {
         app::run_training(cfg, o, log);
