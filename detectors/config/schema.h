@@ -387,6 +387,78 @@ template <class V> void visit(SECONDHeadConfig& c, V& v) {
     v("LOSS_CONFIG", c.loss_config);
 }
 
+// ---- PV-RCNN's point parts: MODEL.PFE (VoxelSetAbstraction) and MODEL.POINT_HEAD (PointHeadSimple) ----
+struct SaSourceConfig {  // one PFE.SA_LAYER entry: a StackSAModuleMSG (pointnet2_stack build_local_aggregation_module)
+    int downsample_factor = 1;           // DOWNSAMPLE_FACTOR: voxel stride of an x_conv source
+    std::optional<int> input_channels;   // INPUT_CHANNELS; absent: OpenPCDet's rule MLPS[0][0] (x_conv) / C_raw - 3
+    std::vector<std::vector<int>> mlps{{16, 16}, {16, 16}};  // per radius, without the input width
+    std::vector<double> pool_radius{0.4, 0.8};
+    std::vector<int> nsample{16, 16};
+};
+template <class V> void visit(SaSourceConfig& c, V& v) {
+    v("DOWNSAMPLE_FACTOR", c.downsample_factor);     v("INPUT_CHANNELS", c.input_channels);
+    v("MLPS", c.mlps);                               v("POOL_RADIUS", c.pool_radius);
+    v("NSAMPLE", c.nsample);
+}
+struct SaLayerConfig {  // PFE.SA_LAYER, one entry per source (tools/cfgs/kitti_models/pv_rcnn.yaml)
+    SaSourceConfig raw_points{1, {}, {{16, 16}, {16, 16}}, {0.4, 0.8}, {16, 16}};
+    SaSourceConfig x_conv1{1, {}, {{16, 16}, {16, 16}}, {0.4, 0.8}, {16, 16}};
+    SaSourceConfig x_conv2{2, {}, {{32, 32}, {32, 32}}, {0.8, 1.2}, {16, 32}};
+    SaSourceConfig x_conv3{4, {}, {{64, 64}, {64, 64}}, {1.2, 2.4}, {16, 32}};
+    SaSourceConfig x_conv4{8, {}, {{64, 64}, {64, 64}}, {2.4, 4.8}, {16, 32}};
+};
+template <class V> void visit(SaLayerConfig& c, V& v) {
+    v("raw_points", c.raw_points);                   v("x_conv1", c.x_conv1);
+    v("x_conv2", c.x_conv2);                         v("x_conv3", c.x_conv3);
+    v("x_conv4", c.x_conv4);
+}
+struct PfeConfig {  // MODEL.PFE (pcdet/models/backbones_3d/pfe/voxel_set_abstraction.py)
+    std::string name = "VoxelSetAbstraction";
+    std::string point_source = "raw_points";   // raw_points | voxel_centers
+    int num_keypoints = 2048;
+    int num_output_features = 128;
+    std::string sample_method = "FPS";         // SPC is not implemented
+    std::vector<std::string> features_source{"bev", "x_conv1", "x_conv2", "x_conv3", "x_conv4", "raw_points"};
+    SaLayerConfig sa_layer;
+};
+template <class V> void visit(PfeConfig& c, V& v) {
+    v("NAME", c.name);                               v("POINT_SOURCE", c.point_source);
+    v("NUM_KEYPOINTS", c.num_keypoints);             v("NUM_OUTPUT_FEATURES", c.num_output_features);
+    v("SAMPLE_METHOD", c.sample_method);             v("FEATURES_SOURCE", c.features_source);
+    v("SA_LAYER", c.sa_layer);
+}
+
+struct PointHeadTargetConfig {
+    std::vector<double> gt_extra_width{0.2, 0.2, 0.2};  // added to (dx, dy, dz): the ignore band
+};
+template <class V> void visit(PointHeadTargetConfig& c, V& v) { v("GT_EXTRA_WIDTH", c.gt_extra_width); }
+struct PointHeadLossWeights {
+    double point_cls_weight = 1.0;
+};
+template <class V> void visit(PointHeadLossWeights& c, V& v) { v("point_cls_weight", c.point_cls_weight); }
+struct PointHeadLossConfig {
+    std::string loss_reg = "smooth-l1";  // LOSS_REG: read by PointHeadTemplate, unused by PointHeadSimple
+    PointHeadLossWeights loss_weights;
+};
+template <class V> void visit(PointHeadLossConfig& c, V& v) {
+    v("LOSS_REG", c.loss_reg);
+    v("LOSS_WEIGHTS", c.loss_weights);
+}
+struct PointHeadConfig {  // MODEL.POINT_HEAD (pcdet/models/dense_heads/point_head_simple.py)
+    std::string name = "PointHeadSimple";
+    std::vector<int> cls_fc{256, 256};
+    bool class_agnostic = true;
+    bool use_point_features_before_fusion = true;
+    PointHeadTargetConfig target_config;
+    PointHeadLossConfig loss_config;
+};
+template <class V> void visit(PointHeadConfig& c, V& v) {
+    v("NAME", c.name);                               v("CLS_FC", c.cls_fc);
+    v("CLASS_AGNOSTIC", c.class_agnostic);
+    v("USE_POINT_FEATURES_BEFORE_FUSION", c.use_point_features_before_fusion);
+    v("TARGET_CONFIG", c.target_config);             v("LOSS_CONFIG", c.loss_config);
+}
+
 struct PostProcessingConfig {
     std::vector<double> recall_thresh_list{0.3, 0.5, 0.7};
     double score_thresh = 0.1;
@@ -406,14 +478,18 @@ struct ModelConfig {
     Backbone3dConfig backbone_3d;
     MapToBevConfig map_to_bev;
     BaseBEVBackboneConfig backbone_2d;
+    std::optional<PfeConfig> pfe;               // PV-RCNN
     AnchorHeadConfig dense_head;
+    std::optional<PointHeadConfig> point_head;  // PV-RCNN
     std::optional<SECONDHeadConfig> roi_head;  // present for SECONDNetIoU
     PostProcessingConfig post_processing;
 };
 template <class V> void visit(ModelConfig& c, V& v) {
     v("NAME", c.name);                               v("VFE", c.vfe);
     v("BACKBONE_3D", c.backbone_3d);                 v("MAP_TO_BEV", c.map_to_bev);
+    v("PFE", c.pfe);
     v("BACKBONE_2D", c.backbone_2d);                 v("DENSE_HEAD", c.dense_head);
+    v("POINT_HEAD", c.point_head);
     v("ROI_HEAD", c.roi_head);                       v("POST_PROCESSING", c.post_processing);
 }
 

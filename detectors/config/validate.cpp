@@ -197,6 +197,50 @@ void check_roi_head(const DetectorConfig& c, const Checker& check, int bev_strid
           "only BinaryCrossEntropy is implemented");
 }
 
+// MODEL.PFE and MODEL.POINT_HEAD (PV-RCNN): the implemented NAMEs and methods, known feature
+// sources, and SA layers whose lists agree (VoxelSetAbstraction checks the channels it is given).
+void check_point_parts(const DetectorConfig& c, const Checker& check) {
+    if (const auto& p = c.model.pfe) {
+        check(p->name == "VoxelSetAbstraction", "MODEL.PFE.NAME", "only VoxelSetAbstraction is implemented");
+        check(p->point_source == "raw_points" || p->point_source == "voxel_centers", "MODEL.PFE.POINT_SOURCE",
+              "must be raw_points or voxel_centers");
+        check(p->sample_method == "FPS", "MODEL.PFE.SAMPLE_METHOD", "only FPS is implemented (not SPC)");
+        check(p->num_keypoints >= 1 && p->num_output_features >= 1, "MODEL.PFE",
+              "NUM_KEYPOINTS and NUM_OUTPUT_FEATURES must be >= 1");
+        check(!p->features_source.empty(), "MODEL.PFE.FEATURES_SOURCE", "must not be empty");
+        std::set<std::string> seen;
+        for (const std::string& s : p->features_source) {
+            const bool known = s == "bev" || s == "raw_points" || s == "x_conv1" || s == "x_conv2" || s == "x_conv3" ||
+                               s == "x_conv4";
+            check(known, "MODEL.PFE.FEATURES_SOURCE",
+                  "unknown source '" + s + "' (bev, raw_points, x_conv1, x_conv2, x_conv3, x_conv4)");
+            check(seen.insert(s).second, "MODEL.PFE.FEATURES_SOURCE", "'" + s + "' is listed twice");
+        }
+        const SaLayerConfig& l = p->sa_layer;
+        const std::pair<const char*, const SaSourceConfig*> layers[] = {{"MODEL.PFE.SA_LAYER.raw_points", &l.raw_points},
+            {"MODEL.PFE.SA_LAYER.x_conv1", &l.x_conv1}, {"MODEL.PFE.SA_LAYER.x_conv2", &l.x_conv2},
+            {"MODEL.PFE.SA_LAYER.x_conv3", &l.x_conv3}, {"MODEL.PFE.SA_LAYER.x_conv4", &l.x_conv4}};
+        for (const auto& [key, sa] : layers) {
+            check(!sa->mlps.empty() && sa->mlps.size() == sa->pool_radius.size() && sa->mlps.size() == sa->nsample.size(),
+                  key, "MLPS, POOL_RADIUS and NSAMPLE need one entry per radius");
+            for (size_t k = 0; k < sa->mlps.size(); ++k) {
+                check(!sa->mlps[k].empty(), key, "an MLPS entry is empty");
+                for (int w : sa->mlps[k]) check(w >= 1, key, "MLPS widths must be >= 1");
+                check(sa->pool_radius[k] > 0 && sa->nsample[k] >= 1, key, "POOL_RADIUS > 0 and NSAMPLE >= 1");
+            }
+            check(sa->downsample_factor >= 1, key, "DOWNSAMPLE_FACTOR must be >= 1");
+            check(!sa->input_channels || *sa->input_channels >= 0, key, "INPUT_CHANNELS must be >= 0");
+        }
+    }
+    if (const auto& h = c.model.point_head) {
+        check(h->name == "PointHeadSimple", "MODEL.POINT_HEAD.NAME", "only PointHeadSimple is implemented");
+        check(bool(c.model.pfe), "MODEL.POINT_HEAD", "needs a MODEL.PFE section (its input are the keypoints)");
+        for (int w : h->cls_fc) check(w >= 1, "MODEL.POINT_HEAD.CLS_FC", "widths must be >= 1");
+        check(h->target_config.gt_extra_width.size() == 3, "MODEL.POINT_HEAD.TARGET_CONFIG.GT_EXTRA_WIDTH",
+              "needs 3 values");
+    }
+}
+
 }  // namespace
 
 void validate_config(const DetectorConfig& c) {
@@ -209,6 +253,7 @@ void validate_config(const DetectorConfig& c) {
     const int bev_stride = check_grid_levels(c, check).bev_stride;
     check_head(c, check, bev_stride);
     check_roi_head(c, check, bev_stride);
+    check_point_parts(c, check);
     const OptimizationConfig& o = c.optimization;
     check(o.lr > 0 && o.batch_size_per_gpu >= 1 && o.num_epochs >= 1, "OPTIMIZATION",
           "LR > 0, BATCH_SIZE_PER_GPU >= 1 and NUM_EPOCHS >= 1");
