@@ -478,11 +478,11 @@ struct ModelConfig {
     Backbone3dConfig backbone_3d;
     MapToBevConfig map_to_bev;
     BaseBEVBackboneConfig backbone_2d;
-    std::optional<PfeConfig> pfe;               // PV-RCNN
     AnchorHeadConfig dense_head;
-    std::optional<PointHeadConfig> point_head;  // PV-RCNN
     std::optional<SECONDHeadConfig> roi_head;  // present for SECONDNetIoU
     PostProcessingConfig post_processing;
+    std::optional<PfeConfig> pfe;               // PV-RCNN: VoxelSetAbstraction
+    std::optional<PointHeadConfig> point_head;  // PV-RCNN: PointHeadSimple
 };
 template <class V> void visit(ModelConfig& c, V& v) {
     v("NAME", c.name);                               v("VFE", c.vfe);

@@ -120,7 +120,7 @@ VoxelSetAbstraction::VoxelSetAbstraction(const PfeConfig& cfg, const sparse::Gri
         std::vector<std::vector<int>> mlps = sa.mlps;
         for (auto& m : mlps) m.insert(m.begin(), in);
         auto layer = std::make_shared<StackSAModuleMSG>(sa.pool_radius, sa.nsample, mlps, rng, dtype);
-        c_in += layer->output_channels();
+        c_in += layer->out_channels();
         sa_layers_->add(layer);
         sa_layer_names_.push_back(src);
         downsample_.push_back(sa.downsample_factor);
@@ -135,7 +135,7 @@ VoxelSetAbstraction::VoxelSetAbstraction(const PfeConfig& cfg, const sparse::Gri
         for (auto& m : mlps) m.insert(m.begin(), in);
         sa_rawpoints_ = register_module("SA_rawpoints",
                                         std::make_shared<StackSAModuleMSG>(sa.pool_radius, sa.nsample, mlps, rng, dtype));
-        c_in += sa_rawpoints_->output_channels();
+        c_in += sa_rawpoints_->out_channels();
     }
     c_before_fusion_ = c_in;
     fusion_ = register_module("vsa_point_feature_fusion", std::make_shared<nn::Sequential>());

@@ -14,7 +14,7 @@
 
 #include "detectors/backbones_3d/spconv_backbone.h"
 #include "detectors/config/schema.h"
-#include "detectors/model_utils/pointnet2_stack_modules.h"
+#include "detectors/model_utils/stack_sa_module_msg.h"
 #include "lib/sparse/grid_info.h"
 
 namespace lsf::det {

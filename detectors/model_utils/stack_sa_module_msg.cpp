@@ -1,5 +1,5 @@
-// StackSAModuleMSG: see pointnet2_stack_modules.h.
-#include "detectors/model_utils/pointnet2_stack_modules.h"
+// StackSAModuleMSG: see stack_sa_module_msg.h.
+#include "detectors/model_utils/stack_sa_module_msg.h"
 
 #include "lib/ops/ops.h"
 #include "lib/point/set_abstraction.h"

@@ -25,8 +25,7 @@ public:
     // statistics over M * nsample positions; the running estimates and num_batches_tracked move.
     Tensor forward(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, const Tensor& new_xyz,
                    const std::vector<int64_t>& new_cnt, const Tensor& features);
-    int64_t input_channels() const { return c_in_; }
-    int64_t output_channels() const { return c_out_; }
+    int64_t out_channels() const { return c_out_; }
 
 private:
     std::vector<double> radii_;
