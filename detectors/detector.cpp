@@ -2,6 +2,7 @@
 #include "detectors/detector.h"
 
 #include "detectors/config/config.h"
+#include "detectors/pv_rcnn.h"
 #include "detectors/second_net_iou.h"
 #include "nn/checkpoint.h"
 #include "lib/autograd/autograd.h"
@@ -76,6 +77,38 @@ private:
     SECONDNetIoU net_;
 };
 
+class PVRCNNAdapter : public Detector3D {
+public:
+    PVRCNNAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    nn::Module& module() override { return net_; }
+    LossTerms training_loss(const Batch& b, StageObserver* obs) override {
+        const std::vector<GtBoxes> gt = b.gt();
+        const PVRCNNOutput o = net_.forward_pv(b, &gt, obs);
+        begin_stage(obs, "loss");
+        const PVRCNNLoss l = net_.loss(o, gt);
+        LossTerms t{l.total, {}};
+        add_rpn_terms(l.rpn, &t);
+        t.terms.push_back({"point_loss_cls", l.point_loss_cls.item()});
+        t.terms.push_back({"rcnn_loss_cls", l.rcnn.rcnn_loss_cls.item()});
+        t.terms.push_back({"rcnn_loss_reg", l.rcnn.rcnn_loss_reg.item()});
+        t.terms.push_back({"rcnn_loss_corner", l.rcnn.rcnn_loss_corner.item()});
+        t.terms.push_back({"rcnn_loss", l.rcnn.total.item()});
+        t.terms.push_back({"loss", l.total.item()});
+        end_stage(obs, "loss", {{"loss", &t.total}});
+        return t;
+    }
+    std::vector<Detections> predict(const Batch& b, StageObserver* obs) override {
+        LSF_CHECK(!net_.is_training(), "PVRCNN predict: call module().eval() first");
+        NoGradGuard ng;
+        return post_process_stage(net_, net_.forward_pv(b, nullptr, obs), obs);
+    }
+    std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.roi_sampler_rng()}}; }
+    TwoStageDetector* two_stage() override { return &net_; }
+
+private:
+    PVRCNN net_;
+};
+
 }  // namespace
 
 namespace {
@@ -112,8 +145,9 @@ LoadedDetector load_detector(const std::string& ckpt_path, const std::string& cf
 std::unique_ptr<Detector3D> build_detector(const DetectorConfig& cfg, Rng& rng) {
     if (cfg.model.name == "SECONDNet") return std::make_unique<SECONDNetAdapter>(cfg, rng);
     if (cfg.model.name == "SECONDNetIoU") return std::make_unique<SECONDNetIoUAdapter>(cfg, rng);
+    if (cfg.model.name == "PVRCNN") return std::make_unique<PVRCNNAdapter>(cfg, rng);
     throw Error(config_origin(cfg, "MODEL.NAME") + ": MODEL.NAME '" + cfg.model.name +
-                "' is not implemented (SECONDNet, SECONDNetIoU)");
+                "' is not implemented (SECONDNet, SECONDNetIoU, PVRCNN)");
 }
 
 }  // namespace lsf::det

@@ -38,6 +38,9 @@ public:
     Rois proposals(const TrunkOutput& trunk, ProposalMode mode) const override;
     RoiTargets sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const override;
     Tensor pool_roi_features(const TrunkOutput& trunk, const Rois& rois, bool detach_bev) const override;
+    Tensor roi_head_features(const TrunkOutput& trunk, const Rois& rois) override {
+        return pool_roi_features(trunk, rois, true);
+    }
     Tensor roi_embeddings(const Tensor& pooled) override;
     Rng& roi_sampler_rng() override { return sampler_; }  // saved with checkpoints
 

@@ -3,11 +3,17 @@
 // proposals and ROI sampling on its own RNG stream, the student's BEV features pooled on those
 // ROIs (differentiably, from the non-detached map) and the ROI head's embeddings of them:
 //   trunk -> proposals -> sample_rois -> pool_roi_features -> roi_embeddings.
+// pool_roi_features is always the 7 x 7 BEV pooling of spatial_features_2d (what FCA aligns);
+// roi_embeddings takes roi_head_features, the ROI head's own pooling (for SECOND-IoU the same BEV
+// pooling, for PV-RCNN the RoI-grid pooling of the keypoints, which the trunk then carries).
 // Composed as SECONDNetIoU::forward_iou composes them they give its outputs bit for bit
 // (tests/detectors/test_two_stage.cpp). Reached from a Detector3D through two_stage().
 #pragma once
+#include <optional>
 #include <vector>
 
+#include "detectors/backbones_3d/pfe/voxel_set_abstraction.h"
+#include "detectors/dense_heads/point_head_simple.h"
 #include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
 #include "detectors/second_net.h"
 #include "detectors/stage_observer.h"
@@ -18,8 +24,10 @@ struct Batch;
 
 enum class ProposalMode { train, test };  // MODEL.ROI_HEAD.NMS_CONFIG.TRAIN or .TEST
 
-struct TrunkOutput {     // the first stage: everything up to the RPN maps
+struct TrunkOutput {     // the first stage: everything the ROI head reads
     SECONDNetOutput rpn;  // vfe, backbone_3d, map_to_bev, backbone_2d, dense_head outputs
+    std::optional<PointFeatures> keypoints;      // PV-RCNN: VoxelSetAbstraction (pfe)
+    std::optional<PointHeadOutput> point_head;   // PV-RCNN: PointHeadSimple's keypoint scores
     const Tensor& bev() const { return rpn.backbone_2d.spatial_features_2d; }  // (B, C, H, W)
 };
 
@@ -35,7 +43,11 @@ public:
     // GRID_SIZE x GRID_SIZE bilinear ROI grid pooling of trunk.bev(): (B * R, C * G * G), frame-major.
     // detach_bev true: what the ROI head sees (no gradient to the map); false: differentiable into it.
     virtual Tensor pool_roi_features(const TrunkOutput& trunk, const Rois& rois, bool detach_bev) const = 0;
-    // The ROI head's shared layers (shared_fc_layer) on pooled features: (B * R, SHARED_FC[-1]).
+    // The ROI head's own pooled input on `rois`, what roi_embeddings takes: SECOND-IoU's is
+    // pool_roi_features(trunk, rois, true); PV-RCNN's is the RoI-grid set abstraction of the keypoints
+    // (features x point scores), (B * R, C_sa * G^3), differentiable into the keypoint features.
+    virtual Tensor roi_head_features(const TrunkOutput& trunk, const Rois& rois) = 0;
+    // The ROI head's shared layers (shared_fc_layer) on roi_head_features: (B * R, SHARED_FC[-1]).
     // Train mode: BatchNorm batch statistics and dropout, as in the ROI head's own forward.
     virtual Tensor roi_embeddings(const Tensor& pooled) = 0;
     // The stream training_loss samples ROIs from (saved in checkpoints); a teacher passes its own.

@@ -228,6 +228,10 @@ void check_roi_head(const DetectorConfig& c, const Checker& check, int bev_strid
 // MODEL.PFE and MODEL.POINT_HEAD (PV-RCNN): the implemented NAMEs and methods, known feature
 // sources, and SA layers whose lists agree (VoxelSetAbstraction checks the channels it is given).
 void check_point_parts(const DetectorConfig& c, const Checker& check) {
+    const bool pv = c.model.name == "PVRCNN";
+    check(pv == bool(c.model.pfe), "MODEL.PFE", pv ? "PVRCNN needs a PFE section" : "only PVRCNN has a PFE");
+    check(pv == bool(c.model.point_head), "MODEL.POINT_HEAD",
+          pv ? "PVRCNN needs a POINT_HEAD section" : "only PVRCNN has a POINT_HEAD");
     if (const auto& p = c.model.pfe) {
         check(p->name == "VoxelSetAbstraction", "MODEL.PFE.NAME", "only VoxelSetAbstraction is implemented");
         check(p->point_source == "raw_points" || p->point_source == "voxel_centers", "MODEL.PFE.POINT_SOURCE",

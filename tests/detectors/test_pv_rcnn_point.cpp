@@ -105,7 +105,8 @@ TEST(VoxelSetAbstraction, ParameterCountsAndNamesOfThePublishedConfigs) {
 }
 
 TEST(VoxelSetAbstraction, ConfigKeysAndErrors) {
-    const std::string base = "MODEL:\n  PFE:\n    NAME: VoxelSetAbstraction\n    NUM_KEYPOINTS: 1024\n"
+    const std::string base = "MODEL:\n  NAME: PVRCNN\n  ROI_HEAD:\n    NAME: PVRCNNHead\n"
+                             "  PFE:\n    NAME: VoxelSetAbstraction\n    NUM_KEYPOINTS: 1024\n"
                              "    FEATURES_SOURCE: ['bev', 'x_conv3', 'raw_points']\n    SA_LAYER:\n"
                              "      x_conv3:\n        DOWNSAMPLE_FACTOR: 4\n        INPUT_CHANNELS: 32\n"
                              "        MLPS: [[8], [8, 8]]\n        POOL_RADIUS: [1.2, 2.4]\n        NSAMPLE: [16, 32]\n"
@@ -124,13 +125,23 @@ TEST(VoxelSetAbstraction, ConfigKeysAndErrors) {
     EXPECT_EQ(c.model.point_head->loss_config.loss_weights.point_cls_weight, 1.0);
 
     using test::error_of;
-    auto err = [&](const std::string& text) { return error_of([&] { validate_config(load_config_string(text, "pv.yaml", o)); }); };
-    EXPECT_NE(err("MODEL:\n  PFE:\n    SAMPLE_METHOD: SPC\n").find("MODEL.PFE.SAMPLE_METHOD"), std::string::npos);
-    EXPECT_NE(err("MODEL:\n  PFE:\n    FEATURES_SOURCE: ['bev', 'x_conv5']\n").find("x_conv5"), std::string::npos);
-    EXPECT_NE(err("MODEL:\n  PFE:\n    SA_LAYER:\n      x_conv2:\n        NSAMPLE: [16]\n").find("SA_LAYER.x_conv2"),
+    auto err = [&](const std::string& model) {  // a PVRCNN config with `model` under MODEL
+        const std::string text = "MODEL:\n  NAME: PVRCNN\n  ROI_HEAD:\n    NAME: PVRCNNHead\n" + model;
+        return error_of([&] { validate_config(load_config_string(text, "pv.yaml", o)); });
+    };
+    const std::string head = "  POINT_HEAD:\n    NAME: PointHeadSimple\n";
+    EXPECT_EQ(err("  PFE:\n    NAME: VoxelSetAbstraction\n" + head), "");
+    EXPECT_NE(err("  PFE:\n    SAMPLE_METHOD: SPC\n" + head).find("MODEL.PFE.SAMPLE_METHOD"), std::string::npos);
+    EXPECT_NE(err("  PFE:\n    FEATURES_SOURCE: ['bev', 'x_conv5']\n" + head).find("x_conv5"), std::string::npos);
+    EXPECT_NE(err("  PFE:\n    SA_LAYER:\n      x_conv2:\n        NSAMPLE: [16]\n" + head).find("SA_LAYER.x_conv2"),
               std::string::npos);
-    EXPECT_NE(err("MODEL:\n  PFE:\n    SPC_SAMPLING: {}\n").find("unknown key"), std::string::npos);
-    EXPECT_NE(err("MODEL:\n  POINT_HEAD:\n    NAME: PointHeadSimple\n").find("MODEL.PFE"), std::string::npos);
+    EXPECT_NE(err("  PFE:\n    SPC_SAMPLING: {}\n" + head).find("unknown key"), std::string::npos);
+    EXPECT_NE(err(head).find("PVRCNN needs a PFE"), std::string::npos);
+    EXPECT_NE(err("  PFE:\n    NAME: VoxelSetAbstraction\n").find("PVRCNN needs a POINT_HEAD"), std::string::npos);
+    const std::string second = error_of([&] {
+        validate_config(load_config_string("MODEL:\n  PFE:\n    NUM_KEYPOINTS: 8\n", "pv.yaml", o));
+    });
+    EXPECT_NE(second.find("only PVRCNN has a PFE"), std::string::npos) << second;
 
     // The SA input width must match the backbone level it reads.
     Rng rng(1);
