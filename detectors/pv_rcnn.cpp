@@ -40,13 +40,11 @@ TrunkOutput PVRCNN::trunk(const Batch& batch, StageObserver* obs) {
                                             : k.point_features);
     end_stage(obs, "point_head", {{"point_cls_preds", &t.point_head->point_cls_preds},
                                   {"point_cls_scores", &t.point_head->point_cls_scores}});
-    return t;
-}
-
-Tensor PVRCNN::scored_point_features(const TrunkOutput& t) {
-    LSF_CHECK(t.keypoints && t.point_head, "PVRCNN: the trunk carries no keypoints (not a PV-RCNN trunk)");
+    // PVRCNNHead.roi_grid_pool's input: point_features * point_cls_scores (not detached).
     const Tensor& s = t.point_head->point_cls_scores;
-    return t.keypoints->point_features * reshape(s, {s.size(0), 1});
+    t.point_coords = k.point_coords;
+    t.point_features = k.point_features * reshape(s, {s.size(0), 1});
+    return t;
 }
 
 PVRCNNOutput PVRCNN::forward_pv(const Batch& batch, const std::vector<GtBoxes>* gt, StageObserver* obs) {
@@ -64,7 +62,7 @@ PVRCNNOutput PVRCNN::forward_pv(const Batch& batch, const std::vector<GtBoxes>* 
         rois = &o.targets->rois;
     }
     begin_stage(obs, "roi_head");
-    o.roi = roi_head_->forward(o.trunk.keypoints->point_coords, scored_point_features(o.trunk), *rois);
+    o.roi = roi_head_->forward(o.trunk.point_coords, o.trunk.point_features, *rois);
     end_stage(obs, "roi_head", {{"pooled_features", &o.roi.pooled_features}, {"shared_features", &o.roi.shared_features},
                                 {"rcnn_cls", &o.roi.rcnn_cls}, {"rcnn_reg", &o.roi.rcnn_reg}}, &o.roi.rois);
     return o;
@@ -85,7 +83,9 @@ Tensor PVRCNN::pool_roi_features(const TrunkOutput& t, const Rois& rois, bool de
 }
 
 Tensor PVRCNN::roi_head_features(const TrunkOutput& t, const Rois& rois) {
-    return roi_head_->roi_grid_pool(t.keypoints->point_coords, scored_point_features(t), rois);
+    LSF_CHECK(t.point_coords.defined() && t.point_features.defined(),
+              "PVRCNN roi_head_features: the trunk carries no keypoints (not a PV-RCNN trunk)");
+    return roi_head_->roi_grid_pool(t.point_coords, t.point_features, rois);
 }
 
 Tensor PVRCNN::roi_embeddings(const Tensor& pooled) {

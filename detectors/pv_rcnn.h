@@ -38,7 +38,8 @@ public:
     PVRCNNLoss loss(const PVRCNNOutput& out, const std::vector<GtBoxes>& gt) const;
     std::vector<Detections> post_processing(const PVRCNNOutput& out) const;
 
-    // TwoStageDetector (see two_stage.h). trunk runs up to point_head.
+    // TwoStageDetector (see two_stage.h). trunk runs up to point_head and fills point_coords and
+    // point_features (scored) for the ROI head.
     TrunkOutput trunk(const Batch& batch, StageObserver* observer = nullptr) override;
     Rois proposals(const TrunkOutput& trunk, ProposalMode mode) const override;
     RoiTargets sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const override;
@@ -50,9 +51,6 @@ public:
     VoxelSetAbstraction& pfe() { return *pfe_; }
     PointHeadSimple& point_head() { return *point_head_; }
     PVRCNNHead& roi_head() { return *roi_head_; }
-    // The keypoint features the ROI head pools: point_features * point_cls_scores (PVRCNNHead.roi_grid_pool).
-    static Tensor scored_point_features(const TrunkOutput& trunk);
-
     static constexpr int kFcaGridSize = 7;  // pool_roi_features: the BEV grid FCA aligns
 
 private:

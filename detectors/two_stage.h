@@ -30,8 +30,8 @@ struct TrunkOutput {     // the first stage: everything the ROI head reads
     std::optional<PointHeadOutput> point_head;   // PV-RCNN: PointHeadSimple's keypoint scores
     const Tensor& bev() const { return rpn.backbone_2d.spatial_features_2d; }  // (B, C, H, W)
     // PV-RCNN only (undefined otherwise): the keypoints PVRCNNHead pools from, as its
-    // roi_grid_pool takes them: (N, 4) [batch index, x, y, z] f32, and (N, C) the fused keypoint
-    // features already multiplied by sigmoid(point_cls_scores).
+    // roi_grid_pool takes them: (N, 4) [batch index, x, y, z] f32 (= keypoints->point_coords), and
+    // (N, C) the fused keypoint features multiplied by point_head->point_cls_scores (with gradient).
     Tensor point_coords, point_features;
 };
 
@@ -44,14 +44,14 @@ public:
     virtual Rois proposals(const TrunkOutput& trunk, ProposalMode mode) const = 0;
     // ProposalTargetLayer: ROI_PER_IMAGE (128) ROIs per frame drawn from `rng`, with their labels.
     virtual RoiTargets sample_rois(const Rois& proposals, const std::vector<GtBoxes>& gt, Rng& rng) const = 0;
-    // The ROI head's pooling, (B * R, pooled channels), frame-major. SECOND-IoU: GRID_SIZE x GRID_SIZE
-    // bilinear pooling of trunk.bev() (C * G * G); detach_bev true: what the ROI head sees (no gradient
-    // to the map), false: differentiable into it. PV-RCNN: PVRCNNHead::roi_grid_pool of the keypoints
-    // (C_sa * G^3, differentiable into point_features; train mode updates its BN statistics).
+    // Bilinear G x G pooling of trunk.bev() on `rois`, (B * R, C * G * G), frame-major: what FCA
+    // aligns. SECOND-IoU: its ROI head's GRID_SIZE (7); PV-RCNN: 7 x 7 (its head pools keypoints).
+    // detach_bev true: no gradient to the map (SECOND-IoU's head input); false: differentiable into it.
     virtual Tensor pool_roi_features(const TrunkOutput& trunk, const Rois& rois, bool detach_bev) const = 0;
     // The ROI head's own pooled input on `rois`, what roi_embeddings takes: SECOND-IoU's is
-    // pool_roi_features(trunk, rois, true); PV-RCNN's is the RoI-grid set abstraction of the keypoints
-    // (features x point scores), (B * R, C_sa * G^3), differentiable into the keypoint features.
+    // pool_roi_features(trunk, rois, true); PV-RCNN's is PVRCNNHead::roi_grid_pool of
+    // (trunk.point_coords, trunk.point_features), (B * R, C_sa * G^3), differentiable into the
+    // keypoint features (OpenPCDet does not detach them); train mode moves its BN statistics.
     virtual Tensor roi_head_features(const TrunkOutput& trunk, const Rois& rois) = 0;
     // The ROI head's shared layers (shared_fc_layer) on roi_head_features: (B * R, SHARED_FC[-1]).
     // Train mode: BatchNorm batch statistics and dropout, as in the ROI head's own forward.

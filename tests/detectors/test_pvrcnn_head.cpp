@@ -72,7 +72,8 @@ const char* kPvRcnnRoiHead = R"(
 DetectorConfig pv_config(const std::string& roi_head = kPvRcnnRoiHead) {
     ConfigLoadOptions o;
     o.data_dir = kData;
-    return load_config_string("_BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml\nMODEL:\n    NAME: PVRCNN\n" + roi_head,
+    return load_config_string("_BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml\nMODEL:\n    NAME: PVRCNN\n"
+                              "    PFE: {}\n    POINT_HEAD: {}\n" + roi_head,  // PVRCNN needs both (defaults)
                               "pv_test.yaml", o);
 }
 
