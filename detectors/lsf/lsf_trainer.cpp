@@ -62,6 +62,10 @@ LsfStep::LsfStep(const StepContext& ctx, const LsfTrainOptions& opts)
     if (lsf_.fca.weight == 0 && lsf_.gera.weight == 0) return;  // stage 1: no teacher
     LSF_CHECK(student_.two_stage() != nullptr, "LSF alignment (LSF.FCA.WEIGHT / LSF.GERA.WEIGHT > 0) needs a "
               "two-stage detector (SECONDNetIoU); %s is one-stage", cfg_.model.name.c_str());
+    // GERA reads the ROI head's embeddings of the student's shared ROIs; for PV-RCNN those come from
+    // the keypoints (roi_head_features), after the backbone_2d stage this step hooks into.
+    LSF_CHECK(lsf_.gera.weight == 0 || cfg_.model.name != "PVRCNN", "LSF.GERA.WEIGHT %g: GERA on PVRCNN's "
+              "RoI-grid embeddings is not wired into the LSF step yet (FCA is); set it to 0", lsf_.gera.weight);
     LSF_CHECK(!opts.teacher_ckpt.empty(), "LSF alignment (LSF.FCA.WEIGHT %g, LSF.GERA.WEIGHT %g) needs a teacher: "
               "--teacher CKPT (the stage-1 checkpoint; set both weights to 0 for stage 1)", lsf_.fca.weight,
               lsf_.gera.weight);
