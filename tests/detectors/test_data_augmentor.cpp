@@ -162,7 +162,9 @@ TEST(DataAugmentor, EachAugmentationIsItsKernelOnTheItemStream) {
             expect_same(plain, by_hand(ds, i, 11, 2, {}));
             EXPECT_NE(got.points, plain.points);  // the augmentation did something
             expect_same(ds.get_item(i, 11, 2), got);
-            if (c.random) EXPECT_NE(ds.get_item(i, 12, 2).points, got.points);
+            if (c.random) {
+                EXPECT_NE(ds.get_item(i, 12, 2).points, got.points);
+            }
         }
     }
 }
