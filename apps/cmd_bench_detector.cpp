@@ -17,6 +17,7 @@
 #include <fstream>
 
 #include "apps/bench/bench_util.h"
+#include "apps/bench/detector_scaling.h"
 #include "apps/bench/fma_peak.h"
 #include "apps/bench/lsf_bench.h"
 #include "apps/cli.h"
@@ -47,6 +48,10 @@ const char* kUsage =
     "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
     "                          [--lsf [--candidates 64,32,16^]]\n"
+    "                          [--sweep [--sweep-points N] [--sweep-profiles N]] [--threads-scaling]\n"
+    "  --sweep: the forward against voxel count (simulated frames of every shipped profile + the real\n"
+    "  KITTI scan when present), median and range, fitted exponent; --threads-scaling: forward and\n"
+    "  training step at 1 and 2 threads, interleaved (docs/performance.md)\n"
     "  --lsf: the plain, LSF stage-1 and stage-2 training steps on the same frame, split into data,\n"
     "  selection, teacher, student forward and backward (docs/lsf.md)\n"
     "  input: ROOT (default ../shared/data/real/kitti_openpcdet_pr653, else one simulated kitti-like frame)\n"
@@ -263,8 +268,9 @@ std::vector<double> inference_memory_child(const app::Args& a, const std::string
 }
 
 int run_bench_detector(int argc, char** argv) {
-    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates"},
-                {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help"});
+    app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates",
+                 "--sweep-points", "--sweep-profiles"},
+                {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help", "--sweep", "--threads-scaling"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
@@ -273,6 +279,9 @@ int run_bench_detector(int argc, char** argv) {
     cfg.data_config.data_augmentor.disable_aug_list.clear();
     for (const auto& c : cfg.data_config.data_augmentor.aug_config_list)
         cfg.data_config.data_augmentor.disable_aug_list.push_back(c.name);
+    const bool sweep = a.has("--sweep"), scaling = a.has("--threads-scaling");
+    if (sweep)  // the sweep's large end exceeds the test-time cap (OpenPCDet KITTI: 40000)
+        for (auto& dp : cfg.data_config.data_processor) dp.max_number_of_voxels.test = 1 << 24;
     std::string what;
     const std::string root = input_root(a, &what);
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
@@ -285,7 +294,8 @@ int run_bench_detector(int argc, char** argv) {
         LSF_CHECK(i < frames.size(), "bench detector: frame %s not in %s", a.str("--frame", "").c_str(), root.c_str());
         return app::run_lsf_bench(cfg, root, what, i, reps, a.str("--candidates", "64,32,16^"));
     }
-    const std::vector<double> child_mem = inference_memory_child(a, root, reps);
+    const std::vector<double> child_mem =
+        sweep || scaling ? std::vector<double>{} : inference_memory_child(a, root, reps);
     const double fma0 = bench::fma_peak_gflops(0.5);
 
     Rng init(0);
@@ -308,6 +318,31 @@ int run_bench_detector(int argc, char** argv) {
                 (long long)batch.frames[0].voxels.num_voxels, (long long)train_batch.frames[0].voxels.num_voxels,
                 omp_get_max_threads(), reps);
 
+    if (sweep || scaling) {  // the scaling reports alone (apps/bench/detector_scaling.h)
+        bench::Report rep;
+        rep.begin();
+        rep.kv("config", a.str("--cfg"));
+        rep.kv("threads", double(omp_get_max_threads()));
+        rep.kv("fma_start_gflops", fma0);
+        if (scaling) bench::threads_scaling(*model, batch, train_batch, reps, 2, !a.has("--no-backward"), &rep);
+        if (sweep) {
+            const Ceiling c = dense_ceiling(cfg, reps, RateSamples{});
+            std::string real = std::string(LSF_SOURCE_DIR) + "/../shared/data/real/kitti_openpcdet_pr653/training/velodyne";
+            if (a.has("--data")) real = a.str("--data") + "/training/velodyne";
+            bench::detector_sweep(*model, test_set, c.macs, real, reps, int(a.integer("--sweep-points", 0, 0, 1000)),
+                                  int(a.integer("--sweep-profiles", 0, 0, 1000)), fma0, &rep);
+            std::printf("  dense ceiling (oneDNN 3x3-conv rate %.0f GFLOP/s, not the FMA peak): %.1f ms\n",
+                        c.conv_gflops, c.ms);
+            rep.kv("dense_ceiling_ms", c.ms), rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
+        }
+        const double fma1 = bench::fma_peak_gflops(0.5);
+        std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
+                    std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
+        rep.kv("fma_end_gflops", fma1);
+        if (a.has("--json")) rep.write(a.str("--json"));
+        if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);
+        return 0;
+    }
     allocator_reset_peak();
     size_t boxes = 0;
     RateSamples fwd_rates, train_rates;
@@ -365,7 +400,7 @@ int run_bench_detector(int argc, char** argv) {
     const double fwd_ms = fwd.back().t.min_ms(), fb_ms = tr[2].s.empty() ? 0 : tr[2].min_ms();
     double bev_head_ms = 0;
     for (const StageRow& r : fwd)
-        if (r.name == "backbone_2d" || r.name == "dense_head") bev_head_ms += r.t.min_ms();
+        if (r.name == "backbone_2d" || r.name == "dense_head") bev_head_ms += r.t.med_ms();  // vs the peer's median
     std::printf("\ndense ceiling: %.2f GMAC (BEV backbone + head on %lld x %lld) at the same-run oneDNN 3x3 conv "
                 "rate %.0f GFLOP/s = %.0f ms (best of %zu samples interleaved with the timings + %d now)\n",
                 c.macs / 1e9, (long long)c.H, (long long)c.W, c.conv_gflops, c.ms, all.gflops.size(), std::max(3, reps));
@@ -379,11 +414,18 @@ int run_bench_detector(int argc, char** argv) {
     std::printf("\n  paired with the rate sampled after each repetition (median): forward %.2f", fwd_paired);
     if (fb_ms > 0) std::printf(", forward+backward %.2f", fb_paired);
     std::printf("\n");
+    // The physical floor: the same dense MACs at this run's FMA peak (docs/performance.md).
+    const double floor_ms = fma0 > 0 ? 1e3 * 2 * c.macs / (fma0 * 1e9) : 0;
+    std::printf("FMA-peak floor: the dense %.2f GMAC at %.1f GFLOP/s = %.0f ms; forward %.1f %% of peak (%.2f x floor)",
+                c.macs / 1e9, fma0, floor_ms, 100 * floor_ms / fwd_ms, fwd_ms / floor_ms);
+    if (fb_ms > 0)
+        std::printf(", training step %.1f %% (%.2f x 3 x floor)", 100 * 3 * floor_ms / fb_ms, fb_ms / (3 * floor_ms));
+    std::printf("\n  (3-D backbone and ROI-head MACs not counted: the floor is a lower bound)\n");
     std::vector<double> torch;
     if (!a.has("--no-torch")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
     if (!torch.empty())
-        std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (PyTorch / ours = %.2f), "
-                    "forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
+        std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (medians; PyTorch / ours = "
+                    "%.2f), forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
     const double fma1 = bench::fma_peak_gflops(0.5);
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
@@ -411,6 +453,8 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("dense_gmac", c.macs / 1e9);
         rep.kv("onednn_conv3x3_gflops", c.conv_gflops);
         rep.kv("dense_ceiling_ms", c.ms);
+        rep.kv("fma_floor_ms", floor_ms), rep.kv("forward_pct_fma_peak", 100 * floor_ms / fwd_ms);
+        if (fb_ms > 0) rep.kv("train_pct_fma_peak", 100 * 3 * floor_ms / fb_ms);
         rep.kv("forward_over_ceiling_paired_median", fwd_paired);
         if (fb_ms > 0) rep.kv("train_over_3x_ceiling_paired_median", fb_paired);
         if (!torch.empty()) rep.kv("torch_bev_head_forward_ms", torch[0]), rep.kv("torch_bev_head_train_ms", torch[1]);

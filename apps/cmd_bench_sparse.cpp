@@ -23,6 +23,8 @@
 
 #include "apps/bench/bench_util.h"
 #include "apps/bench/fma_peak.h"
+#include "apps/bench/scaling.h"
+#include "apps/bench/sweep_sources.h"
 #include "apps/bench/sparse_bench.h"
 #include "apps/cli.h"
 #include "detectors/config/grid_info.h"
@@ -364,7 +366,7 @@ void print_layers(Report& rep, const std::vector<LayerSpec>& layers, const std::
         double mx = std::max({r.max_dy, r.max_dx, r.max_dw});
         if (torch_ok)
             std::printf(" %7.3f %7.3f %5.1fx %5.1fx %8.1e", 1e3 * r.torch_fwd, 1e3 * r.torch_bwd,
-                        r.torch_fwd / r.fwd_min, r.torch_bwd / r.bwd_min, mx);
+                        r.torch_fwd / r.fwd_med, r.torch_bwd / r.bwd_med, mx);
         std::printf("\n");
         rep.item({{"index", double(i)}, {"n_in", double(r.n_in)}, {"n_out", double(r.n_out)},
                   {"pairs", double(r.pairs)}, {"cin", double(l.cin)}, {"cout", double(l.cout)},
@@ -376,19 +378,23 @@ void print_layers(Report& rep, const std::vector<LayerSpec>& layers, const std::
                   {"feature_bytes", double(r.feature_bytes)}, {"max_rel_diff_vs_torch", torch_ok ? mx : -1}});
     }
     rep.end_array();
-    double tf = 0, tb = 0, of = 0, ob = 0;
+    double tf = 0, tb = 0, of = 0, ob = 0, ofm = 0, obm = 0;
     for (const LayerResult& r : res) {
         tf += r.torch_fwd;
         tb += r.torch_bwd;
         of += r.fwd_min;
         ob += r.bwd_min;
+        ofm += r.fwd_med;
+        obm += r.bwd_med;
     }
-    std::printf("sum of convs: forward %.2f ms, backward %.2f ms", 1e3 * of, 1e3 * ob);
+    std::printf("sum of convs: forward %.2f ms, backward %.2f ms (min; medians %.2f / %.2f)", 1e3 * of, 1e3 * ob,
+                1e3 * ofm, 1e3 * obm);
     if (torch_ok)
-        std::printf("; PyTorch peer %.2f / %.2f ms -> %.1fx / %.1fx faster", 1e3 * tf, 1e3 * tb, tf / of, tb / ob);
+        std::printf("; PyTorch gather-mm-scatter peer (medians) %.2f / %.2f ms -> %.1fx / %.1fx faster (median vs median)",
+                    1e3 * tf, 1e3 * tb, tf / ofm, tb / obm);
     std::printf("\n  GF/s = useful GFLOP/s (2 x pairs x Cin x Cout / forward time); GEMM = oneDNN matmul at the\n"
                 "  same per-offset shapes (dense, no gather/scatter); map%% = map build / forward of the layer\n"
-                "  that builds it.\n");
+                "  that builds it; xfwd / xbwd = PyTorch median / our median.\n");
     rep.kv("convs_forward_ms", 1e3 * of);
     rep.kv("convs_backward_ms", 1e3 * ob);
     if (torch_ok) {
@@ -399,52 +405,96 @@ void print_layers(Report& rep, const std::vector<LayerSpec>& layers, const std::
 
 // ---------------- voxel-count sweep ----------------
 struct SweepPoint {
+    std::string source;
     int64_t voxels = 0, pairs = 0;
-    double seconds = 0;
+    double macs = 0;  // useful MACs of the 12 convs: sum over layers of pairs x Cin x Cout
+    Spread t;         // whole-backbone forward (maps + convs + BN/ReLU), seconds
 };
 
-// Full 360-degree range at KITTI voxel size; fewer voxels by point subsampling, more by merging the
-// frame rotated by multiples of 360/f degrees (a dense multi-sweep-like scene).
-std::vector<SweepPoint> voxel_sweep(const Frame& fr, int reps) {
+// Full 360-degree range at KITTI voxel size, no voxel cap; per source (sweep_sources: every shipped
+// profile's simulated frame and the real KITTI scan when present) fewer voxels by point subsampling,
+// more by merging the frame rotated about z (sweep_cloud, sweep_step in apps/bench/scaling.h).
+std::vector<SweepPoint> voxel_sweep(const std::vector<SweepSource>& sources, int reps, int points) {
     VoxelConfig vc = kitti_voxels();
     vc.grid = make_grid_info({-70.4, -70.4, -3, 70.4, 70.4, 1}, vc.grid.voxel_size, vc.grid.bev_stride);
     vc.max_voxels_test = 1 << 30;
     const Int3 ss = vc.grid.sparse_shape();
     const GridShape shape{1, ss[0], ss[1], ss[2]};
     std::vector<SweepPoint> out;
-    const std::pair<int, double> plan[] = {{1, 0.03}, {1, 0.1}, {1, 0.3}, {1, 1.0}, {2, 1.0}, {4, 1.0}, {6, 1.0}};
-    for (auto [merged, keep] : plan) {
-        std::vector<float> pts;
-        std::mt19937 rng(11);
-        std::uniform_real_distribution<double> u(0, 1);
-        for (int f = 0; f < merged; ++f) {
-            const float a = 6.2831853f * float(f) / float(merged) + 0.37f * float(f), ca = std::cos(a),
-                        sa = std::sin(a);
-            for (int64_t i = 0; i < fr.n; ++i) {
-                if (u(rng) >= keep) continue;
-                const float* p = &fr.points[size_t(4 * i)];
-                pts.insert(pts.end(), {ca * p[0] - sa * p[1], sa * p[0] + ca * p[1], p[2], p[3]});
+    Workspace ws = make_workspace(4);
+    for (const SweepSource& src : sources) {
+        const double n_full = double(voxelize(src.points.data(), int64_t(src.points.size() / 4), 4, vc, false).num_voxels);
+        for (double target : sweep_targets(points)) {
+            const SweepStep st = sweep_step(target, n_full);
+            const std::vector<float> pts = sweep_cloud(src.points, st.merged, st.keep);
+            Voxels v = voxelize(pts.data(), int64_t(pts.size() / 4), 4, vc, false);
+            std::vector<float> feat;
+            std::vector<int32_t> coords;
+            batch_voxels({&v}, &feat, &coords);
+            std::vector<double> t;
+            for (int it = 0; it < reps + 1; ++it) {  // one warm-up
+                double s = backbone_forward(feat, coords, shape, 4, ws);
+                if (it) t.push_back(s);
             }
+            Net net = build_net(coords, shape, 4);
+            SweepPoint sp;
+            sp.source = src.name;
+            sp.voxels = v.num_voxels;
+            for (size_t i = 0; i < net.layers.size(); ++i) {
+                if (i == 0 || net.maps[i] != net.maps[i - 1]) sp.pairs += net.maps[i]->total_pairs();
+                sp.macs += double(net.maps[i]->total_pairs()) * net.layers[i].cin * net.layers[i].cout;
+            }
+            sp.t = spread_of(t);
+            out.push_back(sp);
         }
-        Voxels v = voxelize(pts.data(), int64_t(pts.size() / 4), 4, vc, false);
-        std::vector<float> feat;
-        std::vector<int32_t> coords;
-        batch_voxels({&v}, &feat, &coords);
-        std::vector<double> t;
-        Workspace ws = make_workspace(4);
-        for (int it = 0; it < std::max(3, reps / 2) + 1; ++it) {
-            double s = backbone_forward(feat, coords, shape, 4, ws);
-            if (it) t.push_back(s);
-        }
-        Net net = build_net(coords, shape, 4);
-        SweepPoint sp;
-        sp.voxels = v.num_voxels;
-        for (size_t i = 0; i < net.layers.size(); ++i)
-            if (i == 0 || net.maps[i] != net.maps[i - 1]) sp.pairs += net.maps[i]->total_pairs();
-        sp.seconds = min_of(t);
-        out.push_back(sp);
     }
     return out;
+}
+
+// Prints and reports the sweep: per point median and range, % of the FMA peak and time / floor
+// (useful MACs at the FMA peak), then the log-log exponent b of time = a * voxels^b, pooled and
+// per source. Returns the pooled fit.
+PowerFit report_sweep(Report& rep, const std::vector<SweepPoint>& pts, double fma_gflops) {
+    std::printf("  %-28s %8s %10s %17s %9s %10s %7s %8s\n", "source", "voxels", "median ms", "range ms",
+                "ns/voxel", "GMAC", "%peak", "x floor");
+    rep.begin_array("sweep");
+    std::vector<std::string> names;
+    std::vector<double> vx, vt;
+    for (const SweepPoint& s : pts) {
+        if (names.empty() || names.back() != s.source) names.push_back(s.source);
+        const double floor_s = 2 * s.macs / (fma_gflops * 1e9), pct = 100 * floor_s / s.t.median;
+        std::printf("  %-28s %8lld %10.2f %8.2f..%-8.2f %9.1f %10.3f %6.1f%% %8.1f\n", s.source.c_str(),
+                    (long long)s.voxels, 1e3 * s.t.median, 1e3 * s.t.min, 1e3 * s.t.max,
+                    1e9 * s.t.median / double(s.voxels), s.macs * 1e-9, pct, s.t.median / floor_s);
+        rep.item({{"source_index", double(names.size() - 1)}, {"voxels", double(s.voxels)},
+                  {"pairs", double(s.pairs)}, {"gmac", s.macs * 1e-9}, {"forward_ms", 1e3 * s.t.median},
+                  {"median_ms", 1e3 * s.t.median}, {"min_ms", 1e3 * s.t.min}, {"max_ms", 1e3 * s.t.max},
+                  {"reps", double(s.t.n)}, {"pct_fma_peak", pct}, {"floor_ratio", s.t.median / floor_s}});
+        vx.push_back(double(s.voxels)), vt.push_back(s.t.median);
+    }
+    rep.end_array();
+    for (size_t i = 0; i < names.size(); ++i) rep.kv("sweep_source/" + std::to_string(i), names[i]);
+    const PowerFit f = fit_power_law(vx, vt);
+    std::printf("  fit time = a * voxels^b over all %d points: b = %.3f (r2 %.3f; linear is b = 1)\n", f.n, f.b, f.r2);
+    rep.kv("sweep_exponent_b", f.b), rep.kv("sweep_coefficient_a", f.a), rep.kv("sweep_fit_r2", f.r2);
+    // Thinning a frame also lowers its neighbour density (fewer pairs per voxel), so the work is not
+    // proportional to the voxel count either: time against the useful MACs separates the two.
+    std::vector<double> vm;
+    for (const SweepPoint& s : pts) vm.push_back(s.macs);
+    const PowerFit fm = fit_power_law(vm, vt), wm = fit_power_law(vx, vm);
+    std::printf("  work: MACs = a * voxels^%.3f; time = a * MACs^b: b = %.3f (r2 %.3f)\n", wm.b, fm.b, fm.r2);
+    rep.kv("sweep_macs_exponent", wm.b), rep.kv("sweep_exponent_b_vs_macs", fm.b);
+    for (size_t i = 0; i < names.size(); ++i) {
+        std::vector<double> x, y;
+        for (const SweepPoint& s : pts)
+            if (s.source == names[i]) x.push_back(double(s.voxels)), y.push_back(s.t.median);
+        const PowerFit g = fit_power_law(x, y);
+        if (!g.ok) continue;
+        std::printf("    %-28s b = %.3f (r2 %.3f, %lld..%lld voxels)\n", names[i].c_str(), g.b, g.r2,
+                    (long long)*std::min_element(x.begin(), x.end()), (long long)*std::max_element(x.begin(), x.end()));
+        rep.kv("sweep_exponent_b/" + std::to_string(i), g.b);
+    }
+    return f;
 }
 
 
@@ -484,6 +534,23 @@ void compare_map_builders(Report& rep, const Net& net, const GridShape& shape0, 
     rep.end_array();
 }
 
+// The sweep section (part of the default run; `--sweep` runs it alone): sources, timing, report.
+void run_sweep(const lsf::app::Args& a, Report& rep, double fma0, int reps, bool quick) {
+    const std::vector<std::string> real = velodyne_files(a.str("--data", default_data_dir()));
+    const std::string real_dir = real.empty() ? a.str("--data", default_data_dir()) + " (no */training/velodyne)"
+                                              : real.front().substr(0, real.front().rfind('/'));
+    const std::vector<SweepSource> sources =
+        sweep_sources(real_dir, int(a.integer("--sweep-profiles", 1 << 30, 0, 1 << 30)));
+    const int points = int(a.integer("--sweep-points", 0, 0, 1000));
+    const int sreps = quick ? std::max(1, reps) : std::max(3, reps / 2);
+    std::printf("\nvoxel-count sweep (VoxelBackBone8x forward: maps + convs + BN/ReLU; full 360-degree range at\n"
+                "KITTI voxel size, no voxel cap; %zu sources, frames thinned or rotated copies merged; median and\n"
+                "range of %d repetitions; %%peak and x floor against the FMA peak %.1f GFLOP/s):\n",
+                sources.size(), sreps, fma0);
+    report_sweep(rep, voxel_sweep(sources, sreps, points), fma0);
+    rep.kv("sweep_reps", sreps);
+}
+
 // First line of a shell command's output ("" on failure): git SHA and CPU model for the report.
 std::string shell_line(const std::string& cmd) {
     std::string out;
@@ -497,8 +564,9 @@ std::string shell_line(const std::string& cmd) {
 }
 
 int run_bench_sparse(int argc, char** argv) {
-    lsf::app::Args a(argc, argv, {"--json", "--threads", "--reps", "--data", "--frames", "--python", "--mode"},
-                     {"--no-torch", "--no-sweep", "--quick"});
+    lsf::app::Args a(argc, argv, {"--json", "--threads", "--reps", "--data", "--frames", "--python", "--mode", "--sweep-points",
+                      "--sweep-profiles"},
+                     {"--no-torch", "--no-sweep", "--quick", "--sweep"});
     lsf::app::set_threads(a);
     const bool quick = a.has("--quick");
     const int reps = int(a.integer("--reps", quick ? 3 : 10, 1, 1000000));
@@ -515,6 +583,15 @@ int run_bench_sparse(int argc, char** argv) {
     const double fma0 = fma_peak_gflops(quick ? 0.3 : 1.0);
     rep.kv("fma_peak_start_gflops", fma0);
     std::printf("lsf bench sparse: %d threads, FMA calibration %.1f GFLOP/s\n", threads, fma0);
+    if (a.has("--sweep")) {  // the voxel-count sweep alone
+        run_sweep(a, rep, fma0, reps, quick);
+        const double fma1 = fma_peak_gflops(quick ? 0.3 : 1.0);
+        rep.kv("fma_peak_end_gflops", fma1);
+        std::printf("FMA calibration end %.1f GFLOP/s (start %.1f; %s)\n", fma1, fma0,
+                    std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
+        if (a.has("--json")) rep.write(a.str("--json"));
+        return 0;
+    }
 
     // ---- input: a real KITTI frame (or a synthetic scene), KITTI voxelisation ----
     Frame frame = load_frame(a.str("--data", default_data_dir()), int(a.integer("--frames", 0, 0, 1000000)));
@@ -569,17 +646,7 @@ int run_bench_sparse(int argc, char** argv) {
     rep.kv("bev_projected_ms", bev_ms);
 
     // ---- voxel-count sweep (360-degree range, frames merged for the large end) ----
-    if (!a.has("--no-sweep")) {
-        std::printf("\nvoxel-count sweep (full 360-degree scan, KITTI voxel size; several frames merged):\n");
-        std::printf("  %8s %10s %10s %12s\n", "voxels", "fwd ms", "ns/voxel", "3D pairs");
-        rep.begin_array("sweep");
-        for (const SweepPoint& s : voxel_sweep(frame, reps)) {
-            std::printf("  %8lld %10.2f %10.1f %12lld\n", (long long)s.voxels, 1e3 * s.seconds,
-                        1e9 * s.seconds / double(s.voxels), (long long)s.pairs);
-            rep.item({{"voxels", double(s.voxels)}, {"forward_ms", 1e3 * s.seconds}, {"pairs", double(s.pairs)}});
-        }
-        rep.end_array();
-    }
+    if (!a.has("--no-sweep")) run_sweep(a, rep, fma0, reps, quick);
     const double fma1 = fma_peak_gflops(quick ? 0.3 : 1.0);
     rep.kv("fma_peak_end_gflops", fma1);
     rep.kv("peak_rss_mb", peak_rss_mb());

@@ -4,7 +4,14 @@
 LAYER_NUMS x [Conv3x3 + BN + ReLU] per block, ConvTranspose2d(k = s = UPSAMPLE_STRIDE) + BN + ReLU
 de-blocks, concatenated) + AnchorHeadSingle's 1x1 convs (cls, box, dir: --head-out channels in
 total) on a random (1, C, H, W) BEV map, timing forward (eval, no_grad) and forward + backward
-(train mode, sum of outputs as the loss). Writes "forward_ms train_ms" (minimum over --reps).
+(train mode, sum of outputs as the loss). Writes "forward_ms train_ms fwd_min fwd_max train_min
+train_max": medians first, then ranges over --reps, never the best run alone.
+
+Tuning (docs/performance.md "A fair PyTorch baseline"): torch.set_num_threads = OMP_NUM_THREADS
+(the bench passes its own thread count), channels_last tensors and weights, and for inference the
+TorchScript-frozen module (BatchNorm folded into the convs) through optimize_for_inference
+(oneDNN-prepacked convolutions), timed A B A B against the eager module; the faster median is the
+peer's forward.
 
 Run it with Debian's python3-torch (/usr/bin/python3) in the tuned environment the bench sets:
 OMP_NUM_THREADS=2 OMP_PROC_BIND=close OMP_PLACES=cores OPENBLAS_NUM_THREADS=1
@@ -69,28 +76,59 @@ def main():
     head = nn.Conv2d(sum(a.num_upsample_filters), a.head_out, 1)  # cls + box + dir 1x1 convs as one
     x = torch.randn(1, a.in_channels, a.height, a.width)
 
-    bev.eval(), head.eval()
-    fwd = []
+    model = nn.Sequential(bev, head)
+    x = x.contiguous(memory_format=torch.channels_last)  # NHWC: oneDNN's native layout, as ours
+
+    # Inference, tuned as a performance engineer would: eval, channels_last, then TorchScript
+    # frozen (BatchNorm folded into the convolutions) and optimize_for_inference (oneDNN-prepacked
+    # convs). Both variants are timed A B A B; the peer's figure is the faster median of the two.
+    model.eval()
+    model = model.to(memory_format=torch.channels_last)
     with torch.no_grad():
-        for r in range(a.reps + 1):
+        frozen = torch.jit.optimize_for_inference(torch.jit.freeze(torch.jit.script(model)))
+        eager_t, frozen_t = [], []
+        for r in range(2):  # warm-ups: JIT profiling runs, oneDNN primitive creation
+            model(x), frozen(x)
+        for r in range(a.reps):
             t0 = time.perf_counter()
-            head(bev(x))
-            if r > 0:
-                fwd.append(time.perf_counter() - t0)
-    bev.train(), head.train()
+            model(x)
+            t1 = time.perf_counter()
+            frozen(x)
+            t2 = time.perf_counter()
+            eager_t.append(t1 - t0)
+            frozen_t.append(t2 - t1)
+    fwd = frozen_t if median(frozen_t) <= median(eager_t) else eager_t
+    fwd_name = "frozen" if fwd is frozen_t else "eager"
+    # Training: BatchNorm in train mode cannot be folded; eager, channels_last.
+    model.train()
     train = []
-    for r in range(a.reps + 1):
-        bev.zero_grad(), head.zero_grad()
+    for r in range(a.reps + 2):
+        model.zero_grad()
         t0 = time.perf_counter()
-        head(bev(x)).sum().backward()
-        if r > 0:
+        model(x).sum().backward()
+        if r >= 2:
             train.append(time.perf_counter() - t0)
-    line = "%.3f %.3f" % (1e3 * min(fwd), 1e3 * min(train))
-    print("torch %s, %d threads: forward %s ms, forward+backward %s ms" % (torch.__version__, torch.get_num_threads(),
-                                                                          *line.split()))
+    print("torch %s, %d threads (%s): forward eager %s, frozen+optimize_for_inference %s, forward+backward %s ms "
+          "(median [min, max] of %d)" % (torch.__version__, torch.get_num_threads(),
+                                         "mkldnn" if torch.backends.mkldnn.is_available() else "no mkldnn", fmt(eager_t),
+                                         fmt(frozen_t), fmt(train), a.reps))
+    # "forward_median train_median forward_min forward_max train_min train_max" (ms); the peer's
+    # forward is the faster variant by median.
+    line = " ".join("%.3f" % (1e3 * v) for v in (median(fwd), median(train), min(fwd), max(fwd), min(train),
+                                                   max(train)))
+    print("peer forward: %s" % fwd_name)
     if a.out:
         with open(a.out, "w") as f:
             f.write(line + "\n")
+
+
+def median(v):
+    s = sorted(v)
+    return s[len(s) // 2]  # upper median, as lsf::bench::median_of
+
+
+def fmt(v):
+    return "%.1f [%.1f, %.1f]" % (1e3 * median(v), 1e3 * min(v), 1e3 * max(v))
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 """PyTorch peer for `lsf bench sparse` (docs/performance.md): runs the same sparse conv layers as
 index_select -> mm -> index_add_ per kernel offset (spconv's CPU "Native" path) on the kernel maps,
 inputs and weights exported by the C++ bench, times forward (no_grad) and backward (autograd, dX and
-dW), and writes its outputs back so the bench can check max |diff| in the same run.
+dW; the median of --reps is written, the range printed), and writes its outputs back so the bench can check max |diff| in the same run.
 Run it with the tuned environment the bench sets: OMP_NUM_THREADS=2, OPENBLAS_NUM_THREADS=1,
 OPENBLAS_CORETYPE=SkylakeX, GLIBC_TUNABLES malloc thresholds (docs/performance.md, "tuned" row).
 
@@ -83,7 +83,17 @@ def time_layer(layer, reps):
         if it >= 2:
             fwd.append(t1 - t0)
             bwd.append(t3 - t2)
-    return min(fwd), min(bwd), y, x.grad, w.grad
+    print("%-10s fwd %s  bwd %s ms (median [min, max] of %d)" % (layer["name"], fmt(fwd), fmt(bwd), reps))
+    return median(fwd), median(bwd), y, x.grad, w.grad
+
+
+def median(v):
+    s = sorted(v)
+    return s[len(s) // 2]  # upper median, as lsf::bench::median_of
+
+
+def fmt(v):
+    return "%.3f [%.3f, %.3f]" % (1e3 * median(v), 1e3 * min(v), 1e3 * max(v))
 
 
 def main():
@@ -101,7 +111,6 @@ def main():
         lines.append("%.9f %.9f" % (tf, tb))
         blobs += [y.numpy().astype(np.float32).tobytes(), dx.numpy().astype(np.float32).tobytes(),
                   dw.numpy().astype(np.float32).tobytes()]
-        print("%-10s fwd %.3f ms  bwd %.3f ms" % (layer["name"], 1e3 * tf, 1e3 * tb))
     for path, payload in ((a.out, b"".join(blobs)), (a.times, ("\n".join(lines) + "\n").encode())):
         tmp = "%s.tmp.%d" % (path, os.getpid())
         with open(tmp, "wb") as f:

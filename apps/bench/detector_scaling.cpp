@@ -1,0 +1,131 @@
+#include "apps/bench/detector_scaling.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "apps/bench/scaling.h"
+#include "apps/bench/sweep_sources.h"
+#include "lib/autograd/autograd.h"
+#include "lib/core/clock.h"
+#include "lib/core/rng.h"
+
+namespace lsf::bench {
+
+void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_set, double dense_macs,
+                    const std::string& real_dir, int reps, int points, int profiles, double fma_gflops, Report* rep) {
+    const std::vector<SweepSource> sources = sweep_sources(real_dir, profiles > 0 ? profiles : 1 << 30);
+    model.module().eval();
+    const augment::AugFrame base = test_set.load_frame(0);
+    const double floor_s = 2 * dense_macs / (fma_gflops * 1e9);
+    std::printf("\ndetector forward against voxel count (eval, batch 1, the config's range and voxeliser, voxel cap\n"
+                "raised; %zu sources; median and range of %d repetitions; floor = the dense 2-D %.2f GMAC at the\n"
+                "FMA peak %.1f GFLOP/s = %.1f ms, a lower bound: the 3-D and ROI-head MACs are not counted)\n",
+                sources.size(), reps, dense_macs * 1e-9, fma_gflops, 1e3 * floor_s);
+    std::printf("  %-28s %8s %10s %17s %7s %8s\n", "source", "voxels", "median ms", "range ms", "%peak", "x floor");
+    rep->begin_array("detector_sweep");
+    std::vector<double> vx, vt;
+    std::vector<std::string> names;
+    std::vector<std::pair<int64_t, double>> per;  // (voxels, median s) in order, for per-source fits
+    std::vector<size_t> owner;
+    for (size_t si = 0; si < sources.size(); ++si) {
+        names.push_back(sources[si].name);
+        auto frame_of = [&](const SweepStep& st) {  // the cloud through the config's DATA_PROCESSOR
+            augment::AugFrame af = base;
+            af.points.dim = 4;
+            af.points.ring.clear();
+            af.points.data = sweep_cloud(sources[si].points, st.merged, st.keep);
+            af.boxes.clear(), af.names.clear();
+            Rng rng(1);
+            return test_set.finish_frame(std::move(af), rng, sources[si].name);
+        };
+        const double n_full = double(frame_of({1, 1.0}).voxels.num_voxels);
+        for (double target : sweep_targets(points)) {
+            det::Batch b;
+            b.frames.push_back(frame_of(sweep_step(target, n_full)));
+            const int64_t nv = b.frames[0].voxels.num_voxels;
+            if (nv <= 0) continue;
+            std::vector<double> t;
+            for (int r = 0; r < reps + 1; ++r) {
+                const double t0 = now_s();
+                model.predict(b);
+                if (r) t.push_back(now_s() - t0);
+            }
+            const Spread s = spread_of(t);
+            const double pct = 100 * floor_s / s.median;
+            std::printf("  %-28s %8lld %10.1f %8.1f..%-8.1f %6.1f%% %8.2f\n", sources[si].name.c_str(), (long long)nv,
+                        1e3 * s.median, 1e3 * s.min, 1e3 * s.max, pct, s.median / floor_s);
+            rep->item({{"source_index", double(si)}, {"voxels", double(nv)}, {"median_ms", 1e3 * s.median},
+                       {"min_ms", 1e3 * s.min}, {"max_ms", 1e3 * s.max}, {"reps", double(s.n)},
+                       {"pct_fma_peak", pct}, {"floor_ratio", s.median / floor_s}});
+            vx.push_back(double(nv)), vt.push_back(s.median);
+            owner.push_back(si);
+        }
+    }
+    rep->end_array();
+    for (size_t i = 0; i < names.size(); ++i) rep->kv("detector_sweep_source/" + std::to_string(i), names[i]);
+    const PowerFit f = fit_power_law(vx, vt);
+    std::printf("  fit time = a * voxels^b over all %d points: b = %.3f (r2 %.3f); the dense BEV part does not\n"
+                "  depend on the voxel count, so b < 1 here; the 3-D part alone: `lsf bench sparse --sweep`\n",
+                f.n, f.b, f.r2);
+    rep->kv("detector_sweep_exponent_b", f.b), rep->kv("detector_sweep_coefficient_a", f.a);
+    rep->kv("detector_sweep_fit_r2", f.r2);
+    rep->kv("detector_sweep_floor_ms", 1e3 * floor_s);
+    for (size_t i = 0; i < names.size(); ++i) {
+        std::vector<double> x, y;
+        for (size_t k = 0; k < vx.size(); ++k)
+            if (owner[k] == i) x.push_back(vx[k]), y.push_back(vt[k]);
+        const PowerFit g = fit_power_law(x, y);
+        if (!g.ok) continue;
+        std::printf("    %-28s b = %.3f (r2 %.3f)\n", names[i].c_str(), g.b, g.r2);
+        rep->kv("detector_sweep_exponent_b/" + std::to_string(i), g.b);
+    }
+}
+
+void threads_scaling(det::Detector3D& model, const det::Batch& batch, const det::Batch& train_batch, int reps,
+                     int threads, bool backward, Report* rep) {
+    const int saved = omp_get_max_threads();
+    const int n[2] = {1, std::max(2, threads)};
+    std::vector<double> fwd[2], step[2];
+    // Warm-up at both thread counts, then A B A B: the two settings see the same machine load.
+    for (int r = 0; r < reps + 1; ++r) {
+        for (int k = 0; k < 2; ++k) {
+            omp_set_num_threads(n[k]);
+            model.module().eval();
+            double t0 = now_s();
+            model.predict(batch);
+            if (r) fwd[k].push_back(now_s() - t0);
+            if (!backward) continue;
+            model.module().train();
+            model.module().zero_grad();
+            t0 = now_s();
+            det::LossTerms l = model.training_loss(train_batch);
+            lsf::backward(l.total);
+            if (r) step[k].push_back(now_s() - t0);
+        }
+    }
+    omp_set_num_threads(saved);
+    model.module().eval();
+    std::printf("\nthread scaling (interleaved, %d repetitions each; speed-up = median of the per-repetition ratios "
+                "t(1) / t(%d))\n", reps, n[1]);
+    auto row = [&](const char* what, const std::vector<double>* t, const std::string& key) {
+        std::vector<double> ratio;
+        for (size_t i = 0; i < t[0].size() && i < t[1].size(); ++i) ratio.push_back(t[0][i] / t[1][i]);
+        const Spread a = spread_of(t[0]), b = spread_of(t[1]), q = spread_of(ratio);
+        std::printf("  %-20s 1 thread %8.1f ms (%.1f..%.1f)  %d threads %8.1f ms (%.1f..%.1f)  speed-up %.2f "
+                    "(%.2f..%.2f), efficiency %.0f %%\n", what, 1e3 * a.median, 1e3 * a.min, 1e3 * a.max, n[1],
+                    1e3 * b.median, 1e3 * b.min, 1e3 * b.max, q.median, q.min, q.max, 100 * q.median / n[1]);
+        rep->kv(key + "_1thread_median_ms", 1e3 * a.median);
+        rep->kv(key + "_nthreads_median_ms", 1e3 * b.median);
+        rep->kv(key + "_speedup_median", q.median);
+        rep->kv(key + "_speedup_min", q.min);
+        rep->kv(key + "_speedup_max", q.max);
+        rep->kv(key + "_efficiency", q.median / n[1]);
+    };
+    rep->kv("scaling_threads", double(n[1]));
+    row("forward (eval)", fwd, "scaling_forward");
+    if (backward) row("training step", step, "scaling_train");
+}
+
+}  // namespace lsf::bench

@@ -1,0 +1,23 @@
+// `lsf bench detector --sweep` and `--threads-scaling` (docs/performance.md): the eval forward
+// against voxel count over the sweep sources (apps/bench/sweep_sources.h), median and range per
+// point, the log-log exponent, % of the FMA peak and time / floor of the dense 2-D MACs; and the
+// forward and training step at 1 and 2 threads, interleaved repetition by repetition.
+#pragma once
+#include "apps/bench/bench_util.h"
+#include "detectors/datasets/dataset.h"
+#include "detectors/detector.h"
+
+namespace lsf::bench {
+
+// model in eval mode on every sweep cloud (points in the config's POINT_CLOUD_RANGE through
+// test_set.finish_frame: the config's voxeliser, whose cap the caller raises). dense_macs: the
+// forward's dense 2-D MACs (BEV backbone + head), the floor's work. real_dir: a KITTI
+// training/velodyne folder or "". points / profiles: 0 = all.
+void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_set, double dense_macs,
+                    const std::string& real_dir, int reps, int points, int profiles, double fma_gflops, Report* rep);
+
+// Forward (eval) and training step (forward + loss + backward) at 1 and at `threads` threads, A B A B.
+void threads_scaling(det::Detector3D& model, const det::Batch& batch, const det::Batch& train_batch, int reps,
+                     int threads, bool backward, Report* rep);
+
+}  // namespace lsf::bench
