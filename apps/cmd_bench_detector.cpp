@@ -49,6 +49,8 @@ const char* kUsage =
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
     "                          [--lsf [--candidates 64,32,16^]]\n"
     "                          [--sweep [--sweep-points N] [--sweep-profiles N]] [--threads-scaling]\n"
+    "                          [--ab-rounds N]\n"
+    "  --ab-rounds N: the PyTorch peer in N rounds alternating with ours (A B A B), ratio median + range\n"
     "  --sweep: the forward against voxel count (simulated frames of every shipped profile + the real\n"
     "  KITTI scan when present), median and range, fitted exponent; --threads-scaling: forward and\n"
     "  training step at 1 and 2 threads, interleaved (docs/performance.md)\n"
@@ -269,7 +271,7 @@ std::vector<double> inference_memory_child(const app::Args& a, const std::string
 
 int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates",
-                 "--sweep-points", "--sweep-profiles"},
+                 "--sweep-points", "--sweep-profiles", "--ab-rounds"},
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help", "--sweep", "--threads-scaling"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
@@ -422,7 +424,17 @@ int run_bench_detector(int argc, char** argv) {
         std::printf(", training step %.1f %% (%.2f x 3 x floor)", 100 * 3 * floor_ms / fb_ms, fb_ms / (3 * floor_ms));
     std::printf("\n  (3-D backbone and ROI-head MACs not counted: the floor is a lower bound)\n");
     std::vector<double> torch;
-    if (!a.has("--no-torch")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
+    if (!a.has("--no-torch") && !a.has("--ab-rounds")) torch = run_torch(a, cfg, c.H, c.W, c.head_out, reps);
+    bench::AbResult ab;
+    if (!a.has("--no-torch") && a.integer("--ab-rounds", 0, 0, 1000) > 0) {
+        ab = bench::ab_dense_peer(*model, batch, int(a.integer("--ab-rounds", 0, 0, 1000)), reps,
+                                  [&] { return run_torch(a, cfg, c.H, c.W, c.head_out, reps); });
+        if (ab.rounds > 0)
+            std::printf("  A B A B, %d rounds: ours %.1f ms (%.1f..%.1f), PyTorch %.1f ms (%.1f..%.1f), PyTorch / ours "
+                        "%.2f (%.2f..%.2f) (per-round medians of %d reps)\n", ab.rounds, ab.ours.median, ab.ours.min,
+                        ab.ours.max, ab.peer.median, ab.peer.min, ab.peer.max, ab.ratio.median, ab.ratio.min,
+                        ab.ratio.max, reps);
+    }
     if (!torch.empty())
         std::printf("  PyTorch (tuned) BEV backbone + head: forward %.1f ms vs ours %.1f ms (medians; PyTorch / ours = "
                     "%.2f), forward+backward %.1f ms\n", torch[0], bev_head_ms, torch[0] / bev_head_ms, torch[1]);
@@ -459,6 +471,9 @@ int run_bench_detector(int argc, char** argv) {
         if (fb_ms > 0) rep.kv("train_over_3x_ceiling_paired_median", fb_paired);
         if (!torch.empty()) rep.kv("torch_bev_head_forward_ms", torch[0]), rep.kv("torch_bev_head_train_ms", torch[1]);
         rep.kv("bev_head_forward_ms", bev_head_ms);
+        if (ab.rounds > 0)
+            rep.kv("ab_rounds", ab.rounds), rep.kv("ab_torch_over_ours_median", ab.ratio.median),
+                rep.kv("ab_torch_over_ours_min", ab.ratio.min), rep.kv("ab_torch_over_ours_max", ab.ratio.max);
         rep.kv("fma_start_gflops", fma0);
         rep.kv("fma_end_gflops", fma1);
         rep.kv("fused_inference", double(fp.fused_inference)), rep.kv("fused_training", double(fp.fused_training));

@@ -545,9 +545,15 @@ void run_sweep(const lsf::app::Args& a, Report& rep, double fma0, int reps, bool
     const int sreps = quick ? std::max(1, reps) : std::max(3, reps / 2);
     std::printf("\nvoxel-count sweep (VoxelBackBone8x forward: maps + convs + BN/ReLU; full 360-degree range at\n"
                 "KITTI voxel size, no voxel cap; %zu sources, frames thinned or rotated copies merged; median and\n"
-                "range of %d repetitions; %%peak and x floor against the FMA peak %.1f GFLOP/s):\n",
-                sources.size(), sreps, fma0);
-    report_sweep(rep, voxel_sweep(sources, sreps, points), fma0);
+                "range of %d repetitions; %%peak and x floor: useful MACs at the FMA peak):\n",
+                sources.size(), sreps);
+    const std::vector<SweepPoint> pts = voxel_sweep(sources, sreps, points);
+    // Under load one calibration can read low (a floor too slow, > 100 % of "peak"): the higher of
+    // the calibrations before and after the sweep is the peak the floor is taken at.
+    const double peak = std::max(fma0, fma_peak_gflops(quick ? 0.3 : 1.0));
+    std::printf("  (floor at %.1f GFLOP/s: the higher of the FMA calibrations before and after the sweep)\n", peak);
+    report_sweep(rep, pts, peak);
+    rep.kv("sweep_fma_peak_gflops", peak);
     rep.kv("sweep_reps", sreps);
 }
 

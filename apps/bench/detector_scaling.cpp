@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "apps/bench/fma_peak.h"
 #include "apps/bench/scaling.h"
 #include "apps/bench/sweep_sources.h"
 #include "lib/autograd/autograd.h"
 #include "lib/core/clock.h"
 #include "lib/core/rng.h"
+#include "detectors/stage_observer.h"
 
 namespace lsf::bench {
 
@@ -18,13 +20,17 @@ void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_se
     const std::vector<SweepSource> sources = sweep_sources(real_dir, profiles > 0 ? profiles : 1 << 30);
     model.module().eval();
     const augment::AugFrame base = test_set.load_frame(0);
-    const double floor_s = 2 * dense_macs / (fma_gflops * 1e9);
+    // The floor is computed after the sweep, at the higher of the calibrations before and after it.
     std::printf("\ndetector forward against voxel count (eval, batch 1, the config's range and voxeliser, voxel cap\n"
                 "raised; %zu sources; median and range of %d repetitions; floor = the dense 2-D %.2f GMAC at the\n"
-                "FMA peak %.1f GFLOP/s = %.1f ms, a lower bound: the 3-D and ROI-head MACs are not counted)\n",
-                sources.size(), reps, dense_macs * 1e-9, fma_gflops, 1e3 * floor_s);
-    std::printf("  %-28s %8s %10s %17s %7s %8s\n", "source", "voxels", "median ms", "range ms", "%peak", "x floor");
-    rep->begin_array("detector_sweep");
+                "FMA peak, a lower bound: the 3-D and ROI-head MACs are not counted)\n",
+                sources.size(), reps, dense_macs * 1e-9);
+    struct Row {
+        size_t source;
+        int64_t voxels;
+        Spread t;
+    };
+    std::vector<Row> rows;
     std::vector<double> vx, vt;
     std::vector<std::string> names;
     std::vector<std::pair<int64_t, double>> per;  // (voxels, median s) in order, for per-source fits
@@ -52,16 +58,24 @@ void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_se
                 model.predict(b);
                 if (r) t.push_back(now_s() - t0);
             }
-            const Spread s = spread_of(t);
-            const double pct = 100 * floor_s / s.median;
-            std::printf("  %-28s %8lld %10.1f %8.1f..%-8.1f %6.1f%% %8.2f\n", sources[si].name.c_str(), (long long)nv,
-                        1e3 * s.median, 1e3 * s.min, 1e3 * s.max, pct, s.median / floor_s);
-            rep->item({{"source_index", double(si)}, {"voxels", double(nv)}, {"median_ms", 1e3 * s.median},
-                       {"min_ms", 1e3 * s.min}, {"max_ms", 1e3 * s.max}, {"reps", double(s.n)},
-                       {"pct_fma_peak", pct}, {"floor_ratio", s.median / floor_s}});
-            vx.push_back(double(nv)), vt.push_back(s.median);
-            owner.push_back(si);
+            rows.push_back({si, nv, spread_of(t)});
         }
+    }
+    const double peak = std::max(fma_gflops, fma_peak_gflops(0.5)), floor_s = 2 * dense_macs / (peak * 1e9);
+    std::printf("  floor: %.1f ms (FMA peak %.1f GFLOP/s, the higher calibration before / after the sweep)\n",
+                1e3 * floor_s, peak);
+    std::printf("  %-28s %8s %10s %17s %7s %8s\n", "source", "voxels", "median ms", "range ms", "%peak", "x floor");
+    rep->begin_array("detector_sweep");
+    for (const Row& w : rows) {
+        const Spread& s = w.t;
+        const double pct = 100 * floor_s / s.median;
+        std::printf("  %-28s %8lld %10.1f %8.1f..%-8.1f %6.1f%% %8.2f\n", sources[w.source].name.c_str(),
+                    (long long)w.voxels, 1e3 * s.median, 1e3 * s.min, 1e3 * s.max, pct, s.median / floor_s);
+        rep->item({{"source_index", double(w.source)}, {"voxels", double(w.voxels)}, {"median_ms", 1e3 * s.median},
+                   {"min_ms", 1e3 * s.min}, {"max_ms", 1e3 * s.max}, {"reps", double(s.n)},
+                   {"pct_fma_peak", pct}, {"floor_ratio", s.median / floor_s}});
+        vx.push_back(double(w.voxels)), vt.push_back(s.median);
+        owner.push_back(w.source);
     }
     rep->end_array();
     for (size_t i = 0; i < names.size(); ++i) rep->kv("detector_sweep_source/" + std::to_string(i), names[i]);
@@ -71,7 +85,7 @@ void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_se
                 f.n, f.b, f.r2);
     rep->kv("detector_sweep_exponent_b", f.b), rep->kv("detector_sweep_coefficient_a", f.a);
     rep->kv("detector_sweep_fit_r2", f.r2);
-    rep->kv("detector_sweep_floor_ms", 1e3 * floor_s);
+    rep->kv("detector_sweep_floor_ms", 1e3 * floor_s), rep->kv("detector_sweep_fma_peak_gflops", peak);
     for (size_t i = 0; i < names.size(); ++i) {
         std::vector<double> x, y;
         for (size_t k = 0; k < vx.size(); ++k)
@@ -126,6 +140,30 @@ void threads_scaling(det::Detector3D& model, const det::Batch& batch, const det:
     rep->kv("scaling_threads", double(n[1]));
     row("forward (eval)", fwd, "scaling_forward");
     if (backward) row("training step", step, "scaling_train");
+}
+
+AbResult ab_dense_peer(det::Detector3D& model, const det::Batch& batch, int rounds, int reps,
+                       const std::function<std::vector<double>()>& peer) {
+    model.module().eval();
+    std::vector<double> ours, theirs, ratio;
+    for (int round = 0; round < rounds; ++round) {
+        std::vector<double> t;
+        for (int r = 0; r < reps + 1; ++r) {
+            det::StageTimer st;
+            model.predict(batch, &st);
+            double s = 0;
+            for (const auto& kv : st.stages())
+                if (kv.first == "backbone_2d" || kv.first == "dense_head") s += kv.second;
+            if (r) t.push_back(1e3 * s);
+        }
+        const std::vector<double> p = peer();
+        if (p.empty()) break;
+        ours.push_back(spread_of(t).median), theirs.push_back(p[0]), ratio.push_back(p[0] / ours.back());
+    }
+    AbResult r;
+    r.ours = spread_of(ours), r.peer = spread_of(theirs), r.ratio = spread_of(ratio);
+    r.rounds = int(ratio.size());
+    return r;
 }
 
 }  // namespace lsf::bench

@@ -3,7 +3,11 @@
 // point, the log-log exponent, % of the FMA peak and time / floor of the dense 2-D MACs; and the
 // forward and training step at 1 and 2 threads, interleaved repetition by repetition.
 #pragma once
+#include <functional>
+#include <vector>
+
 #include "apps/bench/bench_util.h"
+#include "apps/bench/scaling.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/detector.h"
 
@@ -19,5 +23,16 @@ void detector_sweep(det::Detector3D& model, const det::DetectionDataset& test_se
 // Forward (eval) and training step (forward + loss + backward) at 1 and at `threads` threads, A B A B.
 void threads_scaling(det::Detector3D& model, const det::Batch& batch, const det::Batch& train_batch, int reps,
                      int threads, bool backward, Report* rep);
+
+// `--ab-rounds N`: our BEV backbone + dense head against the PyTorch peer in N alternating rounds,
+// A (ours: `reps` eval forwards, the median of the backbone_2d + dense_head stages) then B (peer():
+// one run of benchmarks/dense_bev_torch.py, {forward median ms, ...} or {} when it failed). The
+// ratio PyTorch / ours is taken per round; its median and range are reported.
+struct AbResult {
+    Spread ours, peer, ratio;  // ms, ms, PyTorch / ours
+    int rounds = 0;
+};
+AbResult ab_dense_peer(det::Detector3D& model, const det::Batch& batch, int rounds, int reps,
+                       const std::function<std::vector<double>()>& peer);
 
 }  // namespace lsf::bench
