@@ -79,10 +79,21 @@ lsf_add_module(lsf_detectors detectors DEPS lsf_nn lsf_lib yaml-cpp)
 # ---- apps/: the one `lsf` program ----
 if(LSF_BUILD_APPS)
   find_package(PNG REQUIRED)
+  # cairo: the text and lines of the experiment figures (apps/experiment/plots.h, docs/experiments.md).
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
   file(GLOB_RECURSE LSF_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
+  # apps/experiment/ is a library of its own (lsf_apps) so tests/apps can call the scheduler, tables
+  # and plots directly.
+  file(GLOB_RECURSE LSF_EXPERIMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/experiment/*.cpp)
+  list(REMOVE_ITEM LSF_APP_SOURCES ${LSF_EXPERIMENT_SOURCES})
+  add_library(lsf_apps STATIC ${LSF_EXPERIMENT_SOURCES})
+  target_include_directories(lsf_apps PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(lsf_apps PUBLIC lsf_detectors yaml-cpp PkgConfig::CAIRO)
+  target_compile_definitions(lsf_apps PRIVATE LSF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_executable(lsf ${LSF_APP_SOURCES})
   target_include_directories(lsf PRIVATE ${CMAKE_SOURCE_DIR})
-  target_link_libraries(lsf PRIVATE lsf_detectors yaml-cpp PNG::PNG)
+  target_link_libraries(lsf PRIVATE lsf_apps lsf_detectors yaml-cpp PNG::PNG)
   target_compile_definitions(lsf PRIVATE LSF_VERSION="${PROJECT_VERSION}"
                                          LSF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   install(TARGETS lsf RUNTIME DESTINATION bin)

@@ -23,7 +23,7 @@ else
 endif
 
 DEB_PACKAGES := cmake g++ make pkg-config libeigen3-dev libdnnl-dev libgtest-dev \
-                libyaml-cpp-dev libpng-dev zlib1g-dev
+                libyaml-cpp-dev libpng-dev libcairo2-dev zlib1g-dev
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 .PHONY: all deps bench-deps build test demo bench install clean
