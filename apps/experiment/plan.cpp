@@ -74,9 +74,10 @@ std::string resolve(const Ctx& c, const YAML::Node& n, const std::string& key, c
     const std::string p = str(c, n, key);
     std::vector<std::string> tries;
     if (fs::path(p).is_absolute()) tries = {p};
-    else
-        tries = {c.base_dir + "/" + p, std::string(LSF_SOURCE_DIR) + "/data/" + p,
-                 std::string(LSF_SOURCE_DIR) + "/data/" + prefix + p + suffix};
+    else {
+        tries = {c.base_dir + "/" + p, std::string(LSF_SOURCE_DIR) + "/data/" + p};
+        if (!prefix.empty() || !suffix.empty()) tries.push_back(std::string(LSF_SOURCE_DIR) + "/data/" + prefix + p + suffix);
+    }
     for (const std::string& t : tries)
         if (dir ? fs::is_directory(t) : fs::is_regular_file(t)) return fs::path(t).lexically_normal().string();
     std::string looked;

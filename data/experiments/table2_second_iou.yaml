@@ -1,0 +1,67 @@
+# LSF paper Table II (SECOND-IoU part) on simulated sensors: trained on a Waymo-like source, evaluated
+# on the source (W) and on KITTI-like (->K) and nuScenes-like (->N) targets, AP_BEV / AP_3D, Avg.
+# over the three; Oracle rows (trained on the labelled target) give ST3D's Closed Gap. Full size: the
+# frame counts and epochs of the sim/ configs' `make demo` recipe, 3 seeds.
+#   lsf experiment --plan data/experiments/table2_second_iou.yaml --out output/experiments/table2_second_iou
+# The evaluation settings per domain (ST3D's protocol: SHIFT_COOR, an overall 360-degree evaluation)
+# are `lsf test --set` strings; the runner passes them on without interpreting them.
+NAME: table2_second_iou
+DESCRIPTION: "LSF Table II (SECOND-IoU): Waymo-like -> KITTI-like, nuScenes-like (simulated)"
+CLASS: Car
+SEEDS: 3
+SOURCE: waymo
+TARGETS: [nuscenes, kitti]
+EVAL_SOURCE: true
+BASELINE: source_only
+
+DOMAINS:
+  waymo:
+    LABEL: Waymo-like
+    PROFILE: waymo-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 21
+    DIFFICULTY: overall
+    EVAL_SET: ['DATA_CONFIG.EVAL_MODE=overall']
+  nuscenes:
+    LABEL: nuScenes-like
+    PROFILE: nuscenes-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 22
+    DIFFICULTY: overall
+    # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet.
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+  kitti:
+    LABEL: KITTI-like
+    PROFILE: kitti-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 23
+    DIFFICULTY: moderate
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]']
+
+MODELS:
+  - NAME: source_only
+    LABEL: Source Only
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  # The augmentation baselines of Table II (ROS, PA-AUG, RBRS) as rows once their configs exist:
+  # - {NAME: ros, LABEL: ROS, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_ros.yaml}]}
+  # - {NAME: pa_aug, LABEL: PA-AUG, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_pa_aug.yaml}]}
+  # - {NAME: rbrs, LABEL: RBRS, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_rbrs.yaml}]}
+  - NAME: ours
+    LABEL: Ours (LSF)
+    STAGES:
+      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: source_only}
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
+  - NAME: oracle_nuscenes
+    LABEL: Oracle
+    ORACLE: nuscenes
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  - NAME: oracle_kitti
+    LABEL: Oracle
+    ORACLE: kitti
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}

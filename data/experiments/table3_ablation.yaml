@@ -1,0 +1,70 @@
+# LSF paper Table III, the ablation (SECOND-IoU, Waymo-like source): AP_3D on W, ->N, ->K and Avg.
+# for the components BDS (beam-based downsampling), CBS (confidence-based selection), FCA and GERA.
+#   none          Source Only
+#   BDS           LSF stage 1 with random candidate selection (cfgs/sim/lsf_second_iou_bds.yaml)
+#   BDS+CBS       LSF stage 1 (confidence-based selection, L_det only)
+#   +FCA / +GERA  stage 2 with only one alignment loss (the other weight 0)
+#   all           stage 2 as published (FCA 1, GERA 5)
+#   lsf experiment --plan data/experiments/table3_ablation.yaml --out output/experiments/table3_ablation
+NAME: table3_ablation
+DESCRIPTION: "LSF Table III: ablation of BDS, CBS, FCA, GERA (SECOND-IoU, Waymo-like source, simulated)"
+CLASS: Car
+SEEDS: 3
+SOURCE: waymo
+TARGETS: [nuscenes, kitti]
+EVAL_SOURCE: true
+BASELINE: none
+
+DOMAINS:
+  waymo:
+    LABEL: Waymo-like
+    PROFILE: waymo-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 21
+    DIFFICULTY: overall
+    EVAL_SET: ['DATA_CONFIG.EVAL_MODE=overall']
+  nuscenes:
+    LABEL: nuScenes-like
+    PROFILE: nuscenes-like-urban
+    FRAMES: 0
+    VAL_FRAMES: 200
+    SEED: 22
+    DIFFICULTY: overall
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+  kitti:
+    LABEL: KITTI-like
+    PROFILE: kitti-like-urban
+    FRAMES: 0
+    VAL_FRAMES: 200
+    SEED: 23
+    DIFFICULTY: moderate
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]']
+
+MODELS:
+  - NAME: none
+    LABEL: none
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  - NAME: bds
+    LABEL: BDS
+    STAGES:
+      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_bds.yaml, PRETRAINED: none}
+  - NAME: bds_cbs
+    LABEL: BDS+CBS
+    STAGES:
+      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: none}
+  - NAME: fca
+    LABEL: BDS+CBS+FCA
+    STAGES:
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs,
+         SET: ['LSF.GERA.WEIGHT=0']}
+  - NAME: gera
+    LABEL: BDS+CBS+GERA
+    STAGES:
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs,
+         SET: ['LSF.FCA.WEIGHT=0']}
+  - NAME: all
+    LABEL: all (Ours)
+    STAGES:
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs}

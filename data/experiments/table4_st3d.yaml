@@ -1,0 +1,53 @@
+# LSF paper Table IV: Waymo-like -> nuScenes-like with a domain-adaptation method (ST3D), AP_BEV /
+# AP_3D and ST3D's Closed Gap against the Oracle (trained on the labelled target).
+#   lsf experiment --plan data/experiments/table4_st3d.yaml --out output/experiments/table4_st3d
+# ST3D (self-training on the unlabelled target) is not implemented in lsf3d yet: its rows, "ST3D" and
+# "Ours (w/ ST3D)", stay commented out below until an `lsf train` config for it exists.
+NAME: table4_st3d
+DESCRIPTION: "LSF Table IV: Waymo-like -> nuScenes-like, with domain adaptation (simulated)"
+CLASS: Car
+SEEDS: 3
+SOURCE: waymo
+TARGETS: [nuscenes]
+BASELINE: source_only
+
+DOMAINS:
+  waymo:
+    LABEL: Waymo-like
+    PROFILE: waymo-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 21
+  nuscenes:
+    LABEL: nuScenes-like
+    PROFILE: nuscenes-like-urban
+    FRAMES: 1600
+    VAL_FRAMES: 200
+    SEED: 22
+    DIFFICULTY: overall
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+
+MODELS:
+  - NAME: source_only
+    LABEL: Source only
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  - NAME: ours
+    LABEL: Ours
+    STAGES:
+      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: source_only}
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
+  # ST3D is not implemented yet (no self-training config):
+  # - NAME: st3d
+  #   LABEL: ST3D
+  #   STAGES:
+  #     - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: source_only}
+  # - NAME: ours_st3d
+  #   LABEL: Ours (w/ ST3D)
+  #   STAGES:
+  #     - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: ours}
+  - NAME: oracle
+    LABEL: Oracle
+    ORACLE: nuscenes
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
