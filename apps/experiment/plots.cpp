@@ -36,7 +36,7 @@ double nice_max(const std::vector<Series>& series) {
         for (size_t i = 0; i < s.y.size(); ++i)
             for (double v : {s.y[i], i < s.hi.size() ? s.hi[i] : NAN})
                 if (std::isfinite(v)) m = std::max(m, v);
-    return std::max(10.0, std::ceil(m / 10.0) * 10.0);
+    return std::max(10.0, std::ceil(m * 1.05 / 10.0) * 10.0);  // headroom for the value labels
 }
 
 void text(cairo_t* cr, const std::string& s, double x, double y, double size, double align_x, double align_y) {
@@ -58,7 +58,7 @@ Frame draw_frame(cairo_t* cr, int w, int h, const std::string& title, const std:
     cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_source_rgb(cr, 0, 0, 0);
     text(cr, title, w / 2.0, 25, 16, 0.5, 0.5);
-    const double step = y_max > 50 ? 20 : 10;
+    const double step = y_max > 50 ? 20 : y_max > 20 ? 10 : y_max > 10 ? 5 : 2;
     cairo_set_line_width(cr, 1);
     for (double v = 0; v <= y_max + 1e-9; v += step) {
         cairo_set_source_rgb(cr, 0.85, 0.85, 0.85);

@@ -462,15 +462,17 @@ TEST(ExperimentPlots, PngsOfTheExpectedSizeAndColours) {
     EXPECT_GT(count_color(d + "/fig4.png", series_color(1), &w, &h), 500);
     EXPECT_EQ(count_color(d + "/fig4.png", series_color(2), &w, &h), 0);
 
-    // Bars: 2 groups x 2 series. The y axis runs 0..50 over 390 px (top 50, bottom 440).
+    // Bars: 2 groups x 2 series. The y axis runs 0..60 (50 and 5 % headroom, rounded up to 10) over 390 px
+    // (top 50, bottom 440).
     std::vector<Series> b = {{"Source Only", {50, 10}, {}, {}}, {"Ours", {48, 20}, {}, {}}};
     plot_bars(d + "/bars.png", "AP_3D", {"kitti-like", "nuscenes-like"}, b, "AP_3D (%)", 900, 500);
     const int nb0 = count_color(d + "/bars.png", series_color(0), &w, &h);
     EXPECT_EQ(w, 900);
     EXPECT_EQ(h, 500);
-    // Legend swatch 16 x 14 = 224 pixels plus bars 390 + 78 px high and 133 px wide (group width
-    // 338.75 px next to the legend, 80 % of it for 2 bars, 1 px gaps): about 62,000 pixels.
-    EXPECT_GT(nb0, 224 + 390 * 50);
+    // Legend swatch 16 x 14 = 224 pixels plus bars 325 + 65 px high and 133 px wide (group width
+    // 338.75 px next to the legend, 80 % of it for 2 bars, 1 px gaps): about 52,000 pixels.
+    EXPECT_GT(nb0, 224 + 390 * 120);
+    EXPECT_LT(nb0, 224 + 390 * 140);
     EXPECT_GT(count_color(d + "/bars.png", series_color(1), &w, &h), nb0);  // Ours: 68 against 60 in total
     fs::remove_all(d);
 }
@@ -515,5 +517,23 @@ TEST(ExperimentEndToEnd, TinyPlanRunsThenResumes) {
     const lsf::test::CmdResult again = lsf::test::run_lsf(cmd);
     ASSERT_EQ(again.code, 0) << again.out;
     EXPECT_NE(again.out.find("experiment: 0 job(s) run, 5 done already"), std::string::npos) << again.out;
+    fs::remove_all(d);
+}
+
+TEST(ExperimentEndToEnd, FailingChildNamedWithItsLog) {
+    // A real domain whose root is an empty folder: `lsf train` fails at once; the runner stops naming
+    // the command and its log, and writes no marker.
+    const std::string d = tmp_dir("e2e_fail");
+    fs::create_directories(d + "/empty");
+    std::ofstream(d + "/plan.yaml") << "SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {ROOT: empty}}\n"
+                                       "MODELS: [{NAME: r, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, "
+                                       "EPOCHS: 1}]}]\n";
+    const lsf::test::CmdResult r = lsf::test::run_lsf("experiment --plan " + d + "/plan.yaml --out " + d + "/out");
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_NE(r.out.find("train r seed 0 stage s (1 epochs) failed (exit code 2): "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(" train --cfg "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("log: " + d + "/out/runs/r/seed0/s/experiment.log"), std::string::npos) << r.out;
+    EXPECT_TRUE(fs::exists(d + "/out/runs/r/seed0/s/experiment.log"));
+    EXPECT_FALSE(fs::exists(d + "/out/runs/r/seed0/s/experiment_done"));
     fs::remove_all(d);
 }
