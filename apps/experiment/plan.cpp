@@ -350,6 +350,11 @@ Plan load_plan_string(const std::string& yaml, const std::string& name, const st
                         "PRETRAINED");
             resolve_ref(c, sn["TEACHER"] ? sn["TEACHER"] : sn, p, rows[i], s, rows[i].stages[s].teacher, "TEACHER");
         }
+    for (const Row& r : rows) {
+        const Domain& d = p.domain(r.train_domain);
+        LSF_CHECK(!d.simulated() || d.frames > 0, "%s: row %s trains on domain %s, which has FRAMES: 0 (no training "
+                  "frames)", name.c_str(), r.name.c_str(), d.name.c_str());
+    }
     p.rows = order_rows(c, rows);
     for (Row& r : p.rows)
         for (Stage& s : r.stages) resolve_epochs(p, r, s);

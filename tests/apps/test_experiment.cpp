@@ -132,6 +132,9 @@ TEST(ExperimentPlan, ErrorsNameFileLineAndKey) {
     e = load_error("SOURCE: a\nTARGETS: [a]\nMODELS: []\nDOMAINS:\n  a: {PROFILE: kitti-like, FRAMES: 1, VAL_FRAMES: 1,"
                    " SEED: 1, VARIANTS: ['32x']}\n");
     EXPECT_NE(e.find("VARIANTS entry '32x'"), std::string::npos) << e;
+    e = load_error("SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {PROFILE: kitti-like, FRAMES: 0, VAL_FRAMES: 1, SEED: 1}}\n"
+                   "MODELS: [{NAME: r, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}]\n");
+    EXPECT_NE(e.find("row r trains on domain a, which has FRAMES: 0"), std::string::npos) << e;
     e = load_error(plan_text("", "BASELINE: oracle_b\n"));
     EXPECT_NE(e.find("BASELINE 'oracle_b' is not a (non-Oracle) row"), std::string::npos) << e;
 }
