@@ -2,7 +2,8 @@
 # Waymo-like source, evaluated on the source and on simulated KITTI-like and nuScenes-like targets
 # (the -urban profiles), rows Source Only and Ours (LSF stage 1 from the Source Only checkpoint, then
 # stage 2 with the stage-1 checkpoint as frozen teacher). Sized for roughly 20 minutes on 2 cores
-# (an estimate from the measured speed of the sim/ SECOND-IoU training, not a timed run):
+# (an estimate from the measured speed of the sim/ SECOND-IoU training, not a timed run). The
+# evaluation settings are the cross-domain keys of docs/eval.md (SHIFT_COOR, EVAL_MODE, the FOV filter).
 #   lsf experiment --plan data/experiments/demo.yaml --out output/experiments/demo
 NAME: demo
 DESCRIPTION: "Demo: Waymo-like -> KITTI-like / nuScenes-like (simulated), SECOND-IoU, demo-sized"
@@ -20,24 +21,30 @@ DOMAINS:
     FRAMES: 600
     VAL_FRAMES: 60
     SEED: 11
-    # The cross-domain evaluation settings (ST3D protocol, method spec §11) go here as `lsf test --set`
-    # strings once the config has them, e.g. an overall (360-degree, dummy 2-D box) evaluation:
-    #   EVAL_SET: ['DATA_CONFIG.EVAL_MODE=overall']
+    # The cross-domain evaluation settings (ST3D's protocol, docs/eval.md) as `lsf test --set` strings:
+    # 360 degrees, one overall value (dummy 2-D boxes).
+    DIFFICULTY: reported
+    EVAL_SET: ['DATA_CONFIG.FOV_POINTS_ONLY=False', 'DATA_CONFIG.EVAL_MODE=overall']
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
     FRAMES: 0
     VAL_FRAMES: 60
     SEED: 12
-    # Target points raised so the ground meets the source's (mount 1.73 m vs 2.2 m), e.g.
-    #   EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]']
+    DIFFICULTY: reported
+    # Mount 1.73 m vs 2.2 m; the camera-FOV crop and ST3D's FOV box filter, KITTI's moderate column.
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
+               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti']
   nuscenes:
     LABEL: nuScenes-like
     PROFILE: nuscenes-like-urban
     FRAMES: 0
     VAL_FRAMES: 60
     SEED: 13
-    #   EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+    DIFFICULTY: reported
+    # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
+               'DATA_CONFIG.EVAL_MODE=overall']
 
 MODELS:
   - NAME: source_only

@@ -22,24 +22,28 @@ DOMAINS:
     FRAMES: 1600
     VAL_FRAMES: 200
     SEED: 21
-    DIFFICULTY: overall
-    EVAL_SET: ['DATA_CONFIG.EVAL_MODE=overall']
+    DIFFICULTY: reported
+    EVAL_SET: ['DATA_CONFIG.FOV_POINTS_ONLY=False', 'DATA_CONFIG.EVAL_MODE=overall']
   nuscenes:
     LABEL: nuScenes-like
     PROFILE: nuscenes-like-urban
     FRAMES: 0
     VAL_FRAMES: 200
     SEED: 22
-    DIFFICULTY: overall
-    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+    DIFFICULTY: reported
+    # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
+               'DATA_CONFIG.EVAL_MODE=overall']
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
     FRAMES: 0
     VAL_FRAMES: 200
     SEED: 23
-    DIFFICULTY: moderate
-    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]']
+    DIFFICULTY: reported
+    # Mount 1.73 m vs 2.2 m; the camera-FOV crop and ST3D's FOV box filter, KITTI's moderate column.
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
+               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti']
 
 MODELS:
   - NAME: none

@@ -24,8 +24,10 @@ DOMAINS:
     FRAMES: 1600
     VAL_FRAMES: 200
     SEED: 22
-    DIFFICULTY: overall
-    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.EVAL_MODE=overall']
+    DIFFICULTY: reported
+    # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
+               'DATA_CONFIG.EVAL_MODE=overall']
 
 MODELS:
   - NAME: source_only
