@@ -520,6 +520,13 @@ TEST(ExperimentEndToEnd, TinyPlanRunsThenResumes) {
     const lsf::test::CmdResult again = lsf::test::run_lsf(cmd);
     ASSERT_EQ(again.code, 0) << again.out;
     EXPECT_NE(again.out.find("experiment: 0 job(s) run, 5 done already"), std::string::npos) << again.out;
+    // --tables-only runs nothing and writes the outputs from what is there.
+    fs::remove(d + "/out/tables.md");
+    fs::remove(d + "/out/runs/src/seed0/train/experiment_done");  // would be retrained by a normal run
+    const lsf::test::CmdResult tables = lsf::test::run_lsf(cmd + " --tables-only");
+    ASSERT_EQ(tables.code, 0) << tables.out;
+    EXPECT_EQ(tables.out.find("job(s) run"), std::string::npos) << tables.out;
+    EXPECT_EQ(lsf::read_file_text(d + "/out/tables.md"), md);
     fs::remove_all(d);
 }
 
