@@ -38,7 +38,8 @@ int run_experiment(int argc, char** argv) {
     const std::string plan_path = a.str("--plan"), out = a.str("--out");
     const int seeds = int(a.integer("--seeds", 0, 1, 100));
     const int threads = int(a.integer("--threads", 0, 1, app::kMaxThreads));
-    LSF_CHECK(!(a.has("--dry-run") && a.has("--tables-only")), "experiment: --dry-run and --tables-only exclude "
+    LSF_CHECK(!(a.has("--dry-run") && a.has("--tables-only")),
+              "experiment: --dry-run and --tables-only exclude "
               "each other");
     const exp::Plan plan = exp::load_plan(plan_path);
     exp::RunOptions o;

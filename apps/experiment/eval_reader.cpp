@@ -116,7 +116,8 @@ ApValues parse_eval_json(const std::string& text, const std::string& cls, const 
     LSF_CHECK(root.IsMap(), "%s: eval JSON must be an object", name.c_str());
     YAML::Node c;
     ApValues out;
-    if (!find_class(root, cls, 0, &c)) {  // not evaluated: the model detected nothing of the class (devkit rule); its AP is 0
+    if (!find_class(root, cls, 0,
+                    &c)) {  // not evaluated: the model detected nothing of the class (devkit rule); its AP is 0
         out.not_evaluated = true;
         return out;
     }

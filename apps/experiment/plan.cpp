@@ -30,7 +30,8 @@ void check_keys(const Ctx& c, const YAML::Node& map, const std::string& where, c
         const std::string k = it->first.as<std::string>();
         if (keys.count(k)) continue;
         std::string known;
-        for (const std::string& s : keys) known += (known.empty() ? "" : ", ") + s;
+        for (const std::string& s : keys)
+            known += (known.empty() ? "" : ", ") + s;
         LSF_FAIL("%s: unknown key '%s' in %s (known: %s)", c.at(it->first).c_str(), k.c_str(), where.c_str(),
                  known.c_str());
     }
@@ -53,7 +54,8 @@ std::string str(const Ctx& c, const YAML::Node& n, const std::string& key) {
 std::vector<std::string> str_list(const Ctx& c, const YAML::Node& n, const std::string& key) {
     LSF_CHECK(n.IsSequence(), "%s: '%s' must be a list", c.at(n).c_str(), key.c_str());
     std::vector<std::string> v;
-    for (const YAML::Node& e : n) v.push_back(str(c, e, key));
+    for (const YAML::Node& e : n)
+        v.push_back(str(c, e, key));
     return v;
 }
 
@@ -73,26 +75,32 @@ std::string resolve(const Ctx& c, const YAML::Node& n, const std::string& key, c
                     const std::string& suffix, bool dir) {
     const std::string p = str(c, n, key);
     std::vector<std::string> tries;
-    if (fs::path(p).is_absolute()) tries = {p};
+    if (fs::path(p).is_absolute())
+        tries = {p};
     else {
         tries = {c.base_dir + "/" + p, std::string(LSF_SOURCE_DIR) + "/data/" + p};
-        if (!prefix.empty() || !suffix.empty()) tries.push_back(std::string(LSF_SOURCE_DIR) + "/data/" + prefix + p + suffix);
+        if (!prefix.empty() || !suffix.empty())
+            tries.push_back(std::string(LSF_SOURCE_DIR) + "/data/" + prefix + p + suffix);
     }
     for (const std::string& t : tries)
         if (dir ? fs::is_directory(t) : fs::is_regular_file(t)) return fs::path(t).lexically_normal().string();
     std::string looked;
-    for (const std::string& t : tries) looked += (looked.empty() ? "" : ", ") + t;
+    for (const std::string& t : tries)
+        looked += (looked.empty() ? "" : ", ") + t;
     LSF_FAIL("%s: %s '%s' not found (looked for %s)", c.at(n).c_str(), key.c_str(), p.c_str(), looked.c_str());
 }
 
-bool valid_name(const std::string& s) { return std::regex_match(s, std::regex("[A-Za-z0-9][A-Za-z0-9_.-]*")); }
+bool valid_name(const std::string& s) {
+    return std::regex_match(s, std::regex("[A-Za-z0-9][A-Za-z0-9_.-]*"));
+}
 
 Variant parse_variant(const Ctx& c, const YAML::Node& n) {
     const std::string s = str(c, n, "VARIANTS");
     std::smatch m;
     LSF_CHECK(std::regex_match(s, m, std::regex("([0-9]+)([\\^*]?)")),
               "%s: VARIANTS entry '%s' must be a beam count with an optional ^ (every 2nd point per beam): "
-              "32, 32^, 16, 16^", c.at(n).c_str(), s.c_str());
+              "32, 32^, 16, 16^",
+              c.at(n).c_str(), s.c_str());
     Variant v;
     v.beams = std::stoi(m[1].str());
     v.halve = !m[2].str().empty();
@@ -112,8 +120,10 @@ Domain parse_domain(const Ctx& c, const std::string& name, const YAML::Node& n) 
     Domain d;
     d.name = name;
     d.label = n["LABEL"] ? str(c, n["LABEL"], where + ".LABEL") : name;
-    LSF_CHECK(bool(n["PROFILE"]) != bool(n["ROOT"]), "%s: %s needs exactly one of PROFILE (simulated) and ROOT "
-              "(an existing KITTI-format dataset)", c.at(n).c_str(), where.c_str());
+    LSF_CHECK(bool(n["PROFILE"]) != bool(n["ROOT"]),
+              "%s: %s needs exactly one of PROFILE (simulated) and ROOT "
+              "(an existing KITTI-format dataset)",
+              c.at(n).c_str(), where.c_str());
     if (n["PROFILE"]) {
         d.profile = resolve(c, n["PROFILE"], where + ".PROFILE", "sensors/", ".yaml", false);
         for (const char* k : {"FRAMES", "VAL_FRAMES", "SEED"})
@@ -136,13 +146,14 @@ Domain parse_domain(const Ctx& c, const std::string& name, const YAML::Node& n) 
     if (n["DIFFICULTY"]) d.difficulty = str(c, n["DIFFICULTY"], where + ".DIFFICULTY");
     LSF_CHECK(d.difficulty == "easy" || d.difficulty == "moderate" || d.difficulty == "hard" ||
                   d.difficulty == "overall" || d.difficulty == "reported",
-              "%s: %s.DIFFICULTY must be easy, moderate, hard, overall or reported, got '%s'", c.at(n["DIFFICULTY"]).c_str(),
-              where.c_str(), d.difficulty.c_str());
+              "%s: %s.DIFFICULTY must be easy, moderate, hard, overall or reported, got '%s'",
+              c.at(n["DIFFICULTY"]).c_str(), where.c_str(), d.difficulty.c_str());
     if (n["BEAMS"]) d.beams_label = str(c, n["BEAMS"], where + ".BEAMS");
     if (n["VARIANTS"]) {
         LSF_CHECK(n["VARIANTS"].IsSequence(), "%s: %s.VARIANTS must be a list", c.at(n["VARIANTS"]).c_str(),
                   where.c_str());
-        for (const YAML::Node& v : n["VARIANTS"]) d.variants.push_back(parse_variant(c, v));
+        for (const YAML::Node& v : n["VARIANTS"])
+            d.variants.push_back(parse_variant(c, v));
     }
     return d;
 }
@@ -175,8 +186,8 @@ Stage parse_stage(const Ctx& c, const std::string& where, const YAML::Node& n) {
 }
 
 // Resolves a stage reference against the row itself (earlier stages) and then the other rows.
-void resolve_ref(const Ctx& c, const YAML::Node& at, const Plan& p, const Row& row, size_t stage_index,
-                 StageRef& ref, const char* key) {
+void resolve_ref(const Ctx& c, const YAML::Node& at, const Plan& p, const Row& row, size_t stage_index, StageRef& ref,
+                 const char* key) {
     if (ref.empty()) return;
     const std::string text = ref.stage.empty() ? ref.row : ref.row + "." + ref.stage;
     if (ref.stage.empty())
@@ -208,8 +219,8 @@ std::vector<Row> order_rows(const Ctx& c, const std::vector<Row>& rows) {
     std::vector<Row> out;
     std::map<std::string, int> state;  // 0 new, 1 visiting, 2 done
     std::function<void(const Row&)> visit = [&](const Row& r) {
-        LSF_CHECK(state[r.name] != 1, "%s: MODELS: rows reference each other in a cycle (through %s)",
-                  c.file.c_str(), r.name.c_str());
+        LSF_CHECK(state[r.name] != 1, "%s: MODELS: rows reference each other in a cycle (through %s)", c.file.c_str(),
+                  r.name.c_str());
         if (state[r.name] == 2) return;
         state[r.name] = 1;
         for (const Stage& s : r.stages)
@@ -220,7 +231,8 @@ std::vector<Row> order_rows(const Ctx& c, const std::vector<Row>& rows) {
         state[r.name] = 2;
         out.push_back(r);
     };
-    for (const Row& r : rows) visit(r);
+    for (const Row& r : rows)
+        visit(r);
     return out;
 }
 
@@ -279,7 +291,8 @@ std::string variant_id(const Domain& d, const Variant& v) {
 
 std::vector<std::string> Plan::eval_domains(const Row& r) const {
     std::vector<std::string> names;
-    if (!r.oracle.empty()) names = {r.oracle};
+    if (!r.oracle.empty())
+        names = {r.oracle};
     else {
         if (eval_source) names.push_back(source);
         for (const std::string& t : targets)
@@ -288,7 +301,8 @@ std::vector<std::string> Plan::eval_domains(const Row& r) const {
     std::vector<std::string> ids;
     for (const std::string& n : names) {
         ids.push_back(n);
-        for (const Variant& v : domain(n).variants) ids.push_back(variant_id(domain(n), v));
+        for (const Variant& v : domain(n).variants)
+            ids.push_back(variant_id(domain(n), v));
     }
     return ids;
 }
@@ -329,7 +343,8 @@ Plan load_plan_string(const std::string& yaml, const std::string& name, const st
     known_domain(root["SOURCE"], p.source, "SOURCE");
     p.targets = str_list(c, root["TARGETS"], "TARGETS");
     LSF_CHECK(!p.targets.empty(), "%s: TARGETS must name at least one domain", c.at(root["TARGETS"]).c_str());
-    for (const std::string& t : p.targets) known_domain(root["TARGETS"], t, "TARGETS");
+    for (const std::string& t : p.targets)
+        known_domain(root["TARGETS"], t, "TARGETS");
 
     const YAML::Node models = root["MODELS"];
     LSF_CHECK(models.IsSequence() && models.size() > 0, "%s: MODELS must be a non-empty list", c.at(models).c_str());
@@ -352,15 +367,19 @@ Plan load_plan_string(const std::string& yaml, const std::string& name, const st
         }
     for (const Row& r : rows) {
         const Domain& d = p.domain(r.train_domain);
-        LSF_CHECK(!d.simulated() || d.frames > 0, "%s: row %s trains on domain %s, which has FRAMES: 0 (no training "
-                  "frames)", name.c_str(), r.name.c_str(), d.name.c_str());
+        LSF_CHECK(!d.simulated() || d.frames > 0,
+                  "%s: row %s trains on domain %s, which has FRAMES: 0 (no training "
+                  "frames)",
+                  name.c_str(), r.name.c_str(), d.name.c_str());
     }
     p.rows = order_rows(c, rows);
     for (Row& r : p.rows)
-        for (Stage& s : r.stages) resolve_epochs(p, r, s);
+        for (Stage& s : r.stages)
+            resolve_epochs(p, r, s);
     p.baseline = root["BASELINE"] ? str(c, root["BASELINE"], "BASELINE") : rows.front().name;
     bool found = false;
-    for (const Row& r : rows) found |= r.name == p.baseline && r.oracle.empty();
+    for (const Row& r : rows)
+        found |= r.name == p.baseline && r.oracle.empty();
     LSF_CHECK(found, "%s: BASELINE '%s' is not a (non-Oracle) row", name.c_str(), p.baseline.c_str());
     return p;
 }

@@ -22,17 +22,17 @@ struct Domain {
     std::string name;   // the plan's key; folder names and table keys
     std::string label;  // for tables and plots (default: name)
     // Simulated (profile set) or real (root set), exactly one of the two.
-    std::string profile;         // resolved path of a data/sensors/ YAML
+    std::string profile;  // resolved path of a data/sensors/ YAML
     int64_t frames = 0, val_frames = 0;
     uint64_t sim_seed = 0;
-    std::string root;            // an existing KITTI-format root
-    std::string split = "val";   // evaluation split
+    std::string root;                    // an existing KITTI-format root
+    std::string split = "val";           // evaluation split
     std::vector<std::string> train_set;  // `lsf train --set` tokens when a model trains on this domain
     std::vector<std::string> eval_set;   // `lsf test --set` tokens when evaluating on it (opaque)
     // easy | moderate | hard | overall | reported (eval.json's "reported" entry): the value the tables
     // report (eval_reader.h).
     std::string difficulty = "moderate";
-    std::string beams_label = "64";       // x-axis label of the full-beam version (Fig. 4)
+    std::string beams_label = "64";  // x-axis label of the full-beam version (Fig. 4)
     std::vector<Variant> variants;
     bool simulated() const { return !profile.empty(); }
 };
@@ -46,9 +46,9 @@ struct StageRef {
 
 struct Stage {
     std::string name;
-    std::string cfg;                 // resolved config path
-    int epochs = 0;                  // resolved: the plan's EPOCHS, else the config's NUM_EPOCHS
-    std::vector<std::string> set;    // extra `lsf train --set` tokens
+    std::string cfg;               // resolved config path
+    int epochs = 0;                // resolved: the plan's EPOCHS, else the config's NUM_EPOCHS
+    std::vector<std::string> set;  // extra `lsf train --set` tokens
     StageRef pretrained, teacher;
 };
 
@@ -60,17 +60,17 @@ struct Row {
 };
 
 struct Plan {
-    std::string file;            // where it was read from (errors)
+    std::string file;  // where it was read from (errors)
     std::string name, description;
-    std::string cls = "Car";     // the class whose AP the tables report
-    int seeds = 1;               // default seed count (--seeds overrides)
-    uint64_t seed_base = 666;    // `lsf train --seed` of seed index 0 (then +1, +2, ...)
-    std::string source;          // domain name
+    std::string cls = "Car";           // the class whose AP the tables report
+    int seeds = 1;                     // default seed count (--seeds overrides)
+    uint64_t seed_base = 666;          // `lsf train --seed` of seed index 0 (then +1, +2, ...)
+    std::string source;                // domain name
     std::vector<std::string> targets;  // domain names (table columns, averaged)
-    bool eval_source = false;    // also evaluate every row on the source domain (a column, not averaged)
-    std::string baseline;        // the Source Only row Closed Gap starts from (default: the first row)
+    bool eval_source = false;          // also evaluate every row on the source domain (a column, not averaged)
+    std::string baseline;              // the Source Only row Closed Gap starts from (default: the first row)
     std::vector<Domain> domains;
-    std::vector<Row> rows;       // in an order where every referenced row comes first
+    std::vector<Row> rows;  // in an order where every referenced row comes first
 
     const Domain& domain(const std::string& name) const;
     const Row& row(const std::string& name) const;

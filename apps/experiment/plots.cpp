@@ -14,10 +14,12 @@ namespace lsf::exp {
 
 namespace {
 
-const PlotColor kPalette[] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {255, 127, 14},
+const PlotColor kPalette[] = {{31, 119, 180},  {214, 39, 40}, {44, 160, 44},   {255, 127, 14},
                               {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {23, 190, 207}};
 
-void set_color(cairo_t* cr, PlotColor c) { cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0); }
+void set_color(cairo_t* cr, PlotColor c) {
+    cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0);
+}
 
 cairo_status_t append(void* closure, const unsigned char* data, unsigned int n) {
     static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), n);
@@ -103,7 +105,8 @@ void write_surface(cairo_surface_t* s, const std::string& path) {
 
 double legend_width(const std::vector<Series>& series) {
     size_t n = 0;
-    for (const Series& s : series) n = std::max(n, s.label.size());
+    for (const Series& s : series)
+        n = std::max(n, s.label.size());
     return 50 + 7.5 * double(n);
 }
 
@@ -122,7 +125,9 @@ void error_bar(cairo_t* cr, double x, double lo, double hi, const Frame& f) {
 
 }  // namespace
 
-PlotColor series_color(size_t i) { return kPalette[i % (sizeof kPalette / sizeof kPalette[0])]; }
+PlotColor series_color(size_t i) {
+    return kPalette[i % (sizeof kPalette / sizeof kPalette[0])];
+}
 
 void plot_lines(const std::string& path, const std::string& title, const std::vector<std::string>& x_labels,
                 const std::vector<Series>& series, const std::string& y_label, int width, int height) {
@@ -133,7 +138,8 @@ void plot_lines(const std::string& path, const std::string& title, const std::ve
     const double n = double(x_labels.size());
     auto x_of = [&](size_t i) { return f.left + (f.right - f.left) * (double(i) + 0.5) / n; };
     cairo_set_source_rgb(cr, 0, 0, 0);
-    for (size_t i = 0; i < x_labels.size(); ++i) text(cr, x_labels[i], x_of(i), f.bottom + 18, 13, 0.5, 0.5);
+    for (size_t i = 0; i < x_labels.size(); ++i)
+        text(cr, x_labels[i], x_of(i), f.bottom + 18, 13, 0.5, 0.5);
     text(cr, "beams (^: every 2nd point per beam)", (f.left + f.right) / 2, f.bottom + 42, 12, 0.5, 0.5);
     for (size_t k = 0; k < series.size(); ++k) {
         const Series& se = series[k];
@@ -147,8 +153,10 @@ void plot_lines(const std::string& path, const std::string& title, const std::ve
                 pen = false;
                 continue;
             }
-            if (pen) cairo_line_to(cr, x_of(i), f.y(se.y[i]));
-            else cairo_move_to(cr, x_of(i), f.y(se.y[i]));
+            if (pen)
+                cairo_line_to(cr, x_of(i), f.y(se.y[i]));
+            else
+                cairo_move_to(cr, x_of(i), f.y(se.y[i]));
             pen = true;
         }
         cairo_stroke(cr);

@@ -44,16 +44,19 @@ Tables write_reports(const Plan& p, const RunOptions& o, const Results& res) {
     write_file_atomic(o.out + "/tables.md", tables_markdown(p, t));
     write_file_atomic(o.out + "/tables.json", tables_json(p, t));
     std::vector<std::string> groups;
-    for (const std::string& c : t.columns) groups.push_back(p.domain(c).label);
+    for (const std::string& c : t.columns)
+        groups.push_back(p.domain(c).label);
     std::vector<Series> bars;
-    for (const TableRow& r : t.rows) bars.push_back(series_of(r, t.columns));
+    for (const TableRow& r : t.rows)
+        bars.push_back(series_of(r, t.columns));
     plot_bars(o.out + "/bars.png", p.name + ": " + p.cls + " AP_3D (R40) per domain", groups, bars, "AP_3D (%)");
     if (!t.fig4.domain.empty()) {
         std::vector<Series> lines;
         for (const TableRow& r : t.rows)
             if (r.cells.count(t.fig4.ids[0])) lines.push_back(series_of(r, t.fig4.ids));
-        plot_lines(o.out + "/fig4.png", p.name + ": " + p.cls + " AP_3D on " + p.domain(t.fig4.domain).label +
-                   " by beam count", t.fig4.x_labels, lines, "AP_3D (%)");
+        plot_lines(o.out + "/fig4.png",
+                   p.name + ": " + p.cls + " AP_3D on " + p.domain(t.fig4.domain).label + " by beam count",
+                   t.fig4.x_labels, lines, "AP_3D (%)");
     }
     return t;
 }

@@ -47,12 +47,14 @@ void data_jobs(const Plan& p, const RunOptions& o, std::vector<Job>& jobs) {
     std::set<std::string> trained, evaluated;
     for (const Row& r : p.rows) {
         trained.insert(r.train_domain);
-        for (const std::string& id : p.eval_domains(r)) evaluated.insert(id);
+        for (const std::string& id : p.eval_domains(r))
+            evaluated.insert(id);
     }
     for (const Domain& d : p.domains) {
         const bool used = trained.count(d.name) || evaluated.count(d.name);
         bool variants_used = false;
-        for (const Variant& v : d.variants) variants_used |= evaluated.count(variant_id(d, v)) > 0;
+        for (const Variant& v : d.variants)
+            variants_used |= evaluated.count(variant_id(d, v)) > 0;
         if (d.simulated() && (used || variants_used)) {
             Job j;
             j.kind = Job::Data;
@@ -61,9 +63,9 @@ void data_jobs(const Plan& p, const RunOptions& o, std::vector<Job>& jobs) {
             j.marker = j.folder + "/" + kMarker;
             j.product = j.folder + "/ImageSets/" + d.split + ".txt";
             Command sim{base_args(o, "simulate"), o.out + "/logs/data_" + d.name + ".log"};
-            sim.argv.insert(sim.argv.end(), {"--profile", d.profile, "--frames", std::to_string(d.frames),
-                                             "--val-frames", std::to_string(d.val_frames), "--seed",
-                                             std::to_string(d.sim_seed), "--out", j.folder});
+            sim.argv.insert(sim.argv.end(),
+                            {"--profile", d.profile, "--frames", std::to_string(d.frames), "--val-frames",
+                             std::to_string(d.val_frames), "--seed", std::to_string(d.sim_seed), "--out", j.folder});
             add_threads(o, sim.argv);
             j.commands.push_back(sim);
             if (trained.count(d.name) && d.frames > 0) {  // the gt_sampling database of a training domain
@@ -84,8 +86,8 @@ void data_jobs(const Plan& p, const RunOptions& o, std::vector<Job>& jobs) {
             j.marker = j.folder + "/" + kMarker;
             j.product = j.folder + "/ImageSets/" + d.split + ".txt";
             Command ds{base_args(o, "downsample"), o.out + "/logs/data_" + id + ".log"};
-            ds.argv.insert(ds.argv.end(), {"--in", domain_root(p, o, d.name), "--out", j.folder, "--beams",
-                                           std::to_string(v.beams)});
+            ds.argv.insert(ds.argv.end(),
+                           {"--in", domain_root(p, o, d.name), "--out", j.folder, "--beams", std::to_string(v.beams)});
             if (v.halve) ds.argv.push_back("--halve");
             j.commands.push_back(ds);
             j.done = file_exists(j.marker) && file_exists(j.product);
@@ -107,15 +109,17 @@ Job train_job(const Plan& p, const RunOptions& o, const Row& r, int seed, const 
                                  "--seed", std::to_string(p.seed_base + uint64_t(seed)), "--epochs",
                                  std::to_string(s.epochs), "--ckpt-keep", "2", "--no-progress"});
     add_threads(o, c.argv);
-    for (const auto& [ref, opt] : {std::make_pair(&s.pretrained, "--pretrained_model"),
-                                   std::make_pair(&s.teacher, "--teacher")})
+    for (const auto& [ref, opt] :
+         {std::make_pair(&s.pretrained, "--pretrained_model"), std::make_pair(&s.teacher, "--teacher")})
         if (!ref->empty()) {
             const Row& from = p.row(ref->row);
             for (const Stage& fs_ : from.stages)
                 if (fs_.name == ref->stage) c.argv.insert(c.argv.end(), {opt, final_checkpoint(o, from, seed, fs_)});
         }
-    for (const std::string& t : p.domain(r.train_domain).train_set) c.argv.insert(c.argv.end(), {"--set", t});
-    for (const std::string& t : s.set) c.argv.insert(c.argv.end(), {"--set", t});
+    for (const std::string& t : p.domain(r.train_domain).train_set)
+        c.argv.insert(c.argv.end(), {"--set", t});
+    for (const std::string& t : s.set)
+        c.argv.insert(c.argv.end(), {"--set", t});
     j.commands.push_back(c);
     return j;
 }
@@ -136,7 +140,8 @@ Job eval_job(const Plan& p, const RunOptions& o, const Row& r, int seed, const s
     c.argv.insert(c.argv.end(), {"--ckpt", j.input, "--data", domain_root(p, o, id), "--split", d.split, "--out",
                                  j.folder, "--no-progress"});
     add_threads(o, c.argv);
-    for (const std::string& t : d.eval_set) c.argv.insert(c.argv.end(), {"--set", t});
+    for (const std::string& t : d.eval_set)
+        c.argv.insert(c.argv.end(), {"--set", t});
     j.commands.push_back(c);
     return j;
 }
@@ -147,11 +152,14 @@ std::string command_text(const Command& c) {
     std::string s;
     for (const std::string& a : c.argv) {
         bool plain = !a.empty();
-        for (char ch : a) plain &= std::isalnum(static_cast<unsigned char>(ch)) || std::string("-_./=:,@+").find(ch) != std::string::npos;
+        for (char ch : a)
+            plain &=
+                std::isalnum(static_cast<unsigned char>(ch)) || std::string("-_./=:,@+").find(ch) != std::string::npos;
         std::string q = a;
         if (!plain) {
             q = "'";
-            for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+            for (char ch : a)
+                q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
             q += "'";
         }
         s += (s.empty() ? "" : " ") + q;
@@ -184,10 +192,12 @@ std::vector<Job> plan_jobs(const Plan& p, const RunOptions& o) {
     data_jobs(p, o, jobs);
     for (int seed = 0; seed < o.seeds; ++seed)
         for (const Row& r : p.rows)  // plan order puts referenced rows first
-            for (const Stage& s : r.stages) jobs.push_back(train_job(p, o, r, seed, s));
+            for (const Stage& s : r.stages)
+                jobs.push_back(train_job(p, o, r, seed, s));
     for (int seed = 0; seed < o.seeds; ++seed)
         for (const Row& r : p.rows)
-            for (const std::string& id : p.eval_domains(r)) jobs.push_back(eval_job(p, o, r, seed, id));
+            for (const std::string& id : p.eval_domains(r))
+                jobs.push_back(eval_job(p, o, r, seed, id));
     // A job is stale when one it depends on will run again (a retrained checkpoint is re-evaluated).
     std::set<std::string> rerun;
     for (Job& j : jobs) {
@@ -204,7 +214,8 @@ std::vector<Job> plan_jobs(const Plan& p, const RunOptions& o) {
 
 int run_jobs(std::vector<Job>& jobs, const Runner& run, std::FILE* log) {
     int todo = 0, ran = 0;
-    for (const Job& j : jobs) todo += !j.done;
+    for (const Job& j : jobs)
+        todo += !j.done;
     for (Job& j : jobs) {
         if (j.done) {
             std::fprintf(log, "experiment: done already: %s\n", j.title.c_str());
@@ -235,7 +246,8 @@ void print_jobs(const std::vector<Job>& jobs, std::FILE* out) {
             continue;
         }
         std::fprintf(out, "# %s\n", j.title.c_str());
-        for (const Command& c : j.commands) std::fprintf(out, "%s\n", command_text(c).c_str());
+        for (const Command& c : j.commands)
+            std::fprintf(out, "%s\n", command_text(c).c_str());
     }
 }
 

@@ -41,7 +41,7 @@ struct Job {
 };
 
 struct RunOptions {
-    std::string out;      // DIR
+    std::string out;  // DIR
     int seeds = 1;
     std::string lsf_bin;  // the `lsf` binary the commands run
     int threads = 0;      // --threads of every command (0: not passed)

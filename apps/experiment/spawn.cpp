@@ -37,7 +37,8 @@ int spawn_and_wait(const Command& c) {
     posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
     posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
     std::vector<char*> argv;
-    for (const std::string& a : c.argv) argv.push_back(const_cast<char*>(a.c_str()));
+    for (const std::string& a : c.argv)
+        argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
     std::fflush(stdout);
     pid_t pid = 0;

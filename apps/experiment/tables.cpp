@@ -30,8 +30,7 @@ Cell make_cell(const Plan& p, const Row& r, int seeds, const std::string& id, co
 
 // Per seed: the mean over the table's columns (the paper's Avg.: source and targets) when the seed has
 // all of them.
-Cell average_cell(const Plan& p, const std::vector<std::string>& columns, const Row& r, int seeds,
-                  const Results& res) {
+Cell average_cell(const Plan& p, const std::vector<std::string>& columns, const Row& r, int seeds, const Results& res) {
     std::vector<double> bev, d3;
     for (int s = 0; s < seeds; ++s) {
         double b = 0, t = 0;
@@ -59,7 +58,9 @@ std::string fmt_stat(const Stat& s) {
     return strprintf("%.2f (%.2f-%.2f)", s.mean, s.min, s.max);
 }
 
-std::string fmt_gap(const std::optional<double>& g) { return g ? strprintf("%+.1f %%", *g) : "-"; }
+std::string fmt_gap(const std::optional<double>& g) {
+    return g ? strprintf("%+.1f %%", *g) : "-";
+}
 
 std::string json_str(const std::string& s) {
     std::string o = "\"";
@@ -74,12 +75,15 @@ std::string json_str(const std::string& s) {
     return o + "\"";
 }
 
-std::string json_num(double v) { return std::isfinite(v) ? strprintf("%.6g", v) : "null"; }
+std::string json_num(double v) {
+    return std::isfinite(v) ? strprintf("%.6g", v) : "null";
+}
 
 std::string json_stat(const Stat& s) {
     if (s.n() == 0) return "null";
     std::string v;
-    for (double x : s.values) v += (v.empty() ? "" : ", ") + json_num(x);
+    for (double x : s.values)
+        v += (v.empty() ? "" : ", ") + json_num(x);
     return strprintf("{\"mean\": %s, \"min\": %s, \"max\": %s, \"n\": %d, \"values\": [%s]}", json_num(s.mean).c_str(),
                      json_num(s.min).c_str(), json_num(s.max).c_str(), s.n(), v.c_str());
 }
@@ -124,7 +128,8 @@ Tables aggregate(const Plan& p, int seeds, const Results& res) {
     for (const Row* r : order) {
         TableRow tr;
         tr.name = r->name, tr.label = r->label, tr.oracle = r->oracle, tr.seeds = seeds;
-        for (const std::string& id : p.eval_domains(*r)) tr.cells[id] = make_cell(p, *r, seeds, id, res);
+        for (const std::string& id : p.eval_domains(*r))
+            tr.cells[id] = make_cell(p, *r, seeds, id, res);
         if (r->oracle.empty()) tr.average = average_cell(p, t.columns, *r, seeds, res);
         t.rows.push_back(tr);
     }
@@ -173,13 +178,15 @@ Tables aggregate(const Plan& p, int seeds, const Results& res) {
 
 std::string tables_markdown(const Plan& p, const Tables& t) {
     bool any_gap = false;
-    for (const TableRow& r : t.rows) any_gap |= !r.closed_gap.empty();
+    for (const TableRow& r : t.rows)
+        any_gap |= !r.closed_gap.empty();
     std::string s = "# " + p.name + "\n\n";
     if (!p.description.empty()) s += p.description + "\n\n";
     s += strprintf("%s AP_R40 (%%) at IoU 0.7, AP_BEV / AP_3D; source domain %s; mean (min-max) over seeds. ",
                    p.cls.c_str(), p.domain(p.source).label.c_str());
     s += "Difficulty per domain:";
-    for (const std::string& c : t.columns) s += " " + p.domain(c).label + " " + p.domain(c).difficulty + ";";
+    for (const std::string& c : t.columns)
+        s += " " + p.domain(c).label + " " + p.domain(c).difficulty + ";";
     s += any_gap ? " Closed Gap (ST3D) against " + p.row(p.baseline).label + " and the Oracle row.\n\n" : "\n\n";
     std::string head = "| Model | seeds |", rule = "|---|---|";
     for (const std::string& c : t.columns) {
@@ -198,7 +205,8 @@ std::string tables_markdown(const Plan& p, const Tables& t) {
                  (it == r.cells.end() ? "-" : fmt_stat(it->second.d3)) + " |";
             if (any_gap && (c != p.source || !p.eval_source)) {
                 const auto g = r.closed_gap.find(c);
-                s += g == r.closed_gap.end() ? " - |" : " " + fmt_gap(g->second[0]) + " / " + fmt_gap(g->second[1]) + " |";
+                s += g == r.closed_gap.end() ? " - |"
+                                             : " " + fmt_gap(g->second[0]) + " / " + fmt_gap(g->second[1]) + " |";
             }
         }
         s += " " + fmt_stat(r.average.bev) + " | " + fmt_stat(r.average.d3) + " |";
@@ -207,7 +215,8 @@ std::string tables_markdown(const Plan& p, const Tables& t) {
     if (!t.fig4.domain.empty()) {
         s += "\n## AP_3D by beam count on " + p.domain(t.fig4.domain).label + " (Fig. 4)\n\n| Model |";
         std::string r2 = "|---|";
-        for (const std::string& x : t.fig4.x_labels) s += " " + x + " |", r2 += "---|";
+        for (const std::string& x : t.fig4.x_labels)
+            s += " " + x + " |", r2 += "---|";
         s += "\n" + r2 + "\n";
         for (const TableRow& r : t.rows) {
             if (!r.cells.count(t.fig4.ids[0])) continue;
@@ -222,20 +231,22 @@ std::string tables_markdown(const Plan& p, const Tables& t) {
 
 std::string tables_json(const Plan& p, const Tables& t) {
     std::string s = "{\n  \"plan\": " + json_str(p.name) + ",\n  \"class\": " + json_str(p.cls) +
-                    ",\n  \"metric\": \"AP_R40\",\n  \"source\": " + json_str(p.source) + ",\n  \"baseline\": " +
-                    json_str(p.baseline) + ",\n  \"targets\": [";
-    for (size_t i = 0; i < p.targets.size(); ++i) s += (i ? ", " : "") + json_str(p.targets[i]);
+                    ",\n  \"metric\": \"AP_R40\",\n  \"source\": " + json_str(p.source) +
+                    ",\n  \"baseline\": " + json_str(p.baseline) + ",\n  \"targets\": [";
+    for (size_t i = 0; i < p.targets.size(); ++i)
+        s += (i ? ", " : "") + json_str(p.targets[i]);
     s += "],\n  \"columns\": [";
-    for (size_t i = 0; i < t.columns.size(); ++i) s += (i ? ", " : "") + json_str(t.columns[i]);
+    for (size_t i = 0; i < t.columns.size(); ++i)
+        s += (i ? ", " : "") + json_str(t.columns[i]);
     s += "],\n  \"difficulty\": {";
     for (size_t i = 0; i < t.columns.size(); ++i)
         s += (i ? ", " : "") + json_str(t.columns[i]) + ": " + json_str(p.domain(t.columns[i]).difficulty);
     s += "},\n  \"rows\": [\n";
     for (size_t i = 0; i < t.rows.size(); ++i) {
         const TableRow& r = t.rows[i];
-        s += "    {\"name\": " + json_str(r.name) + ", \"label\": " + json_str(r.label) + ", \"oracle\": " +
-             (r.oracle.empty() ? std::string("null") : json_str(r.oracle)) + ", \"seeds\": " +
-             std::to_string(r.seeds) + ",\n     \"domains\": {";
+        s += "    {\"name\": " + json_str(r.name) + ", \"label\": " + json_str(r.label) +
+             ", \"oracle\": " + (r.oracle.empty() ? std::string("null") : json_str(r.oracle)) +
+             ", \"seeds\": " + std::to_string(r.seeds) + ",\n     \"domains\": {";
         size_t k = 0;
         for (const auto& [id, c] : r.cells)
             s += std::string(k++ ? ",\n                 " : "") + json_str(id) + ": {\"bev\": " + json_stat(c.bev) +
@@ -243,16 +254,18 @@ std::string tables_json(const Plan& p, const Tables& t) {
         s += "},\n     \"average\": {\"bev\": " + json_stat(r.average.bev) + ", \"3d\": " + json_stat(r.average.d3) +
              "},\n     \"closed_gap\": {";
         k = 0;
-        for (const auto& [d, g] : r.closed_gap) s += std::string(k++ ? ", " : "") + json_str(d) + ": " + json_gap(g);
-        s += std::string("}}") +
-             (i + 1 < t.rows.size() ? ",\n" : "\n");
+        for (const auto& [d, g] : r.closed_gap)
+            s += std::string(k++ ? ", " : "") + json_str(d) + ": " + json_gap(g);
+        s += std::string("}}") + (i + 1 < t.rows.size() ? ",\n" : "\n");
     }
     s += "  ]";
     if (!t.fig4.domain.empty()) {
         s += ",\n  \"fig4\": {\"domain\": " + json_str(t.fig4.domain) + ", \"x\": [";
-        for (size_t i = 0; i < t.fig4.x_labels.size(); ++i) s += (i ? ", " : "") + json_str(t.fig4.x_labels[i]);
+        for (size_t i = 0; i < t.fig4.x_labels.size(); ++i)
+            s += (i ? ", " : "") + json_str(t.fig4.x_labels[i]);
         s += "], \"ids\": [";
-        for (size_t i = 0; i < t.fig4.ids.size(); ++i) s += (i ? ", " : "") + json_str(t.fig4.ids[i]);
+        for (size_t i = 0; i < t.fig4.ids.size(); ++i)
+            s += (i ? ", " : "") + json_str(t.fig4.ids[i]);
         s += "]}";
     }
     return s + "\n}\n";

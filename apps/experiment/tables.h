@@ -1,8 +1,8 @@
 // The paper's tables from the evaluations of a plan (LSF Tables II-IV, Fig. 4 data): per row AP_BEV /
-// AP_3D per evaluated domain (the domain's DIFFICULTY: KITTI moderate, Waymo / nuScenes overall),
-// the average over the table's columns (as the paper's Avg.: source and targets), ST3D's Closed Gap where an Oracle row of the domain exists,
-// mean and range (min-max) over seeds and the seed count. Written as DIR/tables.md and
-// DIR/tables.json (docs/experiments.md).
+// AP_3D per evaluated domain (the domain's DIFFICULTY: KITTI moderate, Waymo / nuScenes overall), the
+// average over the table's columns (as the paper's Avg.: source and targets), ST3D's Closed Gap where
+// an Oracle row of the domain exists, mean and range (min-max) over seeds and the seed count. Written
+// as DIR/tables.md and DIR/tables.json (docs/experiments.md).
 #pragma once
 #include <array>
 #include <map>
@@ -41,9 +41,9 @@ struct TableRow {
 };
 
 struct Fig4Data {
-    std::string domain;                  // "" when no evaluated domain has VARIANTS
-    std::vector<std::string> x_labels;   // "64", "32", "32^", ...
-    std::vector<std::string> ids;        // the domain ids of the points
+    std::string domain;                 // "" when no evaluated domain has VARIANTS
+    std::vector<std::string> x_labels;  // "64", "32", "32^", ...
+    std::vector<std::string> ids;       // the domain ids of the points
 };
 
 struct Tables {

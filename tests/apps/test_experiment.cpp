@@ -31,7 +31,8 @@ using namespace lsf::exp;
 namespace {
 
 std::string tmp_dir(const std::string& name) {
-    const std::string d = (fs::temp_directory_path() / ("lsf_test_exp_" + name + "_" + std::to_string(getpid()))).string();
+    const std::string d =
+        (fs::temp_directory_path() / ("lsf_test_exp_" + name + "_" + std::to_string(getpid()))).string();
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
@@ -61,7 +62,9 @@ std::string plan_text(const std::string& extra_model = "", const std::string& ex
            extra_model;
 }
 
-Plan load(const std::string& text) { return load_plan_string(text, "plan.yaml", "."); }
+Plan load(const std::string& text) {
+    return load_plan_string(text, "plan.yaml", ".");
+}
 
 std::string load_error(const std::string& text) {
     try {
@@ -95,10 +98,11 @@ TEST(ExperimentPlan, ReadsDomainsRowsAndReferences) {
 
 TEST(ExperimentPlan, ReferencedRowsComeFirst) {
     // "ours" is written before the row it starts from.
-    const std::string t = "SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {PROFILE: kitti-like, FRAMES: 1, VAL_FRAMES: 1, SEED: 1}}\n"
-                          "MODELS:\n"
-                          "  - {NAME: ours, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: src}]}\n"
-                          "  - {NAME: src, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}\n";
+    const std::string t =
+        "SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {PROFILE: kitti-like, FRAMES: 1, VAL_FRAMES: 1, SEED: 1}}\n"
+        "MODELS:\n"
+        "  - {NAME: ours, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: src}]}\n"
+        "  - {NAME: src, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}\n";
     const Plan p = load(t);
     EXPECT_EQ(p.rows[0].name, "src");
     EXPECT_EQ(p.rows[1].name, "ours");
@@ -112,28 +116,33 @@ TEST(ExperimentPlan, ErrorsNameFileLineAndKey) {
     EXPECT_NE(e.find("unknown key 'COLOR' in MODELS[2]"), std::string::npos) << e;
     e = load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/no_such_config.yaml}]}\n"));
     EXPECT_NE(e.find("MODELS[3].STAGES[0].CFG 'cfgs/sim/no_such_config.yaml' not found"), std::string::npos) << e;
-    e = load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, TEACHER: nope}]}\n"));
+    e = load_error(
+        plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, TEACHER: nope}]}\n"));
     EXPECT_NE(e.find("TEACHER 'nope' is neither an earlier stage of row x nor a row"), std::string::npos) << e;
     e = load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, SET: [LR]}]}\n"));
     EXPECT_NE(e.find("'LR' must be KEY=VALUE"), std::string::npos) << e;
-    e = load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, "
+    e =
+        load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, "
                              "SET: ['MODEL.NO_SUCH_KEY=1']}]}\n"));
     EXPECT_NE(e.find("row x stage s"), std::string::npos) << e;
     EXPECT_NE(e.find("NO_SUCH_KEY"), std::string::npos) << e;
     e = load_error(plan_text("  - {NAME: x, ORACLE: c, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}\n"));
     EXPECT_NE(e.find("ORACLE: no domain 'c'"), std::string::npos) << e;
-    e = load_error(plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: y}]}\n"
-                             "  - {NAME: y, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: x}]}\n"));
+    e = load_error(
+        plan_text("  - {NAME: x, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: y}]}\n"
+                  "  - {NAME: y, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, PRETRAINED: x}]}\n"));
     EXPECT_NE(e.find("cycle"), std::string::npos) << e;
     e = load_error(plan_text("  - {NAME: src, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}\n"));
     EXPECT_NE(e.find("row name 'src' used twice"), std::string::npos) << e;
     e = load_error("SOURCE: a\nTARGETS: [a]\nMODELS: []\nDOMAINS:\n  a: {PROFILE: kitti-like, ROOT: /tmp}\n");
     EXPECT_NE(e.find("plan.yaml:5: DOMAINS.a needs exactly one of PROFILE"), std::string::npos) << e;
-    e = load_error("SOURCE: a\nTARGETS: [a]\nMODELS: []\nDOMAINS:\n  a: {PROFILE: kitti-like, FRAMES: 1, VAL_FRAMES: 1,"
-                   " SEED: 1, VARIANTS: ['32x']}\n");
+    e = load_error(
+        "SOURCE: a\nTARGETS: [a]\nMODELS: []\nDOMAINS:\n  a: {PROFILE: kitti-like, FRAMES: 1, VAL_FRAMES: 1,"
+        " SEED: 1, VARIANTS: ['32x']}\n");
     EXPECT_NE(e.find("VARIANTS entry '32x'"), std::string::npos) << e;
-    e = load_error("SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {PROFILE: kitti-like, FRAMES: 0, VAL_FRAMES: 1, SEED: 1}}\n"
-                   "MODELS: [{NAME: r, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}]\n");
+    e = load_error(
+        "SOURCE: a\nTARGETS: [a]\nDOMAINS: {a: {PROFILE: kitti-like, FRAMES: 0, VAL_FRAMES: 1, SEED: 1}}\n"
+        "MODELS: [{NAME: r, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml}]}]\n");
     EXPECT_NE(e.find("row r trains on domain a, which has FRAMES: 0"), std::string::npos) << e;
     e = load_error(plan_text("", "BASELINE: oracle_b\n"));
     EXPECT_NE(e.find("BASELINE 'oracle_b' is not a (non-Oracle) row"), std::string::npos) << e;
@@ -142,7 +151,8 @@ TEST(ExperimentPlan, ErrorsNameFileLineAndKey) {
 TEST(ExperimentPlan, CliNamesThePlanFile) {
     const std::string d = tmp_dir("cli");
     std::ofstream(d + "/bad.yaml") << plan_text("", "SEEDZ: 3\n");
-    const lsf::test::CmdResult r = lsf::test::run_lsf("experiment --plan " + d + "/bad.yaml --out " + d + "/o --dry-run");
+    const lsf::test::CmdResult r =
+        lsf::test::run_lsf("experiment --plan " + d + "/bad.yaml --out " + d + "/o --dry-run");
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_NE(r.out.find(d + "/bad.yaml:6: unknown key 'SEEDZ'"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(d + "/o"));
@@ -275,7 +285,8 @@ TEST(ExperimentScheduler, FinishedRunSkippedHalfWrittenResumed) {
     EXPECT_TRUE(has_arg(*trains[0], "--resume"));
     EXPECT_FALSE(has_arg(*trains[1], "--resume"));
     EXPECT_EQ(arg_after(*trains[2], "--out"), d + "/runs/oracle_b/seed0/train");
-    for (const Command& c : stub.ran) EXPECT_NE(c.argv[1], "simulate");
+    for (const Command& c : stub.ran)
+        EXPECT_NE(c.argv[1], "simulate");
 
     // Retraining "src" (marker gone) makes its evaluations, and the row that starts from it, stale.
     fs::remove(d + "/runs/src/seed0/train/experiment_done");
@@ -312,7 +323,8 @@ TEST(ExperimentScheduler, FailingCommandNamesCommandAndLog) {
     } catch (const lsf::Error& e) {
         const std::string m = e.what();
         EXPECT_NE(m.find("train src seed 0 stage train (1 epochs) failed (exit code 1): /bin/lsf train --cfg "),
-                  std::string::npos) << m;
+                  std::string::npos)
+            << m;
         EXPECT_NE(m.find("log: " + d + "/runs/src/seed0/train/experiment.log"), std::string::npos) << m;
     }
     EXPECT_FALSE(fs::exists(d + "/runs/src/seed0/train/experiment_done"));
@@ -326,7 +338,7 @@ TEST(ExperimentEvalReader, ReadsTheLayouts) {
     const ApValues k = read_eval_json(kFixtures + "eval_kitti.json", "Car");
     EXPECT_DOUBLE_EQ(k.get("bev", "moderate", "x"), 67.64);
     EXPECT_DOUBLE_EQ(k.get("3d", "moderate", "x"), 27.48);
-    EXPECT_DOUBLE_EQ(k.get("3d", "hard", "x"), 20.0);  // not the by_range bins
+    EXPECT_DOUBLE_EQ(k.get("3d", "hard", "x"), 20.0);      // not the by_range bins
     EXPECT_DOUBLE_EQ(k.get("3d", "overall", "x"), 27.48);  // falls back to moderate
     EXPECT_DOUBLE_EQ(read_eval_json(kFixtures + "eval_kitti.json", "pedestrian").get("3d", "easy", "x"), 7.0);
 
@@ -423,8 +435,8 @@ TEST(ExperimentTables, MeanRangeAverageAndClosedGap) {
     EXPECT_NE(md.find("| oracle_b (Oracle) | 2 | - | - |"), std::string::npos) << md;
     const std::string js = tables_json(p, t);
     EXPECT_NE(js.find("\"closed_gap\": {\"b\": {\"bev\": 25, \"3d\": 22.5}}"), std::string::npos) << js;
-    EXPECT_NE(js.find("{\"mean\": 31.5, \"min\": 30, \"max\": 33, \"n\": 2, \"values\": [30, 33]}"),
-              std::string::npos) << js;
+    EXPECT_NE(js.find("{\"mean\": 31.5, \"min\": 30, \"max\": 33, \"n\": 2, \"values\": [30, 33]}"), std::string::npos)
+        << js;
 }
 
 // ---------------- figures ----------------
@@ -500,7 +512,8 @@ TEST(ExperimentEndToEnd, TinyPlanRunsThenResumes) {
     const lsf::test::CmdResult dry = lsf::test::run_lsf(cmd + " --dry-run");
     ASSERT_EQ(dry.code, 0) << dry.out;
     EXPECT_NE(dry.out.find(" simulate --profile " + d + "/small.yaml --frames 3 --val-frames 1 --seed 3"),
-              std::string::npos) << dry.out;
+              std::string::npos)
+        << dry.out;
     EXPECT_NE(dry.out.find(" train --cfg "), std::string::npos) << dry.out;
     EXPECT_FALSE(fs::exists(d + "/out"));
 
