@@ -1,4 +1,5 @@
-// Jobs of a plan and their execution (scheduler.h).
+// Jobs of a plan and their execution (scheduler.h). Commands keep their progress bars: on a pipe
+// (not a terminal) `lsf` draws one progress line every 5 s, which the runner streams and logs.
 #include "apps/experiment/scheduler.h"
 
 #include <cctype>
@@ -107,7 +108,7 @@ Job train_job(const Plan& p, const RunOptions& o, const Row& r, int seed, const 
     Command c{base_args(o, "train"), j.folder + "/experiment.log"};
     c.argv.insert(c.argv.end(), {"--cfg", s.cfg, "--data", domain_root(p, o, r.train_domain), "--out", j.folder,
                                  "--seed", std::to_string(p.seed_base + uint64_t(seed)), "--epochs",
-                                 std::to_string(s.epochs), "--ckpt-keep", "2", "--no-progress"});
+                                 std::to_string(s.epochs), "--ckpt-keep", "2"});
     add_threads(o, c.argv);
     for (const auto& [ref, opt] :
          {std::make_pair(&s.pretrained, "--pretrained_model"), std::make_pair(&s.teacher, "--teacher")})
@@ -137,8 +138,8 @@ Job eval_job(const Plan& p, const RunOptions& o, const Row& r, int seed, const s
     j.input = final_checkpoint(o, r, seed, r.stages.back());
     j.done = file_exists(j.marker) && file_exists(j.product) && newer_or_same(j.marker, j.input);
     Command c{base_args(o, "test"), j.folder + "/experiment.log"};
-    c.argv.insert(c.argv.end(), {"--ckpt", j.input, "--data", domain_root(p, o, id), "--split", d.split, "--out",
-                                 j.folder, "--no-progress"});
+    c.argv.insert(c.argv.end(),
+                  {"--ckpt", j.input, "--data", domain_root(p, o, id), "--split", d.split, "--out", j.folder});
     add_threads(o, c.argv);
     for (const std::string& t : d.eval_set)
         c.argv.insert(c.argv.end(), {"--set", t});
