@@ -168,6 +168,17 @@ std::string command_text(const Command& c) {
     return s;
 }
 
+std::string job_signature(const Job& j) {
+    std::string s;
+    for (const Command& c : j.commands) {
+        Command rest;
+        for (size_t i = 1; i < c.argv.size(); ++i)
+            if (c.argv[i] != "--resume") rest.argv.push_back(c.argv[i]);
+        s += command_text(rest) + "\n";
+    }
+    return s;
+}
+
 std::string domain_root(const Plan& p, const RunOptions& o, const std::string& id) {
     const size_t at = id.find('@');
     if (at != std::string::npos) return o.out + "/data/" + id;  // a variant: always made by the runner
@@ -199,6 +210,9 @@ std::vector<Job> plan_jobs(const Plan& p, const RunOptions& o) {
         for (const Row& r : p.rows)
             for (const std::string& id : p.eval_domains(r))
                 jobs.push_back(eval_job(p, o, r, seed, id));
+    // A job whose commands changed since it finished (another --set, split, profile) runs again.
+    for (Job& j : jobs)
+        if (j.done && read_file_text(j.marker) != job_signature(j)) j.done = false;
     // A job is stale when one it depends on will run again (a retrained checkpoint is re-evaluated).
     std::set<std::string> rerun;
     for (Job& j : jobs) {
@@ -233,7 +247,7 @@ int run_jobs(std::vector<Job>& jobs, const Runner& run, std::FILE* log) {
         }
         LSF_CHECK(file_exists(j.product), "experiment: %s finished but %s is missing: %s\n  log: %s", j.title.c_str(),
                   j.product.c_str(), command_text(j.commands.back()).c_str(), j.commands.back().log.c_str());
-        write_file_atomic(j.marker, command_text(j.commands.back()) + "\n");
+        write_file_atomic(j.marker, job_signature(j));
         j.done = true;
         ++ran;
     }

@@ -34,7 +34,7 @@ struct Job {
     std::string product;            // must exist after the commands: dataset marker file, checkpoint, eval.json
     std::string marker;             // written (atomically) when the job has finished
     std::string input;              // the checkpoint an evaluation reads ("" otherwise)
-    bool done = false;              // marker and product present (and, for Eval, newer than `input`)
+    bool done = false;  // marker (matching job_signature) and product present (Eval: newer than `input`)
     // Eval jobs: which cell of the tables.
     std::string row, domain;
     int seed = 0;
@@ -52,6 +52,10 @@ std::string domain_root(const Plan& p, const RunOptions& o, const std::string& d
 std::string run_folder(const RunOptions& o, const std::string& row, int seed, const std::string& stage);
 std::string final_checkpoint(const RunOptions& o, const Row& r, int seed, const Stage& s);
 std::string eval_folder(const RunOptions& o, const std::string& row, int seed, const std::string& domain_id);
+
+// What a job's marker holds: its commands without the binary path and --resume, one per line. A job
+// is done only while its marker matches (a changed --set, split or profile runs it again).
+std::string job_signature(const Job& j);
 
 // The jobs in order, their done state read from disk now (a Train job whose run folder exists but is
 // not done gets --resume).

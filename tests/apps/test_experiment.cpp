@@ -247,6 +247,18 @@ TEST(ExperimentScheduler, RunsInOrderThenSkipsWhatIsDone) {
     stub.ran.clear();
     EXPECT_EQ(run_jobs(again, wrap(stub), devnull), 0);
     EXPECT_TRUE(stub.ran.empty());
+    // Another EVAL_SET for domain b: its evaluations (b and its variants) run again, nothing else.
+    std::string text = plan_text();
+    text.replace(text.find("FOV_POINTS_ONLY=False"), 21, "FOV_POINTS_ONLY=True");
+    std::vector<Job> changed = plan_jobs(load(text), o);
+    int todo = 0;
+    for (const Job& j : changed)
+        if (!j.done) {
+            ++todo;
+            EXPECT_EQ(j.kind, Job::Eval) << j.title;
+            EXPECT_EQ(j.domain.substr(0, 1), "b") << j.title;
+        }
+    EXPECT_EQ(todo, 3 * 3 * 2);  // 3 rows x (b, b@16, b@16h) x 2 seeds
     std::fclose(devnull);
     fs::remove_all(d);
 }
@@ -259,14 +271,20 @@ TEST(ExperimentScheduler, FinishedRunSkippedHalfWrittenResumed) {
     o.seeds = 1;
     o.lsf_bin = "/bin/lsf";
     // Data finished; "src" finished by hand (checkpoint + marker); "ours/s1" killed after epoch 1 of 2.
+    const std::vector<Job> fresh = plan_jobs(p, o);
+    auto marker_of = [&](const std::string& folder) {
+        for (const Job& j : fresh)
+            if (j.folder == folder) return job_signature(j);
+        return std::string("?");
+    };
     for (const char* dom : {"a", "b", "b@16", "b@16h"}) {
         fs::create_directories(d + "/data/" + dom + "/ImageSets");
         std::ofstream(d + "/data/" + dom + "/ImageSets/val.txt") << "000000\n";
-        std::ofstream(d + "/data/" + dom + "/experiment_done") << "x\n";
+        std::ofstream(d + "/data/" + dom + "/experiment_done") << marker_of(d + "/data/" + dom);
     }
     fs::create_directories(d + "/runs/src/seed0/train/ckpt");
     std::ofstream(d + "/runs/src/seed0/train/ckpt/checkpoint_epoch_1.lsf") << "w";
-    std::ofstream(d + "/runs/src/seed0/train/experiment_done") << "x\n";
+    std::ofstream(d + "/runs/src/seed0/train/experiment_done") << marker_of(d + "/runs/src/seed0/train");
     fs::create_directories(d + "/runs/ours/seed0/s1/ckpt");
     std::ofstream(d + "/runs/ours/seed0/s1/ckpt/checkpoint_epoch_1.lsf") << "w";
     // A marker without its checkpoint is not a finished run either.
