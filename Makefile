@@ -4,7 +4,7 @@
 #   make build     Release build into build/ (PORTABLE=1: generic x86-64; SANITIZE=1: ASan+UBSan)
 #   make test      build and run the GoogleTest suite (ctest)
 #   make demo      the main job on simulated data
-#   make experiments  the paper's cross-sensor tables and Fig. 4 (data/experiments/; ~30 h on 2 cores)
+#   make experiments  the paper's cross-sensor tables and Fig. 4 (data/experiments/; about a day on 2 cores)
 #   make bench     the benchmarks (lsf bench ...; JSON in output/bench/); bench-deps adds the PyTorch peer
 #   make install   install lsf, headers and data under PREFIX (default /usr/local)
 #   make clean     remove build trees

@@ -1,8 +1,8 @@
 # The demo-sized cross-sensor experiment (docs/experiments.md): SECOND-IoU trained on a simulated
 # Waymo-like source, evaluated on the source and on simulated KITTI-like and nuScenes-like targets
 # (the -urban profiles), rows Source Only and Ours (LSF stage 1 from the Source Only checkpoint, then
-# stage 2 with the stage-1 checkpoint as frozen teacher). Sized for roughly 20 minutes on 2 cores
-# (an estimate from the measured speed of the sim/ SECOND-IoU training, not a timed run). The
+# stage 2 with the stage-1 checkpoint as frozen teacher). Sized for under 20 minutes on 2 cores
+# (measured: 718 s of CPU time, 36 min wall on a heavily loaded machine; docs/experiments.md). The
 # evaluation settings are the cross-domain keys of docs/eval.md (SHIFT_COOR, EVAL_MODE, the FOV filter).
 #   lsf experiment --plan data/experiments/demo.yaml --out output/experiments/demo
 NAME: demo

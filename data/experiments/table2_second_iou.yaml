@@ -1,6 +1,6 @@
 # LSF paper Table II (SECOND-IoU part) on simulated sensors: trained on a Waymo-like source, evaluated
 # on the source (W) and on KITTI-like (->K) and nuScenes-like (->N) targets, AP_BEV / AP_3D, Avg.
-# over the three; Oracle rows (trained on the labelled target) give ST3D's Closed Gap. Full size: the
+# over the three; rows Source Only, ROS, PA-AUG, RBRS, Ours; Oracle rows (trained on the labelled target) give ST3D's Closed Gap. Full size: the
 # frame counts and epochs of the sim/ configs' `make demo` recipe, 3 seeds.
 #   lsf experiment --plan data/experiments/table2_second_iou.yaml --out output/experiments/table2_second_iou
 # The evaluation settings per domain (ST3D's protocol: SHIFT_COOR, an overall 360-degree evaluation)
@@ -49,10 +49,19 @@ MODELS:
     LABEL: Source Only
     STAGES:
       - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
-  # The augmentation baselines of Table II (ROS, PA-AUG, RBRS) as rows once their configs exist:
-  # - {NAME: ros, LABEL: ROS, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_ros.yaml}]}
-  # - {NAME: pa_aug, LABEL: PA-AUG, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_pa_aug.yaml}]}
-  # - {NAME: rbrs, LABEL: RBRS, STAGES: [{NAME: train, CFG: cfgs/sim/second_iou_rbrs.yaml}]}
+  # The augmentation baselines of Table II (docs/configs.md "Baselines"), as Source Only on x, y, z.
+  - NAME: ros
+    LABEL: ROS
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou_ros.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  - NAME: pa_aug
+    LABEL: PA-AUG
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou_pa_aug.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  - NAME: rbrs
+    LABEL: RBRS
+    STAGES:
+      - {NAME: train, CFG: cfgs/sim/second_iou_rbrs.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
   - NAME: ours
     LABEL: Ours (LSF)
     STAGES:

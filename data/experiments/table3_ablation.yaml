@@ -2,8 +2,8 @@
 # for the components BDS (beam-based downsampling), CBS (confidence-based selection), FCA and GERA.
 #   none          Source Only
 #   BDS           LSF stage 1 with random candidate selection (cfgs/sim/lsf_second_iou_bds.yaml)
-#   BDS+CBS       LSF stage 1 (confidence-based selection, L_det only)
-#   +FCA / +GERA  stage 2 with only one alignment loss (the other weight 0)
+#   BDS+CBS       LSF stage 1 (confidence-based selection, L_det only; lsf_second_iou_bds_cbs.yaml)
+#   +FCA / +GERA  stage 2 with only one alignment loss (lsf_second_iou_fca.yaml / _gera.yaml)
 #   all           stage 2 as published (FCA 1, GERA 5)
 #   lsf experiment --plan data/experiments/table3_ablation.yaml --out output/experiments/table3_ablation
 NAME: table3_ablation
@@ -57,17 +57,15 @@ MODELS:
   - NAME: bds_cbs
     LABEL: BDS+CBS
     STAGES:
-      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: none}
+      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_bds_cbs.yaml, PRETRAINED: none}
   - NAME: fca
     LABEL: BDS+CBS+FCA
     STAGES:
-      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs,
-         SET: ['LSF.GERA.WEIGHT=0']}
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_fca.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs}
   - NAME: gera
     LABEL: BDS+CBS+GERA
     STAGES:
-      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs,
-         SET: ['LSF.FCA.WEIGHT=0']}
+      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_gera.yaml, PRETRAINED: bds_cbs, TEACHER: bds_cbs}
   - NAME: all
     LABEL: all (Ours)
     STAGES:
