@@ -24,7 +24,7 @@ namespace {
 const char* kTestUsage =
     "usage: lsf test --ckpt CKPT --data ROOT [--split val] [--out DIR] [--render N] [--render-score 0.3]\n"
     "                [--cfg CFG] [--target-cfg DATASET.yaml] [--set K=V ...] [--no-eval] [--threads N]\n"
-    "                [--no-progress]\n"
+    "                [--no-progress] [--precision f32|bf16]\n"
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
     "  DIR/eval.json (AP_R40, protocol, reported values; docs/eval.md) and DIR/bev/NNNNNN.png (the\n"
     "  first N frames: ground truth green, detections red). The config comes from the checkpoint\n"
@@ -35,7 +35,9 @@ const char* kTestUsage =
     "  --set options; POINT_CLOUD_RANGE, DATA_PROCESSOR, DATA_AUGMENTOR, POINT_FEATURE_ENCODING stay\n"
     "  the model's. --split: an ImageSets name whose file exists, or 'all' for every frame (default: the config's\n"
     "  DATA_SPLIT.test). DIR default: next to the checkpoint, <ckpt dir>/../eval/<ckpt name>/<split>;\n"
-    "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n";
+    "  DIR may not be an input folder. OpenPCDet spelling --cfg_file accepted.\n"
+    "  --precision bf16: the BEV backbone and dense head in bf16 with f32 accumulation (needs a CPU\n"
+    "  with AVX512_BF16; docs/performance.md).\n";
 
 void print_timings(const app::StageTimes& t) {
     const double n = double(std::max<int64_t>(t.frames, 1));
@@ -84,7 +86,7 @@ eval::EvalProtocol protocol_of(const det::DetectorConfig& cfg, const std::string
 int run_test(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--data", "--split", "--out", "--render", "--render-score", "--cfg", "--cfg_file",
-                 "--set", "--threads", "--target-cfg"},
+                 "--set", "--threads", "--target-cfg", "--precision"},
                 {"--no-eval", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTestUsage, stdout);
@@ -92,6 +94,7 @@ int run_test(int argc, char** argv) {
     }
     LSF_CHECK(a.positional().empty(), "test: unexpected argument '%s'", a.positional()[0].c_str());
     app::set_threads(a);
+    const nn::Precision precision = app::precision_option(a);
     const std::string ckpt = a.str("--ckpt");
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     const int64_t render = a.integer("--render", 0, 0, 1000000000);  // every option before the checkpoint
@@ -106,12 +109,13 @@ int run_test(int argc, char** argv) {
         for (const std::string& s : kept) k += (k.empty() ? "" : ", ") + s;
         std::printf("--target-cfg: %s kept from the model\n", k.c_str());
     }
+    m.det->set_inference_precision(precision);
     const std::string root = data.empty() ? m.cfg.data_config.data_path : data;
     const std::string split = split_opt.empty() ? m.cfg.data_config.data_split.test : split_opt;
     const std::string out = !out_opt.empty() ? out_opt :
         (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string();
     // The result folders must not be input folders (by file identity: a symlink counts).
-    for (const std::string& sub : {"/final_result/data", "/bev", ""})
+    for (const char* sub : {"/final_result/data", "/bev", ""})
         for (const char* in : {"training/label_2", "training/velodyne", "training/calib", "training/image_2", "ImageSets",
                                ""})
             check_not_same(out + sub, root + "/" + in, "test: --out");
@@ -119,8 +123,8 @@ int run_test(int argc, char** argv) {
     check_not_same(out + "/eval.json", ckpt, "test: --out");
     fs::create_directories(out);
     if (render > 0) fs::create_directories(out + "/bev");
-    std::printf("lsf test: %s (%s) on %s split '%s' -> %s\n", ckpt.c_str(), m.cfg.model.name.c_str(), root.c_str(),
-                split.c_str(), out.c_str());
+    std::printf("lsf test: %s (%s, %s) on %s split '%s' -> %s\n", ckpt.c_str(), m.cfg.model.name.c_str(),
+                nn::precision_name(precision), root.c_str(), split.c_str(), out.c_str());
     std::fflush(stdout);
 
     auto on_frame = [&](int64_t i, const std::string& id, const det::FrameData& f, const det::Detections& d) {

@@ -8,7 +8,7 @@
 namespace lsf::det {
 
 StackSAModuleMSG::StackSAModuleMSG(const std::vector<double>& radii, const std::vector<int>& nsamples,
-                                   const std::vector<std::vector<int>>& mlps, Rng& rng)
+                                   const std::vector<std::vector<int>>& mlps, Rng& rng, DType dtype)
     : nn::Module("StackSAModuleMSG"), radii_(radii), nsamples_(nsamples) {
     LSF_CHECK(!radii.empty() && radii.size() == nsamples.size() && radii.size() == mlps.size(),
               "StackSAModuleMSG: %zu radii, %zu nsamples and %zu mlps must agree (and be non-empty)", radii.size(),
@@ -21,8 +21,8 @@ StackSAModuleMSG::StackSAModuleMSG(const std::vector<double>& radii, const std::
         std::vector<Layer> layers;
         for (size_t l = 0; l + 1 < mlps[k].size(); ++l) {
             const int64_t ci = mlps[k][l] + (l == 0 ? 3 : 0), co = mlps[k][l + 1];
-            Layer L{std::make_shared<nn::Conv2d>(ci, co, 1, 1, 0, false, rng),
-                    std::make_shared<nn::BatchNorm2d>(co, 1e-5, 0.1)};
+            Layer L{std::make_shared<nn::Conv2d>(ci, co, 1, 1, 0, false, rng, dtype),
+                    std::make_shared<nn::BatchNorm2d>(co, 1e-5, 0.1, dtype)};
             nn::kaiming_normal_(L.conv->weight, 0.0, rng);  // init_weights: BN stays 1 / 0
             seq->add(L.conv).add(L.bn).add(std::make_shared<nn::ReLU>());
             layers.push_back(L);

@@ -19,9 +19,10 @@ namespace lsf::det {
 class StackSAModuleMSG : public nn::Module {
 public:
     // mlps[k] = [C_in, c1, c2, ...] without the 3 xyz channels (added here, use_xyz), as
-    // build_local_aggregation_module passes them.
+    // build_local_aggregation_module passes them. C_in = 0: no features, only the xyz channels.
+    // dtype: f64 for gradient checks.
     StackSAModuleMSG(const std::vector<double>& radii, const std::vector<int>& nsamples,
-                     const std::vector<std::vector<int>>& mlps, Rng& rng);
+                     const std::vector<std::vector<int>>& mlps, Rng& rng, DType dtype = DType::f32);
     // xyz (N, 3) f32 stacked by xyz_cnt, new_xyz (M, 3) f32 stacked by new_cnt, features (N, C_in)
     // -> (M, out_channels()). chunk: centres per pass in eval mode (0: one pass; same bits).
     Tensor forward(const Tensor& xyz, const std::vector<int64_t>& xyz_cnt, const Tensor& new_xyz,
