@@ -49,7 +49,7 @@ static int run_downsample(int argc, char** argv) {
     lsf::check_not_same(out, in, "downsample");
     fs::create_directories(out + "/training/velodyne");
     fs::create_directories(out + "/training/ring");
-    for (const std::string sub : {vdir, std::string("velodyne"), std::string("ring"), std::string("label_2"),
+    for (const std::string& sub : {vdir, std::string("velodyne"), std::string("ring"), std::string("label_2"),
                                   std::string("calib"), std::string("image_2")})
         for (const char* to : {"velodyne", "ring", "label_2", "calib", "image_2"})
             lsf::check_not_same(out + "/training/" + to, in + "/training/" + sub, "downsample");

@@ -318,9 +318,11 @@ TEST(ExperimentScheduler, FinishedRunSkippedHalfWrittenResumed) {
     EXPECT_EQ(evals_src, 4);
     EXPECT_EQ(trains_ours, 2);
     // ...and the re-run of a folder with checkpoints continues it.
-    for (const Job& j : again)
-        if (j.kind == Job::Train && j.folder.find("/src/") != std::string::npos)
+    for (const Job& j : again) {
+        if (j.kind == Job::Train && j.folder.find("/src/") != std::string::npos) {
             EXPECT_TRUE(has_arg(j.commands[0], "--resume"));
+        }
+    }
     std::fclose(devnull);
     fs::remove_all(d);
 }
