@@ -112,6 +112,17 @@ struct StageRow {
     Timer t;
 };
 
+// One repetition's stage times (and their total, the last row) appended to the rows, made on first use.
+void append_stages(const det::StageTimer& t, std::vector<StageRow>* rows) {
+    const auto& stages = t.stages();
+    for (size_t k = 0; k < stages.size(); ++k) {
+        if (rows->size() <= k) rows->push_back({stages[k].first, {}});
+        (*rows)[k].t.s.push_back(stages[k].second);
+    }
+    if (rows->size() <= stages.size()) rows->push_back({"total", {}});
+    rows->back().t.s.push_back(t.total());
+}
+
 // The ceiling's oneDNN 3x3-conv rate, sampled after every timed repetition (docs/performance.md: A B A B),
 // so that the ceiling sees the same machine load as the times it is compared with.
 struct RateSamples {
@@ -136,13 +147,7 @@ std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& bat
         *boxes = model.predict(batch, &t)[0].boxes.size();
         if (r == 0) continue;  // warm-up
         faults->push_back(double(minor_faults() - f0));
-        const auto& stages = t.stages();
-        for (size_t k = 0; k < stages.size(); ++k) {
-            if (rows.size() <= k) rows.push_back({stages[k].first, {}});
-            rows[k].t.s.push_back(stages[k].second);
-        }
-        if (rows.size() <= stages.size()) rows.push_back({"total", {}});
-        rows.back().t.s.push_back(t.total());
+        append_stages(t, &rows);
         rates->sample();
     }
     return rows;
@@ -168,13 +173,7 @@ PrecisionRows time_forward_precisions(det::Detector3D& model, const det::Batch& 
             if (r < 2) continue;  // warm-ups
             if (is_f32) faults->push_back(double(minor_faults() - f0));
             std::vector<StageRow>& rows = is_f32 ? out.f32 : out.bf16;
-            const auto& stages = t.stages();
-            for (size_t k = 0; k < stages.size(); ++k) {
-                if (rows.size() <= k) rows.push_back({stages[k].first, {}});
-                rows[k].t.s.push_back(stages[k].second);
-            }
-            if (rows.size() <= stages.size()) rows.push_back({"total", {}});
-            rows.back().t.s.push_back(t.total());
+            append_stages(t, &rows);
             if (is_f32) rates->sample();
         }
     model.set_inference_precision(nn::Precision::f32);

@@ -11,31 +11,21 @@
 #include "detectors/backbones_2d/base_bev_backbone.h"
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
+#include "tests/detectors/anchor_fixture.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/model_utils/angle_ops.h"
 
 using namespace lsf;
 using namespace lsf::det;
+using lsf::det::test::idx;
+using lsf::det::test::kTinyGrid;
+using lsf::det::test::tiny_anchor;
 
 namespace {
 
 const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/";
 
-// A 4 x 4 map of 1 m cells (range 0..4 m, stride 1, centres at 0.5 + i), anchors 2 x 1 x 1.5 m.
-AnchorGeneratorConfig tiny_anchor(const std::string& cls, double matched, double unmatched) {
-    AnchorGeneratorConfig a;
-    a.class_name = cls;
-    a.anchor_sizes = {{2.0, 1.0, 1.5}};
-    a.anchor_rotations = {0, 1.57};
-    a.anchor_bottom_heights = {-1.0};
-    a.align_center = true;
-    a.feature_map_stride = 1;
-    a.matched_threshold = matched;
-    a.unmatched_threshold = unmatched;
-    return a;
-}
-const sparse::GridInfo kTinyGrid = sparse::make_grid_info({0, 0, -3, 4, 4, 1}, {1, 1, 0.1}, 1);
-int64_t idx(int y, int x, int a, int A = 2) { return (int64_t(y) * 4 + x) * A + a; }
+// tiny_anchor, kTinyGrid, idx: tests/detectors/anchor_fixture.h
 
 GtBoxes one_gt(float x, float y, float yaw = 0.f, int label = 1) {
     GtBoxes g;
@@ -210,7 +200,7 @@ TEST(AnchorHeadLoss, NoPositivesNormalisesByOne) {
 }
 
 TEST(AngleOps, SinDifferenceIsAddSinDifference) {
-    const Tensor a = test::randn({3, 4}, 7, DType::f64, 2.0), b = test::randn({3, 4}, 8, DType::f64, 2.0);
+    const Tensor a = lsf::test::randn({3, 4}, 7, DType::f64, 2.0), b = lsf::test::randn({3, 4}, 8, DType::f64, 2.0);
     const Tensor d = sin_difference(a, b);
     for (int64_t i = 0; i < a.numel(); ++i) {
         const double p = a.data<double>()[i], t = b.data<double>()[i];
@@ -223,10 +213,10 @@ TEST(AnchorHeadLoss, GradientMatchesFiniteDifferences) {
     c.t.labels[5] = 1;  // a second positive
     std::vector<double> tg = {0.3, 0.1, -0.2, 0.05, 0.1, -0.1, -0.4};
     std::copy(tg.begin(), tg.end(), c.t.reg_targets.begin() + 5 * 7);
-    const Tensor cls = test::randn({1, 32, 1}, 11, DType::f64, 0.5);
-    const Tensor box = test::randn({1, 32, 7}, 12, DType::f64, 0.5);
-    const Tensor dir = test::randn({1, 32, 2}, 13, DType::f64, 0.5);
-    test::gradcheck("rpn_loss", [&](const std::vector<Tensor>& v) {
+    const Tensor cls = lsf::test::randn({1, 32, 1}, 11, DType::f64, 0.5);
+    const Tensor box = lsf::test::randn({1, 32, 7}, 12, DType::f64, 0.5);
+    const Tensor dir = lsf::test::randn({1, 32, 2}, 13, DType::f64, 0.5);
+    lsf::test::gradcheck("rpn_loss", [&](const std::vector<Tensor>& v) {
         DenseHeadOutput o{v[0], v[1], v[2]};
         return c.head->loss(o, {c.t}).total;
     }, {cls, box, dir}, 1e-6, 1e-5);
@@ -320,7 +310,7 @@ TEST(AnchorHead, TinyForwardBackwardLowersTheLoss) {
     Rng rng(3);
     BaseBEVBackbone bev(bc, 4, rng);
     AnchorHeadSingle head(hc, {"Car"}, bev.num_bev_features(), grid, rng);
-    const Tensor x = test::randn({2, 4, 8, 8}, 5, DType::f32);
+    const Tensor x = lsf::test::randn({2, 4, 8, 8}, 5, DType::f32);
     GtBoxes g;
     g.boxes = {3.2f, 0.f, -1.f, 3.9f, 1.6f, 1.56f, 0.2f};
     g.labels = {1};

@@ -11,6 +11,7 @@
 #include "../test_util.h"
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
+#include "tests/detectors/anchor_fixture.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/datasets/kitti/cross_domain.h"
 #include "detectors/dense_heads/anchor_head_single.h"
@@ -178,21 +179,7 @@ TEST(CrossDomainConfig, KeysAreCheckedAndRoundTrip) {
 // ---------------- ignored ground truth (negative labels) ----------------
 namespace {
 
-// A 4 x 4 map of 1 m cells (range 0..4 m, stride 1, centres at 0.5 + i), anchors 2 x 1 x 1.5 m.
-AnchorGeneratorConfig tiny_anchor(const std::string& cls, double matched, double unmatched) {
-    AnchorGeneratorConfig a;
-    a.class_name = cls;
-    a.anchor_sizes = {{2.0, 1.0, 1.5}};
-    a.anchor_rotations = {0, 1.57};
-    a.anchor_bottom_heights = {-1.0};
-    a.align_center = true;
-    a.feature_map_stride = 1;
-    a.matched_threshold = matched;
-    a.unmatched_threshold = unmatched;
-    return a;
-}
-const sparse::GridInfo kTinyGrid = sparse::make_grid_info({0, 0, -3, 4, 4, 1}, {1, 1, 0.1}, 1);
-int64_t idx(int y, int x, int a, int A = 2) { return (int64_t(y) * 4 + x) * A + a; }
+// tiny_anchor, kTinyGrid, idx: tests/detectors/anchor_fixture.h
 
 void add_gt(GtBoxes* g, float x, float y, int label) {
     g->boxes.insert(g->boxes.end(), {x, y, -0.25f, 2.f, 1.f, 1.5f, 0.f});
