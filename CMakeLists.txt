@@ -32,8 +32,6 @@ endif()
 if(LSF_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
-  # Leaks that third-party libraries keep until exit (tools/lsan_suppressions.txt) do not fail tests.
-  set(LSF_TEST_SANITIZER_ENV ";LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/tools/lsan_suppressions.txt")
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
