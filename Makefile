@@ -49,8 +49,13 @@ build: deps
 	cmake -S . -B $(BUILD_DIR) $(CMAKE_FLAGS) > /dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
+# Sanitized runs: leaks that third-party libraries keep until exit (tools/lsan_suppressions.txt)
+# do not fail a test; the variable reaches every test and every lsf child a test starts.
+ifeq ($(SANITIZE),1)
+  TEST_ENV := LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan_suppressions.txt
+endif
 test: build
-	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) --timeout 600
+	cd $(BUILD_DIR) && $(TEST_ENV) ctest --output-on-failure -j $(JOBS) --timeout 600
 
 demo: build
 	./tools/demo.sh $(BUILD_DIR)/bin/lsf
