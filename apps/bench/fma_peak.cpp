@@ -102,22 +102,7 @@ double bf16_dot_peak_gflops(double seconds) {
 
 // Each thread runs chunks of FMA chains until its own clock passes `seconds`; the aggregate is the
 // sum of the per-thread rates (no barrier per chunk, so one descheduled thread does not stall the other).
-double fma_peak_gflops(double seconds) {
-    using clock = std::chrono::steady_clock;
-    double total = 0;
-#pragma omp parallel reduction(+ : total)
-    {
-        fma_chains(1 << 16);  // wake the wide units
-        const auto t0 = clock::now();
-        double flops = 0, elapsed = 0;
-        while (elapsed < seconds) {
-            flops += fma_chains(1 << 18);
-            elapsed = std::chrono::duration<double>(clock::now() - t0).count();
-        }
-        total += flops / elapsed * 1e-9;
-    }
-    return total;
-}
+double fma_peak_gflops(double seconds) { return per_thread_rate(seconds, fma_chains); }
 
 const char* fma_peak_isa() {
 #if defined(__AVX512F__)
