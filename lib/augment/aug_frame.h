@@ -19,6 +19,10 @@ struct AugFrame {
 
 // Keeps the points whose keep[i] != 0 (and their ring values), in order.
 void filter_points(PointCloud* pc, const std::vector<uint8_t>& keep);
+// Clears keep[i] for the background points (owner[i] < 0, points_in_boxes' "no box") inside `box`:
+// what an object augmentation does where a moved or grown box now covers the scene.
+void drop_background_in_box(const PointCloud& pc, const std::vector<int32_t>& owner, const Box3D& box,
+                            std::vector<uint8_t>* keep);
 // Keeps the boxes (and names) whose keep[j] != 0, in order.
 void filter_boxes(AugFrame* f, const std::vector<uint8_t>& keep);
 

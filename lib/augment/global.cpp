@@ -28,6 +28,13 @@ void filter_points(PointCloud* pc, const std::vector<uint8_t>& keep) {
     if (ring) pc->ring.resize(size_t(j));
 }
 
+void drop_background_in_box(const PointCloud& pc, const std::vector<int32_t>& owner, const Box3D& box,
+                            std::vector<uint8_t>* keep) {
+    for (int64_t i = 0; i < pc.size(); ++i)
+        if (owner[size_t(i)] < 0 && point_in_box(box, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
+            (*keep)[size_t(i)] = 0;
+}
+
 void filter_boxes(AugFrame* f, const std::vector<uint8_t>& keep) {
     LSF_CHECK(keep.size() == f->boxes.size() && f->names.size() == f->boxes.size(),
               "filter_boxes: %zu flags, %zu boxes, %zu names", keep.size(), f->boxes.size(), f->names.size());

@@ -45,9 +45,7 @@ int random_object_rotation(const ObjectRotationConfig& cfg, Rng& rng, AugFrame* 
         }
         Box3D& nb = f->boxes[j];
         nb.yaw = limit_period(b.yaw + r, 0.5, 2 * M_PI);
-        for (int64_t i = 0; i < n; ++i)
-            if (owner[size_t(i)] < 0 && point_in_box(nb, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
-                keep[size_t(i)] = 0;
+        drop_background_in_box(pc, owner, nb, &keep);
         ++turned;
     }
     filter_points(&pc, keep);

@@ -53,10 +53,7 @@ int random_object_scaling(const ObjectScalingConfig& cfg, Rng& rng, AugFrame* f)
         nb.w *= s;
         nb.h *= s;
         nb.z = zb + nb.h / 2;
-        if (s > 1)
-            for (int64_t i = 0; i < n; ++i)
-                if (owner[size_t(i)] < 0 && point_in_box(nb, pc.point(i)[0], pc.point(i)[1], pc.point(i)[2]))
-                    keep[size_t(i)] = 0;
+        if (s > 1) drop_background_in_box(pc, owner, nb, &keep);
         ++scaled;
     }
     filter_points(&pc, keep);
