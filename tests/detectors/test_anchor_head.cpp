@@ -11,7 +11,7 @@
 #include "detectors/backbones_2d/base_bev_backbone.h"
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
-#include "tests/detectors/anchor_fixture.h"
+#include "tests/detectors/assigner_fixture.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/model_utils/angle_ops.h"
 
@@ -25,7 +25,7 @@ namespace {
 
 const std::string kCfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/";
 
-// tiny_anchor, kTinyGrid, idx: tests/detectors/anchor_fixture.h
+// tiny_anchor, kTinyGrid, idx: tests/detectors/assigner_fixture.h
 
 GtBoxes one_gt(float x, float y, float yaw = 0.f, int label = 1) {
     GtBoxes g;

@@ -11,7 +11,7 @@
 #include "../test_util.h"
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
-#include "tests/detectors/anchor_fixture.h"
+#include "tests/detectors/assigner_fixture.h"
 #include "detectors/datasets/dataset.h"
 #include "detectors/datasets/kitti/cross_domain.h"
 #include "detectors/dense_heads/anchor_head_single.h"
@@ -179,7 +179,7 @@ TEST(CrossDomainConfig, KeysAreCheckedAndRoundTrip) {
 // ---------------- ignored ground truth (negative labels) ----------------
 namespace {
 
-// tiny_anchor, kTinyGrid, idx: tests/detectors/anchor_fixture.h
+// tiny_anchor, kTinyGrid, idx: tests/detectors/assigner_fixture.h
 
 void add_gt(GtBoxes* g, float x, float y, int label) {
     g->boxes.insert(g->boxes.end(), {x, y, -0.25f, 2.f, 1.f, 1.5f, 0.f});
@@ -250,28 +250,12 @@ TEST(TargetAssignerIgnore, AnchorsAnIgnoredBoxWinsAreIgnored) {
     EXPECT_THROW(a2.assign(ped), Error);
 }
 
-namespace {
-
-Rois frame_rois(const std::vector<std::vector<float>>& boxes, int pad_to) {
-    Rois r;
-    r.batch = 1;
-    r.num_rois = pad_to;
-    r.boxes.assign(size_t(pad_to) * 7, 0.f);
-    r.scores.assign(size_t(pad_to), 0.f);
-    r.labels.assign(size_t(pad_to), 1);
-    for (size_t i = 0; i < boxes.size(); ++i) std::copy(boxes[i].begin(), boxes[i].end(), r.boxes.begin() + long(i) * 7);
-    r.count = {int64_t(boxes.size())};
-    return r;
-}
-
-}  // namespace
-
 TEST(ProposalTargetLayerIgnore, RoisOnAnIgnoredBoxAreIgnored) {
     GtBoxes gt;  // a Car at x = 10 and an ignored Car at x = 30 (4 x 2 x 1.5 m, heading 0)
     gt.boxes = {10, 0, -1, 4, 2, 1.5f, 0, 30, 0, -1, 4, 2, 1.5f, 0};
     gt.labels = {1, -1};
     // IoU along x for a 4 m box shifted by d: (4 - d) / (4 + d): 0 -> 1, 2 -> 1/3, 2.5 -> 0.2308
-    const Rois r = frame_rois({{10, 0, -1, 4, 2, 1.5f, 0},
+    const Rois r = one_frame_rois({{10, 0, -1, 4, 2, 1.5f, 0},
                                {30, 0, -1, 4, 2, 1.5f, 0},
                                {32, 0, -1, 4, 2, 1.5f, 0},
                                {32.5f, 0, -1, 4, 2, 1.5f, 0}},

@@ -16,24 +16,14 @@
 #include "detectors/second_net_iou.h"
 #include "nn/optim/optimizer.h"
 #include "nn/param_store.h"
+#include "tests/detectors/assigner_fixture.h"
 #include "tests/detectors/sim_fixture.h"
 
 using namespace lsf;
 using namespace lsf::det;
+using lsf::det::test::one_frame_rois;
 
 namespace {
-
-Rois one_frame_rois(const std::vector<std::vector<float>>& boxes, int pad_to) {
-    Rois r;
-    r.batch = 1;
-    r.num_rois = pad_to;
-    r.boxes.assign(size_t(pad_to) * 7, 0.f);
-    r.scores.assign(size_t(pad_to), 0.f);
-    r.labels.assign(size_t(pad_to), 1);
-    for (size_t i = 0; i < boxes.size(); ++i) std::copy(boxes[i].begin(), boxes[i].end(), r.boxes.begin() + long(i) * 7);
-    r.count = {int64_t(boxes.size())};
-    return r;
-}
 
 // torch affine_grid(align_corners=True) + grid_sample(bilinear, zeros, align_corners=True), written
 // from the PyTorch definitions: theta from ST3D's roi_grid_pool, normalised coordinates in [-1, 1].
