@@ -13,6 +13,7 @@
 #include "apps/cli.h"
 #include "apps/trainer.h"
 #include "detectors/config/config.h"
+#include "detectors/dts/dts_trainer.h"
 #include "detectors/lsf/lsf_trainer.h"
 #include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
@@ -43,7 +44,9 @@ const char* kTrainUsage =
     "  --pretrained_model CKPT: initial weights (non-strict; the names not loaded are logged).\n"
     "  A config with an LSF section trains the LSF method (docs/lsf.md): stage 1 with LSF.FCA.WEIGHT and\n"
     "  LSF.GERA.WEIGHT 0, stage 2 with --teacher CKPT (the stage-1 checkpoint) and usually\n"
-    "  --pretrained_model CKPT (the same one).\n";
+    "  --pretrained_model CKPT (the same one).\n"
+    "  A config with DATA_CONFIG_TAR trains DTS on that unlabelled target (docs/dts.md; target root:\n"
+    "  --set DATA_CONFIG_TAR.DATA_PATH=ROOT), usually from --pretrained_model SOURCE_ONLY.lsf.\n";
 
 std::string timestamp() {
     char buf[32];
@@ -172,6 +175,14 @@ int run_train(int argc, char** argv) {
                            cfg.lsf->fca.mode.c_str(), cfg.lsf->gera.weight,
                            lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str(),
                            cfg.lsf->teacher_init.c_str()));
+    }
+    if (cfg.data_config_tar) {
+        det::DtsTrainOptions dopt;
+        dopt.log = [&log](const std::string& s) { log.line(s); };
+        o.train.step = det::dts_step_factory(dopt);
+        log.line(strprintf("DTS training: target %s, EMA_MODEL_ALPHA %g, SCORE_THRESH %g, source loss %s",
+                           cfg.data_config_tar->data_path.c_str(), *cfg.model.mean_teacher.ema_model_alpha,
+                           cfg.self_train->score_thresh[0], cfg.self_train->src.use_data ? "on" : "off"));
     }
     try {
         app::run_training(cfg, o, log);

@@ -227,6 +227,11 @@ template <class V> void visit(DataConfig& c, V& v) {
     v("TEST", c.test);
 }
 
+}  // namespace lsf::det
+// DATA_CONFIG_TAR, SELF_TRAIN and DTS's mean-teacher MODEL keys (they build on DataConfig).
+#include "detectors/config/dts_schema.h"  // NOLINT(build/include_order)
+namespace lsf::det {
+
 // ---------------- MODEL ----------------
 struct NamedConfig {  // a stage with nothing but its NAME (VFE)
     std::string name;
@@ -563,6 +568,7 @@ struct ModelConfig {
     PostProcessingConfig post_processing;
     std::optional<PfeConfig> pfe;               // PV-RCNN: VoxelSetAbstraction
     std::optional<PointHeadConfig> point_head;  // PV-RCNN: PointHeadSimple
+    MeanTeacherModelConfig mean_teacher;        // DTS: EMA_MODEL_ALPHA, CONSISTENCY_LOSS, ... (dts_schema.h)
 };
 template <class V> void visit(ModelConfig& c, V& v) {
     v("NAME", c.name);                               v("VFE", c.vfe);
@@ -571,6 +577,7 @@ template <class V> void visit(ModelConfig& c, V& v) {
     v("BACKBONE_2D", c.backbone_2d);                 v("DENSE_HEAD", c.dense_head);
     v("POINT_HEAD", c.point_head);
     v("ROI_HEAD", c.roi_head);                       v("POST_PROCESSING", c.post_processing);
+    visit_mean_teacher(c.mean_teacher, v);
 }
 
 // ---------------- OPTIMIZATION (adam_onecycle, docs/detectors.md) ----------------
@@ -584,6 +591,8 @@ struct DetectorConfig {
     ModelConfig model;
     OptimizationConfig optimization;
     std::optional<LsfConfig> lsf;  // LSF: present in LSF training configs (lsf_schema.h)
+    std::optional<TargetDataConfig> data_config_tar;  // DATA_CONFIG_TAR: unlabelled target (dts_schema.h)
+    std::optional<SelfTrainConfig> self_train;        // SELF_TRAIN (ST3D, DTS)
     // Not YAML keys: derived from the file path (pcdet/config.py, train.py).
     std::string tag;              // TAG: file stem ("second")
     std::string exp_group_path;   // EXP_GROUP_PATH: folder below cfgs/ ("kitti_models")
@@ -596,6 +605,8 @@ template <class V> void visit(DetectorConfig& c, V& v) {
     v("MODEL", c.model);
     v("OPTIMIZATION", c.optimization);
     v("LSF", c.lsf);
+    v("DATA_CONFIG_TAR", c.data_config_tar);
+    v("SELF_TRAIN", c.self_train);
 }
 
 }  // namespace lsf::det

@@ -46,7 +46,7 @@ std::vector<float> used_points(const PointCloud& pc, const std::vector<int>& col
 }  // namespace
 
 DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training,
-                                   const std::string& split)
+                                   const std::string& split, bool load_labels)
     : cfg_(cfg), training_(training) {
     const DataConfig& d = cfg.data_config;
     KittiDatasetOptions o;
@@ -59,6 +59,7 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
     o.min_points_of_gt = training ? d.min_points_of_gt : 0;
+    o.load_labels = load_labels;
     std::unique_ptr<DataAugmentor> aug;
     if (training) aug = std::make_unique<DataAugmentor>(cfg);  // validates DATA_AUGMENTOR before any file is read
     // LSF candidate views and beam re-sampling: beam labels of the raw scan, before the crops (for

@@ -22,8 +22,10 @@ namespace lsf::det {
 
 class DetectionDataset {
 public:
-    // split: "" = DATA_SPLIT.train (training) or DATA_SPLIT.test.
-    DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training, const std::string& split = "");
+    // split: "" = DATA_SPLIT.train (training) or DATA_SPLIT.test. load_labels false: label_2 is never
+    // opened and every frame has no boxes (an unlabelled target domain, DTS / ST3D).
+    DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training, const std::string& split = "",
+                     bool load_labels = true);
 
     int64_t size() const { return kitti_->size(); }
     const std::string& frame_id(int64_t i) const { return kitti_->id(i); }

@@ -1,0 +1,394 @@
+// DtsStep: see dts_trainer.h. One iteration (DTS train_one_epoch_mt + model_fn_decorator_for_mt):
+// the batch's target frames as (student view, teacher view); the teacher's TRAIN proposals and
+// their ROI-head embeddings (no gradient); the student's training loss on the pseudo-labels with
+// the object graph alignment computed from inside its forward, right after its proposal layer
+// (DTS SECONDHeadMT pools its own proposals, rois_mt, before sampling the training ROIs); the
+// optional source loss; after the optimizer step the EMA update of the teacher.
+#include "detectors/dts/dts_trainer.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "detectors/config/config.h"
+#include "detectors/lsf/teacher.h"
+#include "detectors/train_utils/train_utils.h"
+#include "detectors/two_stage.h"
+#include "lib/autograd/autograd.h"
+#include "lib/core/check.h"
+#include "lib/ops/ops.h"
+#include "nn/checkpoint.h"
+
+namespace lsf::det {
+namespace {
+
+const char* kTeacher = "dts/teacher/";
+const char* kPsEpoch = "dts/pseudo_label_epoch";
+const char* kPsCounts = "dts/pseudo_label_counts";
+const char* kPsBoxes = "dts/pseudo_label_boxes";
+const char* kPsLabels = "dts/pseudo_label_labels";
+const char* kPsScores = "dts/pseudo_label_scores";
+constexpr uint64_t kTargetStream = 0xd75a7e7ull, kPseudoStream = 0xd75b5e0dull, kTargetOrder = 0xd7500000ull;
+// Ignored pseudo-labels travel through the augmentor and finish_frame under a second set of class
+// names ("~Car"), so every box filter keeps names and boxes together; labels K + k become -k after.
+const char* kIgnoredPrefix = "~";
+
+// The proposals' first count[b] rows of frame b: boxes moved by the student's global augmentation
+// `g` (identity for the student itself), scores, and the matching rows of the embeddings.
+OgaObjects frame_objects(const Rois& r, const Tensor& emb, int64_t b, const augment::GlobalParams* g) {
+    OgaObjects o;
+    const int64_t n = r.count[size_t(b)];
+    std::vector<Box3D> boxes;
+    for (int64_t i = 0; i < n; ++i) {
+        const float* p = r.box(b, i);
+        boxes.push_back(Box3D{p[0], p[1], p[2], p[3], p[4], p[5], p[6]});
+        o.scores.push_back(r.scores[size_t(b * r.num_rois + i)]);
+    }
+    if (g) augment::apply_global(*g, &boxes);
+    for (const Box3D& x : boxes)
+        o.boxes.insert(o.boxes.end(), {float(x.x), float(x.y), float(x.z), float(x.l), float(x.w), float(x.h),
+                                       float(x.yaw)});
+    o.features = slice(emb, 0, b * r.num_rois, b * r.num_rois + n);
+    return o;
+}
+
+// The student's BEV map and, once its proposal layer has run, the OGA loss.
+class OgaHook : public StageObserver {
+public:
+    std::function<void(const Tensor& bev, const Rois& proposals)> on_proposals;
+    bool fired = false;
+    void on_stage_end(const char* stage, const StageTap& tap) override {
+        const std::string s(stage);
+        if (s == "backbone_2d") {
+            const Tensor* bev = tap.find("spatial_features_2d");
+            LSF_CHECK(bev != nullptr && bev->defined(), "DTS: the student's backbone_2d gave no spatial_features_2d");
+            bev_ = *bev;
+        } else if (s == "proposal_layer" && !fired) {
+            LSF_CHECK(tap.rois != nullptr && bev_.defined(), "DTS: the student's proposal layer reported no ROIs");
+            on_proposals(bev_, *tap.rois);
+            fired = true;
+        }
+    }
+
+private:
+    Tensor bev_;
+};
+
+void relabel_ignored(GtBoxes* gt, int num_classes) {
+    for (int& l : gt->labels)
+        if (l > num_classes) l = -(l - num_classes);
+}
+
+}  // namespace
+
+DetectorConfig target_config(const DetectorConfig& cfg) {
+    LSF_CHECK(cfg.data_config_tar.has_value(), "DTS: config %s has no DATA_CONFIG_TAR", cfg.source_file.c_str());
+    DetectorConfig t = cfg;
+    t.data_config = static_cast<const DataConfig&>(*cfg.data_config_tar);
+    t.data_config_tar.reset();
+    t.self_train.reset();
+    t.lsf.reset();
+    return t;
+}
+
+PseudoLabels pseudo_labels_from(const Detections& pred, const std::vector<double>& score_thresh,
+                                const std::vector<double>& neg_thresh) {
+    PseudoLabels p;
+    for (size_t i = 0; i < pred.boxes.size(); ++i) {
+        const int k = pred.labels[i];
+        LSF_CHECK(k >= 1 && size_t(k) <= score_thresh.size() && size_t(k) <= neg_thresh.size(),
+                  "DTS pseudo-labels: predicted class %d, SELF_TRAIN has %zu thresholds", k, score_thresh.size());
+        const double s = pred.scores[i];
+        if (s < neg_thresh[size_t(k - 1)]) continue;
+        const Box3D& b = pred.boxes[i];
+        p.boxes.insert(p.boxes.end(), {float(b.x), float(b.y), float(b.z), float(b.l), float(b.w), float(b.h),
+                                       float(b.yaw)});
+        p.labels.push_back(s < score_thresh[size_t(k - 1)] ? -k : k);
+        p.scores.push_back(float(s));
+    }
+    return p;
+}
+
+struct DtsStep::Views {
+    Batch student, teacher;
+    std::vector<augment::GlobalParams> global;  // the student's world transform per frame
+};
+
+DtsStep::DtsStep(const StepContext& ctx, const DtsTrainOptions& opts)
+    : cfg_(ctx.cfg), source_(ctx.data), student_(ctx.model), seed_(ctx.opts.seed), opts_(opts) {
+    LSF_CHECK(cfg_.data_config_tar && cfg_.self_train && cfg_.model.mean_teacher.ema_model_alpha,
+              "DTS training: config %s needs DATA_CONFIG_TAR, SELF_TRAIN and MODEL.EMA_MODEL_ALPHA",
+              cfg_.source_file.c_str());
+    LSF_CHECK(student_.two_stage() != nullptr, "DTS: %s is not a two-stage detector", cfg_.model.name.c_str());
+    const MeanTeacherModelConfig& mt = cfg_.model.mean_teacher;
+    alpha_ = *mt.ema_model_alpha;
+    if (mt.consistency_loss) {
+        oga_.inter_graph_weight = mt.consistency_loss->inter_graph_loss_weight;
+        oga_.glr_weight = mt.consistency_loss->glr_loss_weight;
+        oga_.object_weight = mt.consistency_loss->object_loss_weight;
+    } else {  // DTS: no CONSISTENCY_LOSS weights, no graph loss
+        oga_.inter_graph_weight = oga_.object_weight = 0;
+    }
+    oga_.match_iou = mt.inter_graph_threshold.value_or(0.7);  // DTS's get() default
+    oga_.temperature = mt.temperature.value_or(13.0);
+    oga_.reweight = mt.graph_matrix_reweight.value_or(true);
+
+    tar_cfg_ = target_config(cfg_);
+    const size_t k = cfg_.class_names.size();
+    for (size_t i = 0; i < k; ++i) tar_cfg_.class_names.push_back(kIgnoredPrefix + cfg_.class_names[i]);
+    const std::string& root = cfg_.data_config_tar->data_path;
+    LSF_CHECK(std::filesystem::is_directory(root), "%s: DATA_CONFIG_TAR.DATA_PATH '%s' is not a folder (set it with "
+              "--set DATA_CONFIG_TAR.DATA_PATH=ROOT)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_PATH").c_str(),
+              root.c_str());
+    target_ = std::make_unique<DetectionDataset>(tar_cfg_, root, true, "", false);  // label files never opened
+    LSF_CHECK(target_->size() > 0, "DTS: the target training split of %s is empty", root.c_str());
+    LSF_CHECK(!target_->gt_sampling(), "%s: gt_sampling needs labels; disable it for the target",
+              config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
+    int world = 0;
+    for (const AugmentorStep& s : target_->augmentor()->steps()) {
+        world += s.kind == AugmentorStep::Kind::World;
+        LSF_CHECK(s.kind == AugmentorStep::Kind::World || s.kind == AugmentorStep::Kind::BeamDownsample ||
+                  s.kind == AugmentorStep::Kind::BeamUpsample, "%s (%s): the DTS student view supports beam "
+                  "re-sampling and world augmentations only (DTS disables the object ones for the target: "
+                  "DISABLE_AUG_LIST)", s.where.c_str(), s.name.c_str());
+    }
+    LSF_CHECK(world <= 1, "%s: list random_world_flip, random_world_rotation, random_world_scaling in that order (one "
+              "world transform, which the object graph undoes)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
+    ps_.assign(size_t(target_->size()), PseudoLabels{});
+    // The teacher starts as the student (after --pretrained_model, as DTS loads it into both).
+    Rng init(Rng::from_stream(seed_, 0xd757eac4ull));
+    teacher_ = build_detector(cfg_, init);
+    nn::load_state_dict(teacher_->module(), student_.module().state_dict(), true, "the DTS student");
+    freeze_teacher(teacher_->module());
+}
+
+DtsStep::~DtsStep() = default;
+
+bool DtsStep::regenerate_at(int epoch) const {
+    const SelfTrainConfig& s = *cfg_.self_train;
+    const bool listed = std::find(s.update_pseudo_label.begin(), s.update_pseudo_label.end(), epoch) !=
+                        s.update_pseudo_label.end();
+    return listed || (epoch != 0 && epoch % s.update_pseudo_label_interval == 0);
+}
+
+void DtsStep::make_pseudo_labels(int epoch) {
+    const int B = std::max(1, cfg_.optimization.batch_size_per_gpu);
+    const SelfTrainConfig& s = *cfg_.self_train;
+    int64_t pos = 0, ign = 0;
+    for (int64_t first = 0; first < target_->size(); first += B) {
+        Batch batch;
+        std::vector<int64_t> ids;
+        for (int64_t j = first; j < std::min<int64_t>(first + B, target_->size()); ++j) {
+            Rng rng = DetectionDataset::item_rng(j, seed_ ^ kPseudoStream, epoch);
+            FrameData f = target_->finish_frame(target_->load_frame(j), rng, "target frame " + target_->frame_id(j));
+            if (f.voxels.num_voxels == 0) {
+                ps_[size_t(j)] = PseudoLabels{};  // nothing to see
+                continue;
+            }
+            batch.frames.push_back(std::move(f));
+            ids.push_back(j);
+        }
+        if (batch.frames.empty()) continue;
+        const std::vector<Detections> pred = teacher_->predict(batch);
+        for (size_t b = 0; b < ids.size(); ++b) {
+            PseudoLabels p = pseudo_labels_from(pred[b], s.score_thresh, s.neg_thresh);
+            for (int l : p.labels) (l > 0 ? pos : ign) += 1;
+            ps_[size_t(ids[b])] = std::move(p);
+        }
+    }
+    ps_epoch_ = epoch;
+    if (opts_.log)
+        opts_.log(strprintf("DTS epoch %d: pseudo-labels from the teacher on %lld target frames: %lld positive "
+                            "(score >= SCORE_THRESH), %lld ignored", epoch + 1, (long long)target_->size(),
+                            (long long)pos, (long long)ign));
+}
+
+DtsStep::Views DtsStep::target_views(const std::vector<int64_t>& frames, int epoch) const {
+    const int K = int(cfg_.class_names.size());
+    Views v;
+    for (int64_t j0 : frames) {
+        Rng rng = DetectionDataset::item_rng(j0, seed_ ^ kTargetStream, epoch);
+        struct Item {
+            FrameData student, teacher;
+            augment::GlobalParams global;
+        };
+        auto make = [&](int64_t j, Rng& r) {
+            const std::string what = "target frame " + target_->frame_id(j);
+            augment::AugFrame a = target_->load_frame(j);  // no boxes: the label files are not read
+            const PseudoLabels& p = ps_[size_t(j)];
+            for (size_t g = 0; g < p.labels.size(); ++g) {
+                const float* b = p.boxes.data() + g * 7;
+                a.boxes.push_back(Box3D{b[0], b[1], b[2], b[3], b[4], b[5], b[6]});
+                const int l = p.labels[g];
+                a.names.push_back((l > 0 ? "" : kIgnoredPrefix) + cfg_.class_names[size_t(std::abs(l) - 1)]);
+            }
+            augment::AugFrame t = a;  // DTS: the teacher's view is not augmented
+            Item it;
+            for (const AugmentorStep& s : target_->augmentor()->steps()) {
+                if (s.kind == AugmentorStep::Kind::World) {
+                    it.global = augment::draw_global(s.world, r);
+                    augment::apply_global(it.global, &a);
+                } else {
+                    apply_step(s, nullptr, r, &a);
+                }
+            }
+            it.student = target_->finish_frame(std::move(a), r, what + " (student)");
+            it.teacher = target_->finish_frame(std::move(t), r, what + " (teacher)");
+            relabel_ignored(&it.student.gt, K);
+            relabel_ignored(&it.teacher.gt, K);
+            return it;
+        };
+        auto empty = [](const Item& it) {
+            return it.student.voxels.num_voxels == 0 || it.teacher.voxels.num_voxels == 0;
+        };
+        Item it = target_->replace_empty(j0, rng, make, empty);
+        v.student.frames.push_back(std::move(it.student));
+        v.teacher.frames.push_back(std::move(it.teacher));
+        v.global.push_back(it.global);
+    }
+    return v;
+}
+
+StepOutput DtsStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t it) {
+    if (ps_epoch_ < 0 || (regenerate_at(epoch) && ps_epoch_ != epoch)) make_pseudo_labels(epoch);
+    const SelfTrainConfig& st = *cfg_.self_train;
+    // The target frames of this iteration: a seeded permutation of the target per epoch, consumed in
+    // order (the epoch's length is the source's, the loop's; the target wraps around).
+    const int64_t B = std::max(1, cfg_.optimization.batch_size_per_gpu);
+    const int64_t per_epoch = (source_.size() + B - 1) / B;
+    const int64_t k = it - int64_t(epoch) * per_epoch;
+    const std::vector<int64_t> order =
+        Rng::from_stream(seed_, kTargetOrder + uint64_t(epoch)).permutation(target_->size());
+    std::vector<int64_t> frames;
+    for (size_t b = 0; b < indices.size(); ++b)
+        frames.push_back(order[size_t((k * B + int64_t(b)) % target_->size())]);
+    Views v = target_views(frames, epoch);
+
+    TwoStageDetector& tt = *teacher_->two_stage();
+    Rois tprop;
+    Tensor temb;
+    {
+        NoGradGuard ng;
+        const TrunkOutput trunk = tt.trunk(v.teacher);
+        tprop = tt.proposals(trunk, ProposalMode::train);
+        temb = tt.roi_embeddings(tt.roi_head_features(trunk, tprop));
+    }
+    std::vector<OgaObjects> teacher_objs;
+    for (int64_t b = 0; b < tprop.batch; ++b) teacher_objs.push_back(frame_objects(tprop, temb, b, &v.global[size_t(b)]));
+
+    TwoStageDetector& st2 = *student_.two_stage();
+    OgaTerms oga;
+    OgaHook hook;
+    hook.on_proposals = [&](const Tensor& bev, const Rois& props) {
+        TrunkOutput s;
+        s.rpn.backbone_2d.spatial_features_2d = bev;
+        const Tensor emb = st2.roi_embeddings(st2.roi_head_features(s, props));
+        std::vector<OgaObjects> student_objs;
+        for (int64_t b = 0; b < props.batch; ++b) student_objs.push_back(frame_objects(props, emb, b, nullptr));
+        oga = oga_loss(student_objs, teacher_objs, oga_);
+    };
+    StepOutput out{student_.training_loss(v.student, &hook), {}};
+    LSF_CHECK(hook.fired, "DTS: the student's forward did not report its proposal layer");
+    LossTerms& l = out.loss;
+    l.total = mul_scalar(add(l.total, oga.loss), st.tar.loss_weight);
+    l.terms.push_back({"dts_inter_graph", oga.inter_graph});
+    l.terms.push_back({"dts_glr", oga.glr});
+    l.terms.push_back({"dts_object", oga.object});
+    l.terms.push_back({"dts_oga", oga.loss.item()});
+    if (st.src.use_data) {  // SELF_TRAIN.SRC.USE_DATA: the labelled source's detection loss as well
+        Batch src;
+        for (int64_t i : indices) src.frames.push_back(source_.get_item(i, seed_, epoch));
+        const LossTerms ls = student_.training_loss(src);
+        l.total = add(l.total, mul_scalar(ls.total, st.src.loss_weight));
+        l.terms.push_back({"dts_src_loss", ls.total.item()});
+    }
+    l.terms.push_back({"dts_loss", l.total.item()});
+    double pos = 0, ign = 0;
+    for (const FrameData& f : v.student.frames)
+        for (int lab : f.gt.labels) (lab > 0 ? pos : ign) += 1;
+    out.metrics.push_back({"dts_matched", double(oga.matched)});
+    out.metrics.push_back({"dts_pos_ps_bbox", pos / double(frames.size())});
+    out.metrics.push_back({"dts_ign_ps_bbox", ign / double(frames.size())});
+    epoch_matched_ += oga.matched;
+    ++epoch_steps_;
+    return out;
+}
+
+void DtsStep::after_update() { ema_update(teacher_->module(), student_.module(), alpha_); }
+
+void DtsStep::end_epoch(int epoch) {
+    if (opts_.log)
+        opts_.log(strprintf("DTS epoch %d: %lld steps, %lld matched student-teacher proposal pairs in the object graphs "
+                            "(pseudo-labels from epoch %lld)", epoch + 1, (long long)epoch_steps_,
+                            (long long)epoch_matched_, (long long)ps_epoch_ + 1));
+    epoch_matched_ = epoch_steps_ = 0;
+}
+
+std::vector<nn::NamedTensor> DtsStep::state() const {
+    std::vector<nn::NamedTensor> s;
+    for (const nn::NamedTensor& t : teacher_->module().state_dict()) s.push_back({kTeacher + t.name, t.tensor});
+    std::vector<int64_t> counts;
+    std::vector<float> boxes, scores;
+    std::vector<int64_t> labels;
+    for (const PseudoLabels& p : ps_) {
+        counts.push_back(int64_t(p.labels.size()));
+        boxes.insert(boxes.end(), p.boxes.begin(), p.boxes.end());
+        scores.insert(scores.end(), p.scores.begin(), p.scores.end());
+        labels.insert(labels.end(), p.labels.begin(), p.labels.end());
+    }
+    // One padding entry each, so no record is empty (a frame count of 0 boxes is common early on).
+    boxes.insert(boxes.end(), 7, 0.f);
+    scores.push_back(0.f);
+    labels.push_back(0);
+    const int64_t g = int64_t(labels.size());
+    s.push_back({kPsEpoch, Tensor::from_vector<int64_t>({ps_epoch_}, {1})});
+    s.push_back({kPsCounts, Tensor::from_vector<int64_t>(counts, {int64_t(counts.size())})});
+    s.push_back({kPsBoxes, Tensor::from_vector<float>(boxes, {g, 7})});
+    s.push_back({kPsLabels, Tensor::from_vector<int64_t>(labels, {g})});
+    s.push_back({kPsScores, Tensor::from_vector<float>(scores, {g})});
+    return s;
+}
+
+void DtsStep::load_state(const std::vector<nn::NamedTensor>& extra, const std::string& path) {
+    std::vector<nn::NamedTensor> teacher;
+    const Tensor *epoch = nullptr, *counts = nullptr, *boxes = nullptr, *labels = nullptr, *scores = nullptr;
+    for (const nn::NamedTensor& t : extra) {
+        if (t.name.rfind(kTeacher, 0) == 0) teacher.push_back({t.name.substr(std::string(kTeacher).size()), t.tensor});
+        if (t.name == kPsEpoch) epoch = &t.tensor;
+        if (t.name == kPsCounts) counts = &t.tensor;
+        if (t.name == kPsBoxes) boxes = &t.tensor;
+        if (t.name == kPsLabels) labels = &t.tensor;
+        if (t.name == kPsScores) scores = &t.tensor;
+    }
+    LSF_CHECK(!teacher.empty() && epoch && counts && boxes && labels && scores, "%s: not a DTS checkpoint (no "
+              "dts/teacher/... or dts/pseudo_label_... records; start DTS from it with --pretrained_model instead of "
+              "--resume)", path.c_str());
+    nn::load_state_dict(teacher_->module(), teacher, true, "checkpoint '" + path + "' (DTS teacher)");
+    const std::vector<int64_t> c = counts->to_vector<int64_t>();
+    LSF_CHECK(int64_t(c.size()) == target_->size(), "%s: pseudo-labels for %zu target frames, the target has %lld",
+              path.c_str(), c.size(), (long long)target_->size());
+    const std::vector<float> bx = boxes->to_vector<float>(), sc = scores->to_vector<float>();
+    const std::vector<int64_t> lb = labels->to_vector<int64_t>();
+    int64_t total = 0;
+    for (int64_t n : c) total += n;
+    LSF_CHECK(int64_t(lb.size()) == total + 1 && int64_t(sc.size()) == total + 1 && int64_t(bx.size()) == 7 * (total + 1),
+              "%s: pseudo-label records disagree with their counts", path.c_str());
+    size_t at = 0;
+    for (size_t j = 0; j < c.size(); ++j) {
+        PseudoLabels& p = ps_[j];
+        p = PseudoLabels{};
+        for (int64_t g = 0; g < c[j]; ++g, ++at) {
+            p.boxes.insert(p.boxes.end(), bx.begin() + long(at * 7), bx.begin() + long(at * 7 + 7));
+            p.labels.push_back(int(lb[at]));
+            p.scores.push_back(sc[at]);
+        }
+    }
+    ps_epoch_ = epoch->to_vector<int64_t>()[0];
+}
+
+StepFactory dts_step_factory(const DtsTrainOptions& opts) {
+    return [opts](const StepContext& ctx) -> std::unique_ptr<TrainStep> {
+        return std::make_unique<DtsStep>(ctx, opts);
+    };
+}
+
+}  // namespace lsf::det
