@@ -250,6 +250,11 @@ TEST(DtsConfig, ErrorsNameTheKey) {
               std::string::npos);
     apply_overrides(c, {"DATA_CONFIG_TAR.DATA_PATH=/tmp/t"});
     EXPECT_EQ(c.data_config_tar->data_path, "/tmp/t");
+    // the full-size Waymo -> nuScenes config loads and validates
+    const DetectorConfig w = load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/waymo/dts_second_iou.yaml");
+    validate_config(w);
+    EXPECT_EQ(w.data_config_tar->shift_coor, (std::vector<double>{0, 0, 1.8}));
+    EXPECT_EQ(w.optimization.num_epochs, 15);
     // a plain config prints no DTS key
     EXPECT_EQ(config_to_yaml(load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou.yaml")).find("EMA_"),
               std::string::npos);
