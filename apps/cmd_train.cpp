@@ -14,6 +14,7 @@
 #include "apps/trainer.h"
 #include "detectors/config/config.h"
 #include "detectors/lsf/lsf_trainer.h"
+#include "detectors/self_training/st3d_trainer.h"
 #include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
@@ -43,7 +44,9 @@ const char* kTrainUsage =
     "  --pretrained_model CKPT: initial weights (non-strict; the names not loaded are logged).\n"
     "  A config with an LSF section trains the LSF method (docs/lsf.md): stage 1 with LSF.FCA.WEIGHT and\n"
     "  LSF.GERA.WEIGHT 0, stage 2 with --teacher CKPT (the stage-1 checkpoint) and usually\n"
-    "  --pretrained_model CKPT (the same one).\n";
+    "  --pretrained_model CKPT (the same one).\n"
+    "  A config with SELF_TRAIN and DATA_CONFIG_TAR runs ST3D self-training on the unlabelled target\n"
+    "  (docs/self_training.md; pseudo-labels in RUN_DIR/ps_label/), usually from --pretrained_model CKPT.\n";
 
 std::string timestamp() {
     char buf[32];
@@ -172,6 +175,15 @@ int run_train(int argc, char** argv) {
                            cfg.lsf->fca.mode.c_str(), cfg.lsf->gera.weight,
                            lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str(),
                            cfg.lsf->teacher_init.c_str()));
+    }
+    if (cfg.self_train) {  // ST3D (docs/self_training.md): the target's split exists before anything starts
+        const det::DataConfig& t = cfg.data_config_tar->data;
+        const std::string err = missing_split_error(t.data_path, t.data_split.train);
+        LSF_CHECK(err.empty(), "train: %s: DATA_CONFIG_TAR.DATA_PATH %s: %s",
+                  det::config_origin(cfg, "DATA_CONFIG_TAR.DATA_PATH").c_str(), t.data_path.c_str(), err.c_str());
+        det::St3dTrainOptions so;
+        so.log = [&log](const std::string& s) { log.line(s); };
+        o.train.step = det::st3d_step_factory(so);
     }
     try {
         app::run_training(cfg, o, log);

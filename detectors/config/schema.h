@@ -577,6 +577,10 @@ template <class V> void visit(ModelConfig& c, V& v) {
 // The struct and its visit() are nn's (nn/optim/build.h), so build_optimizer reads it directly.
 using OptimizationConfig = nn::OptimizationConfig;
 
+}  // namespace lsf::det
+#include "detectors/config/st3d_schema.h"  // DATA_CONFIG_TAR, SELF_TRAIN (ST3D): needs DataConfig
+namespace lsf::det {
+
 // ---------------- the whole file ----------------
 struct DetectorConfig {
     std::vector<std::string> class_names{"Car", "Pedestrian", "Cyclist"};
@@ -584,6 +588,8 @@ struct DetectorConfig {
     ModelConfig model;
     OptimizationConfig optimization;
     std::optional<LsfConfig> lsf;  // LSF: present in LSF training configs (lsf_schema.h)
+    std::optional<TargetDataConfig> data_config_tar;  // ST3D self-training (st3d_schema.h)
+    std::optional<SelfTrainConfig> self_train;
     // Not YAML keys: derived from the file path (pcdet/config.py, train.py).
     std::string tag;              // TAG: file stem ("second")
     std::string exp_group_path;   // EXP_GROUP_PATH: folder below cfgs/ ("kitti_models")
@@ -596,6 +602,8 @@ template <class V> void visit(DetectorConfig& c, V& v) {
     v("MODEL", c.model);
     v("OPTIMIZATION", c.optimization);
     v("LSF", c.lsf);
+    v("DATA_CONFIG_TAR", c.data_config_tar);
+    v("SELF_TRAIN", c.self_train);
 }
 
 }  // namespace lsf::det

@@ -296,6 +296,7 @@ void validate_config(const DetectorConfig& c) {
           "LR > 0, BATCH_SIZE_PER_GPU >= 1 and NUM_EPOCHS >= 1");
     check(o.moms.size() == 2, "OPTIMIZATION.MOMS", "needs 2 values");
     if (c.lsf) validate_lsf_config(*c.lsf, c.source_file);
+    validate_self_train_config(c);
 }
 
 }  // namespace lsf::det

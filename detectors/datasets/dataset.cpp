@@ -46,7 +46,7 @@ std::vector<float> used_points(const PointCloud& pc, const std::vector<int>& col
 }  // namespace
 
 DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training,
-                                   const std::string& split)
+                                   const std::string& split, bool read_labels)
     : cfg_(cfg), training_(training) {
     const DataConfig& d = cfg.data_config;
     KittiDatasetOptions o;
@@ -58,7 +58,8 @@ DetectionDataset::DetectionDataset(const DetectorConfig& cfg, const std::string&
     o.num_point_features = int(d.point_feature_encoding.src_feature_list.size());
     o.classes = training ? std::vector<std::string>{} : cfg.class_names;  // training: every box collides in gt_sampling
     o.fov_points_only = d.fov_points_only;
-    o.min_points_of_gt = training ? d.min_points_of_gt : 0;
+    o.min_points_of_gt = training && read_labels ? d.min_points_of_gt : 0;
+    o.load_labels = read_labels;
     std::unique_ptr<DataAugmentor> aug;
     if (training) aug = std::make_unique<DataAugmentor>(cfg);  // validates DATA_AUGMENTOR before any file is read
     // LSF candidate views and beam re-sampling: beam labels of the raw scan, before the crops (for
@@ -106,9 +107,17 @@ augment::AugFrame DetectionDataset::load_frame(int64_t i, int* beams) const {
 }
 
 FrameData DetectionDataset::finish_frame(augment::AugFrame a, Rng& rng, const std::string& what) const {
+    const std::string ignored = kIgnoredNamePrefix;
+    std::vector<int> sign(a.boxes.size(), 1);  // -1: an ignored box (its name without the prefix)
+    for (size_t j = 0; j < a.boxes.size(); ++j)
+        if (a.names[j].rfind(ignored, 0) == 0) a.names[j] = a.names[j].substr(ignored.size()), sign[j] = -1;
     if (training_) {
         std::vector<uint8_t> keep(a.boxes.size());
         for (size_t j = 0; j < a.boxes.size(); ++j) keep[j] = in(cfg_.class_names, a.names[j]);
+        std::vector<int> kept_sign;
+        for (size_t j = 0; j < a.boxes.size(); ++j)
+            if (keep[j]) kept_sign.push_back(sign[j]);
+        sign = std::move(kept_sign);
         augment::filter_boxes(&a, keep);
     }
     FrameData f;
@@ -118,8 +127,8 @@ FrameData DetectionDataset::finish_frame(augment::AugFrame a, Rng& rng, const st
         const Box3D& b = a.boxes[j];
         f.gt.boxes.insert(f.gt.boxes.end(), {float(b.x), float(b.y), float(b.z), float(b.l), float(b.w), float(b.h),
                                              float(b.yaw)});
-        f.gt.labels.push_back(int(std::find(cfg_.class_names.begin(), cfg_.class_names.end(), a.names[j]) -
-                                  cfg_.class_names.begin()) + 1);
+        f.gt.labels.push_back(sign[j] * (int(std::find(cfg_.class_names.begin(), cfg_.class_names.end(), a.names[j]) -
+                                             cfg_.class_names.begin()) + 1));
     }
     process_frame(cfg_, voxels_, training_, rng, f);
     return f;

@@ -22,8 +22,10 @@ namespace lsf::det {
 
 class DetectionDataset {
 public:
-    // split: "" = DATA_SPLIT.train (training) or DATA_SPLIT.test.
-    DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training, const std::string& split = "");
+    // split: "" = DATA_SPLIT.train (training) or DATA_SPLIT.test. read_labels false: label_2 is never
+    // opened and frames come without boxes (ST3D's unlabelled target, detectors/self_training/).
+    DetectionDataset(const DetectorConfig& cfg, const std::string& root, bool training, const std::string& split = "",
+                     bool read_labels = true);
 
     int64_t size() const { return kitti_->size(); }
     const std::string& frame_id(int64_t i) const { return kitti_->id(i); }
@@ -85,6 +87,10 @@ auto DetectionDataset::replace_empty(int64_t i, Rng& rng, const Make& make, cons
     }
     return item;
 }
+
+// A box named kIgnoredNamePrefix + "Car" in an AugFrame is an ignored Car box: finish_frame keeps it
+// with label -k (ST3D's uncertain pseudo-labels; the target assigners ignore what it overlaps).
+constexpr const char* kIgnoredNamePrefix = "ignored:";
 
 // One raw point cloud (src_feature_list columns, e.g. from lsf detect) through the test-time
 // pipeline: SHIFT_COOR, used features, crop, voxels. No labels.

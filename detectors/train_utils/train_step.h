@@ -33,6 +33,8 @@ struct StepContext {  // what train_model hands a step; valid for the whole run
 class TrainStep {
 public:
     virtual ~TrainStep() = default;
+    // The frames one epoch iterates over (indices 0..n-1 handed to loss); -1: the dataset's.
+    virtual int64_t epoch_frames() const { return -1; }
     // The loss of one iteration on the dataset frames `indices` of `epoch` (0-based); `it` is the
     // total iteration. The model is in train mode before and must be after.
     virtual StepOutput loss(const std::vector<int64_t>& indices, int epoch, int64_t it) = 0;

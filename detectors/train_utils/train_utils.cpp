@@ -226,19 +226,21 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     DetectionDataset data(cfg, o.data_root, true);
     LSF_CHECK(data.size() > 0, "training set of %s is empty", o.data_root.c_str());
     const int B = cfg.optimization.batch_size_per_gpu, E = cfg.optimization.num_epochs;
-    const int64_t per_epoch = (data.size() + B - 1) / B;  // drop_last False
     Rng init(o.seed);
     std::unique_ptr<Detector3D> det = build_detector(cfg, init);
     nn::Module& model = det->module();
     nn::ParamStore store(model);
     std::unique_ptr<nn::Optimizer> opt = nn::build_optimizer(store, cfg.optimization);
-    std::unique_ptr<nn::LrSchedule> sched = nn::build_scheduler(cfg.optimization, per_epoch);
     if (!o.pretrained_model.empty()) {
         const std::vector<std::string> skipped = nn::load_model_state(o.pretrained_model, model, false);
         if (o.on_pretrained) o.on_pretrained(skipped);
     }
     const StepContext ctx{cfg, o, data, *det};
     std::unique_ptr<TrainStep> step = o.step ? o.step(ctx) : std::make_unique<PlainStep>(ctx, o.seed);
+    const int64_t frames_per_epoch = step->epoch_frames() >= 0 ? step->epoch_frames() : data.size();  // ST3D: target
+    LSF_CHECK(frames_per_epoch > 0, "the training step has no frames to iterate over");
+    const int64_t per_epoch = (frames_per_epoch + B - 1) / B;  // drop_last False
+    std::unique_ptr<nn::LrSchedule> sched = nn::build_scheduler(cfg.optimization, per_epoch);
 
     TrainResult res;
     int start_epoch = 0;
@@ -254,7 +256,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     DivergenceMonitor watch;  // NaN / Inf / exploding loss, NaN / Inf weights or buffers: DivergedError
     model.train();
     for (int epoch = start_epoch; epoch < E; ++epoch) {
-        const std::vector<int64_t> order = Rng::from_stream(o.seed, 0x5eed0000ull + uint64_t(epoch)).permutation(data.size());
+        const std::vector<int64_t> order = Rng::from_stream(o.seed, 0x5eed0000ull + uint64_t(epoch)).permutation(frames_per_epoch);
         for (int64_t k = epoch == start_epoch ? first_k : 0; k < per_epoch; ++k) {
             if (o.max_iters >= 0 && it >= o.max_iters) {
                 if (trained > 0 && k > 0)  // stopped inside an epoch: keep what was trained
@@ -265,7 +267,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
             }
             const auto t0 = std::chrono::steady_clock::now();
             std::vector<int64_t> frames;
-            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, data.size()); ++j)
+            for (int64_t j = k * B; j < std::min<int64_t>((k + 1) * B, frames_per_epoch); ++j)
                 frames.push_back(order[size_t(j)]);
             sched->step(it, *opt);
             opt->zero_grad();
