@@ -168,7 +168,7 @@ StageRef parse_ref(const std::string& text) {
 }
 
 Stage parse_stage(const Ctx& c, const std::string& where, const YAML::Node& n) {
-    check_keys(c, n, where, {"NAME", "CFG", "EPOCHS", "SET", "PRETRAINED", "TEACHER"});
+    check_keys(c, n, where, {"NAME", "CFG", "EPOCHS", "SET", "PRETRAINED", "TEACHER", "TARGET_DATA"});
     Stage s;
     LSF_CHECK(n["NAME"] && n["CFG"], "%s: %s needs NAME and CFG", c.at(n).c_str(), where.c_str());
     s.name = str(c, n["NAME"], where + ".NAME");
@@ -182,6 +182,7 @@ Stage parse_stage(const Ctx& c, const std::string& where, const YAML::Node& n) {
     if (n["SET"]) s.set = set_list(c, n["SET"], where + ".SET");
     if (n["PRETRAINED"]) s.pretrained = parse_ref(str(c, n["PRETRAINED"], where + ".PRETRAINED"));
     if (n["TEACHER"]) s.teacher = parse_ref(str(c, n["TEACHER"], where + ".TEACHER"));
+    if (n["TARGET_DATA"]) s.target_data = str(c, n["TARGET_DATA"], where + ".TARGET_DATA");
     return s;
 }
 
@@ -238,14 +239,31 @@ std::vector<Row> order_rows(const Ctx& c, const std::vector<Row>& rows) {
 
 // Epochs from the config (with the domain's and the stage's --set) when the plan gives none; loading
 // the config here makes a missing key or file an error before anything runs.
-void resolve_epochs(const Plan& p, const Row& r, Stage& s) {
+void resolve_epochs(const Ctx& c, const YAML::Node& at, const Plan& p, const Row& r, Stage& s) {
     det::DetectorConfig cfg = det::load_config(s.cfg);
     std::vector<std::string> tokens = p.domain(r.train_domain).train_set;
     tokens.insert(tokens.end(), s.set.begin(), s.set.end());
-    try {
-        det::apply_overrides(cfg, tokens);
-    } catch (const Error& e) {
-        LSF_FAIL("%s: row %s stage %s: %s", p.file.c_str(), r.name.c_str(), s.name.c_str(), e.what());
+    auto apply = [&](const std::vector<std::string>& t) {
+        try {
+            det::apply_overrides(cfg, t);
+        } catch (const Error& e) {
+            LSF_FAIL("%s: row %s stage %s: %s", c.at(at).c_str(), r.name.c_str(), s.name.c_str(), e.what());
+        }
+    };
+    apply(tokens);
+    LSF_CHECK(s.target_data.empty() || cfg.self_train, "%s: row %s stage %s: TARGET_DATA needs a self-training config "
+              "(SELF_TRAIN and DATA_CONFIG_TAR; %s has none)", c.at(at).c_str(), r.name.c_str(), s.name.c_str(),
+              s.cfg.c_str());
+    LSF_CHECK(!s.target_data.empty() || !cfg.self_train, "%s: row %s stage %s: the self-training config %s needs "
+              "TARGET_DATA (the unlabelled target domain)", c.at(at).c_str(), r.name.c_str(), s.name.c_str(),
+              s.cfg.c_str());
+    if (!s.target_data.empty()) {  // the scheduler's tokens, with the folder it will use
+        apply(target_data_set(p.domain(s.target_data), "DIR/data/" + s.target_data));
+        try {
+            det::validate_config(cfg);
+        } catch (const Error& e) {
+            LSF_FAIL("%s: row %s stage %s: %s", c.at(at).c_str(), r.name.c_str(), s.name.c_str(), e.what());
+        }
     }
     if (s.epochs == 0) s.epochs = cfg.optimization.num_epochs;
 }
@@ -283,6 +301,14 @@ const Row& Plan::row(const std::string& n) const {
     for (const Row& r : rows)
         if (r.name == n) return r;
     LSF_FAIL("%s: no row '%s'", file.c_str(), n.c_str());
+}
+
+std::vector<std::string> target_data_set(const Domain& d, const std::string& root) {
+    std::vector<std::string> t{"DATA_CONFIG_TAR.DATA_PATH=" + root};
+    const std::string pre = "DATA_CONFIG.";
+    for (const std::string& e : d.eval_set)
+        if (e.rfind(pre, 0) == 0) t.push_back("DATA_CONFIG_TAR." + e.substr(pre.size()));
+    return t;
 }
 
 std::string variant_id(const Domain& d, const Variant& v) {
@@ -372,10 +398,26 @@ Plan load_plan_string(const std::string& yaml, const std::string& name, const st
                   "frames)",
                   name.c_str(), r.name.c_str(), d.name.c_str());
     }
+    for (size_t i = 0; i < models.size(); ++i)
+        for (size_t s = 0; s < rows[i].stages.size(); ++s) {
+            const std::string& t = rows[i].stages[s].target_data;
+            if (t.empty()) continue;
+            const YAML::Node at = models[i]["STAGES"][s]["TARGET_DATA"];
+            known_domain(at, t, "TARGET_DATA");
+            const Domain& d = p.domain(t);
+            LSF_CHECK(!d.simulated() || d.frames > 0, "%s: TARGET_DATA: domain %s has FRAMES: 0 (self-training reads "
+                      "its training frames)", c.at(at).c_str(), t.c_str());
+            LSF_CHECK(t != rows[i].train_domain, "%s: TARGET_DATA: %s is the domain row %s trains on",
+                      c.at(at).c_str(), t.c_str(), rows[i].name.c_str());
+        }
+    std::map<std::string, const YAML::Node> stage_nodes;  // "row/stage" -> its plan node (errors)
+    for (size_t i = 0; i < models.size(); ++i)
+        for (size_t s = 0; s < rows[i].stages.size(); ++s)
+            stage_nodes.emplace(rows[i].name + "/" + rows[i].stages[s].name, models[i]["STAGES"][s]);
     p.rows = order_rows(c, rows);
     for (Row& r : p.rows)
         for (Stage& s : r.stages)
-            resolve_epochs(p, r, s);
+            resolve_epochs(c, stage_nodes.at(r.name + "/" + s.name), p, r, s);
     p.baseline = root["BASELINE"] ? str(c, root["BASELINE"], "BASELINE") : rows.front().name;
     bool found = false;
     for (const Row& r : rows)

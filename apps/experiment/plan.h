@@ -50,6 +50,9 @@ struct Stage {
     int epochs = 0;                // resolved: the plan's EPOCHS, else the config's NUM_EPOCHS
     std::vector<std::string> set;  // extra `lsf train --set` tokens
     StageRef pretrained, teacher;
+    // TARGET_DATA: a self-training stage's (SELF_TRAIN, ST3D) unlabelled target domain; its training
+    // frames are read through DATA_CONFIG_TAR (target_data_set).
+    std::string target_data;
 };
 
 struct Row {
@@ -77,6 +80,11 @@ struct Plan {
     // Domains a row is evaluated on (its name and, for variants, "NAME@32h"-style ids; see eval_ids).
     std::vector<std::string> eval_domains(const Row& r) const;
 };
+
+// The `lsf train --set` tokens that point a self-training stage at domain d stored at `root`:
+// DATA_CONFIG_TAR.DATA_PATH=root, then each of d's EVAL_SET tokens of DATA_CONFIG (SHIFT_COOR, the
+// FOV crop, ...) applied to DATA_CONFIG_TAR, so the target is read as it is evaluated.
+std::vector<std::string> target_data_set(const Domain& d, const std::string& root);
 
 // The id of a variant of domain d ("kitti@32h" for 32^): folder and table key.
 std::string variant_id(const Domain& d, const Variant& v);

@@ -121,6 +121,9 @@ Job train_job(const Plan& p, const RunOptions& o, const Row& r, int seed, const 
         c.argv.insert(c.argv.end(), {"--set", t});
     for (const std::string& t : s.set)
         c.argv.insert(c.argv.end(), {"--set", t});
+    if (!s.target_data.empty())  // self-training: the target's training frames, read as it is evaluated
+        for (const std::string& t : target_data_set(p.domain(s.target_data), domain_root(p, o, s.target_data)))
+            c.argv.insert(c.argv.end(), {"--set", t});
     j.commands.push_back(c);
     return j;
 }

@@ -1,8 +1,8 @@
 # LSF paper Table IV: Waymo-like -> nuScenes-like with a domain-adaptation method (ST3D), AP_BEV /
 # AP_3D and ST3D's Closed Gap against the Oracle (trained on the labelled target).
 #   lsf experiment --plan data/experiments/table4_st3d.yaml --out output/experiments/table4_st3d
-# ST3D (self-training on the unlabelled target) is not implemented in lsf3d yet: its rows, "ST3D" and
-# "Ours (w/ ST3D)", stay commented out below until an `lsf train` config for it exists.
+# The "ST3D" and "Ours (w/ ST3D)" rows self-train (cfgs/sim/st3d_second_iou.yaml) on the target's
+# unlabelled training frames, from the Source Only and the LSF stage-2 checkpoints.
 NAME: table4_st3d
 DESCRIPTION: "LSF Table IV: Waymo-like -> nuScenes-like, with domain adaptation (simulated)"
 CLASS: Car
@@ -39,15 +39,16 @@ MODELS:
     STAGES:
       - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: source_only}
       - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
-  # ST3D is not implemented yet (no self-training config):
-  # - NAME: st3d
-  #   LABEL: ST3D
-  #   STAGES:
-  #     - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: source_only}
-  # - NAME: ours_st3d
-  #   LABEL: Ours (w/ ST3D)
-  #   STAGES:
-  #     - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: ours}
+  # ST3D self-training (docs/self_training.md) on the unlabelled nuScenes-like training frames,
+  # read with the target's EVAL_SET settings (TARGET_DATA), from the Source Only and the LSF models.
+  - NAME: st3d
+    LABEL: ST3D
+    STAGES:
+      - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: source_only, TARGET_DATA: nuscenes}
+  - NAME: ours_st3d
+    LABEL: Ours (w/ ST3D)
+    STAGES:
+      - {NAME: selftrain, CFG: cfgs/sim/st3d_second_iou.yaml, PRETRAINED: ours, TARGET_DATA: nuscenes}
   - NAME: oracle
     LABEL: Oracle
     ORACLE: nuscenes

@@ -148,6 +148,52 @@ TEST(ExperimentPlan, ErrorsNameFileLineAndKey) {
     EXPECT_NE(e.find("BASELINE 'oracle_b' is not a (non-Oracle) row"), std::string::npos) << e;
 }
 
+TEST(ExperimentPlan, TargetDataOfASelfTrainingStage) {
+    const std::string st = "  - {NAME: st, STAGES: [{NAME: selftrain, CFG: cfgs/sim/st3d_second_iou_tiny.yaml, "
+                           "PRETRAINED: src, TARGET_DATA: b}]}\n";
+    const Plan p = load(plan_text(st));
+    EXPECT_EQ(p.row("st").stages[0].target_data, "b");
+    EXPECT_EQ(p.row("st").stages[0].epochs, 2);  // NUM_EPOCHS of st3d_second_iou_tiny.yaml
+    EXPECT_TRUE(p.row("src").stages[0].target_data.empty());
+    // The scheduler points DATA_CONFIG_TAR at b's folder, with b's DATA_CONFIG evaluation settings.
+    RunOptions o;
+    o.out = tmp_dir("target_data");
+    o.lsf_bin = "lsf";
+    bool found = false;
+    for (const Job& j : plan_jobs(p, o)) {
+        if (j.title.rfind("train st seed 0 stage selftrain", 0) != 0) continue;
+        found = true;
+        const std::string cmd = command_text(j.commands.at(0));
+        EXPECT_NE(cmd.find("--set DATA_CONFIG_TAR.DATA_PATH=" + domain_root(p, o, "b")), std::string::npos) << cmd;
+        EXPECT_NE(cmd.find("--set DATA_CONFIG_TAR.FOV_POINTS_ONLY=False"), std::string::npos) << cmd;
+        EXPECT_NE(cmd.find("--data " + domain_root(p, o, "a")), std::string::npos) << cmd;
+    }
+    EXPECT_TRUE(found);
+    EXPECT_EQ(target_data_set(p.domain("b"), "/r"),
+              (std::vector<std::string>{"DATA_CONFIG_TAR.DATA_PATH=/r", "DATA_CONFIG_TAR.FOV_POINTS_ONLY=False"}));
+
+    // Errors name the plan's line: the model list starts at line 22 of plan_text.
+    std::string e = load_error(plan_text("  - {NAME: st, STAGES: [{NAME: s, CFG: cfgs/sim/st3d_second_iou_tiny.yaml, "
+                                         "TARGET_DATA: c}]}\n"));
+    EXPECT_NE(e.find("plan.yaml:22:"), std::string::npos) << e;
+    EXPECT_NE(e.find("TARGET_DATA: no domain 'c'"), std::string::npos) << e;
+    e = load_error(plan_text("  - {NAME: st, STAGES: [{NAME: s, CFG: cfgs/sim/second_iou_tiny.yaml, TARGET_DATA: b}]}\n"));
+    EXPECT_NE(e.find("plan.yaml:22:"), std::string::npos) << e;
+    EXPECT_NE(e.find("TARGET_DATA needs a self-training config"), std::string::npos) << e;
+    e = load_error(plan_text("  - {NAME: st, STAGES: [{NAME: s, CFG: cfgs/sim/st3d_second_iou_tiny.yaml}]}\n"));
+    EXPECT_NE(e.find("needs TARGET_DATA"), std::string::npos) << e;
+    e = load_error(plan_text("  - {NAME: st, STAGES: [{NAME: s, CFG: cfgs/sim/st3d_second_iou_tiny.yaml, "
+                             "TARGET_DATA: a}]}\n"));
+    EXPECT_NE(e.find("TARGET_DATA: a is the domain row st trains on"), std::string::npos) << e;
+    e = load_error(plan_text("  - {NAME: st, STAGES: [{NAME: s, CFG: cfgs/sim/st3d_second_iou_tiny.yaml, "
+                             "TARGET_DATA: [b]}]}\n"));
+    EXPECT_NE(e.find("plan.yaml:22:"), std::string::npos) << e;
+    // The shipped Table IV plan has its two self-training rows.
+    const Plan t4 = load_plan(std::string(LSF_SOURCE_DIR) + "/data/experiments/table4_st3d.yaml");
+    EXPECT_EQ(t4.row("st3d").stages[0].target_data, "nuscenes");
+    EXPECT_EQ(t4.row("ours_st3d").stages[0].pretrained.row, "ours");
+}
+
 TEST(ExperimentPlan, CliNamesThePlanFile) {
     const std::string d = tmp_dir("cli");
     std::ofstream(d + "/bad.yaml") << plan_text("", "SEEDZ: 3\n");
