@@ -15,6 +15,7 @@
 #include "detectors/config/config.h"
 #include "detectors/dts/dts_trainer.h"
 #include "detectors/lsf/lsf_trainer.h"
+#include "detectors/self_training/st3d_trainer.h"
 #include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
@@ -45,8 +46,9 @@ const char* kTrainUsage =
     "  A config with an LSF section trains the LSF method (docs/lsf.md): stage 1 with LSF.FCA.WEIGHT and\n"
     "  LSF.GERA.WEIGHT 0, stage 2 with --teacher CKPT (the stage-1 checkpoint) and usually\n"
     "  --pretrained_model CKPT (the same one).\n"
-    "  A config with DATA_CONFIG_TAR trains DTS on that unlabelled target (docs/dts.md; target root:\n"
-    "  --set DATA_CONFIG_TAR.DATA_PATH=ROOT), usually from --pretrained_model SOURCE_ONLY.lsf.\n";
+    "  A config with SELF_TRAIN and DATA_CONFIG_TAR runs ST3D self-training on the unlabelled target\n"
+    "  (docs/self_training.md; pseudo-labels in RUN_DIR/ps_label/), usually from --pretrained_model CKPT;\n"
+    "  with MODEL.EMA_MODEL_ALPHA as well it runs DTS (docs/dts.md: mean teacher, object graph alignment).\n";
 
 std::string timestamp() {
     char buf[32];
@@ -176,12 +178,21 @@ int run_train(int argc, char** argv) {
                            lo.teacher_ckpt.empty() ? "none" : lo.teacher_ckpt.c_str(), cfg.lsf->teacher.mode.c_str(),
                            cfg.lsf->teacher_init.c_str()));
     }
-    if (cfg.data_config_tar) {
+    if (cfg.self_train) {  // ST3D (docs/self_training.md): the target's split exists before anything starts
+        const det::DataConfig& t = cfg.data_config_tar->data;
+        const std::string err = missing_split_error(t.data_path, t.data_split.train);
+        LSF_CHECK(err.empty(), "train: %s: DATA_CONFIG_TAR.DATA_PATH %s: %s",
+                  det::config_origin(cfg, "DATA_CONFIG_TAR.DATA_PATH").c_str(), t.data_path.c_str(), err.c_str());
+        det::St3dTrainOptions so;
+        so.log = [&log](const std::string& s) { log.line(s); };
+        o.train.step = det::st3d_step_factory(so);
+    }
+    if (cfg.model.mean_teacher.ema_model_alpha) {  // DTS (docs/dts.md): ST3D's sections + a mean teacher
         det::DtsTrainOptions dopt;
         dopt.log = [&log](const std::string& s) { log.line(s); };
         o.train.step = det::dts_step_factory(dopt);
         log.line(strprintf("DTS training: target %s, EMA_MODEL_ALPHA %g, SCORE_THRESH %g, source loss %s",
-                           cfg.data_config_tar->data_path.c_str(), *cfg.model.mean_teacher.ema_model_alpha,
+                           cfg.data_config_tar->data.data_path.c_str(), *cfg.model.mean_teacher.ema_model_alpha,
                            cfg.self_train->score_thresh[0], cfg.self_train->src.use_data ? "on" : "off"));
     }
     try {

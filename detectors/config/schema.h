@@ -228,8 +228,7 @@ template <class V> void visit(DataConfig& c, V& v) {
 }
 
 }  // namespace lsf::det
-// DATA_CONFIG_TAR, SELF_TRAIN and DTS's mean-teacher MODEL keys (they build on DataConfig).
-#include "detectors/config/dts_schema.h"  // NOLINT(build/include_order)
+#include "detectors/config/dts_schema.h"  // DTS's mean-teacher keys of MODEL
 namespace lsf::det {
 
 // ---------------- MODEL ----------------
@@ -584,6 +583,10 @@ template <class V> void visit(ModelConfig& c, V& v) {
 // The struct and its visit() are nn's (nn/optim/build.h), so build_optimizer reads it directly.
 using OptimizationConfig = nn::OptimizationConfig;
 
+}  // namespace lsf::det
+#include "detectors/config/st3d_schema.h"  // DATA_CONFIG_TAR, SELF_TRAIN (ST3D): needs DataConfig
+namespace lsf::det {
+
 // ---------------- the whole file ----------------
 struct DetectorConfig {
     std::vector<std::string> class_names{"Car", "Pedestrian", "Cyclist"};
@@ -591,8 +594,8 @@ struct DetectorConfig {
     ModelConfig model;
     OptimizationConfig optimization;
     std::optional<LsfConfig> lsf;  // LSF: present in LSF training configs (lsf_schema.h)
-    std::optional<TargetDataConfig> data_config_tar;  // DATA_CONFIG_TAR: unlabelled target (dts_schema.h)
-    std::optional<SelfTrainConfig> self_train;        // SELF_TRAIN (ST3D, DTS)
+    std::optional<TargetDataConfig> data_config_tar;  // ST3D self-training (st3d_schema.h)
+    std::optional<SelfTrainConfig> self_train;
     // Not YAML keys: derived from the file path (pcdet/config.py, train.py).
     std::string tag;              // TAG: file stem ("second")
     std::string exp_group_path;   // EXP_GROUP_PATH: folder below cfgs/ ("kitti_models")

@@ -11,6 +11,7 @@
 
 #include "detectors/config/config.h"
 #include "detectors/lsf/teacher.h"
+#include "detectors/self_training/st3d_trainer.h"
 #include "detectors/train_utils/train_utils.h"
 #include "detectors/two_stage.h"
 #include "lib/autograd/autograd.h"
@@ -27,10 +28,7 @@ const char* kPsCounts = "dts/pseudo_label_counts";
 const char* kPsBoxes = "dts/pseudo_label_boxes";
 const char* kPsLabels = "dts/pseudo_label_labels";
 const char* kPsScores = "dts/pseudo_label_scores";
-constexpr uint64_t kTargetStream = 0xd75a7e7ull, kPseudoStream = 0xd75b5e0dull, kTargetOrder = 0xd7500000ull;
-// Ignored pseudo-labels travel through the augmentor and finish_frame under a second set of class
-// names ("~Car"), so every box filter keeps names and boxes together; labels K + k become -k after.
-const char* kIgnoredPrefix = "~";
+constexpr uint64_t kTargetStream = 0xd75a7e7ull, kSourceStream = 0xd755ec5ull;
 
 // The proposals' first count[b] rows of frame b: boxes moved by the student's global augmentation
 // `g` (identity for the student itself), scores, and the matching rows of the embeddings.
@@ -73,40 +71,7 @@ private:
     Tensor bev_;
 };
 
-void relabel_ignored(GtBoxes* gt, int num_classes) {
-    for (int& l : gt->labels)
-        if (l > num_classes) l = -(l - num_classes);
-}
-
 }  // namespace
-
-DetectorConfig target_config(const DetectorConfig& cfg) {
-    LSF_CHECK(cfg.data_config_tar.has_value(), "DTS: config %s has no DATA_CONFIG_TAR", cfg.source_file.c_str());
-    DetectorConfig t = cfg;
-    t.data_config = static_cast<const DataConfig&>(*cfg.data_config_tar);
-    t.data_config_tar.reset();
-    t.self_train.reset();
-    t.lsf.reset();
-    return t;
-}
-
-PseudoLabels pseudo_labels_from(const Detections& pred, const std::vector<double>& score_thresh,
-                                const std::vector<double>& neg_thresh) {
-    PseudoLabels p;
-    for (size_t i = 0; i < pred.boxes.size(); ++i) {
-        const int k = pred.labels[i];
-        LSF_CHECK(k >= 1 && size_t(k) <= score_thresh.size() && size_t(k) <= neg_thresh.size(),
-                  "DTS pseudo-labels: predicted class %d, SELF_TRAIN has %zu thresholds", k, score_thresh.size());
-        const double s = pred.scores[i];
-        if (s < neg_thresh[size_t(k - 1)]) continue;
-        const Box3D& b = pred.boxes[i];
-        p.boxes.insert(p.boxes.end(), {float(b.x), float(b.y), float(b.z), float(b.l), float(b.w), float(b.h),
-                                       float(b.yaw)});
-        p.labels.push_back(s < score_thresh[size_t(k - 1)] ? -k : k);
-        p.scores.push_back(float(s));
-    }
-    return p;
-}
 
 struct DtsStep::Views {
     Batch student, teacher;
@@ -132,14 +97,16 @@ DtsStep::DtsStep(const StepContext& ctx, const DtsTrainOptions& opts)
     oga_.temperature = mt.temperature.value_or(13.0);
     oga_.reweight = mt.graph_matrix_reweight.value_or(true);
 
-    tar_cfg_ = target_config(cfg_);
-    const size_t k = cfg_.class_names.size();
-    for (size_t i = 0; i < k; ++i) tar_cfg_.class_names.push_back(kIgnoredPrefix + cfg_.class_names[i]);
-    const std::string& root = cfg_.data_config_tar->data_path;
+    tar_cfg_ = St3dStep::target_config(cfg_, 0);  // DATA_CONFIG = DATA_CONFIG_TAR (no curriculum in DTS)
+    const std::string& root = tar_cfg_.data_config.data_path;
     LSF_CHECK(std::filesystem::is_directory(root), "%s: DATA_CONFIG_TAR.DATA_PATH '%s' is not a folder (set it with "
               "--set DATA_CONFIG_TAR.DATA_PATH=ROOT)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_PATH").c_str(),
               root.c_str());
     target_ = std::make_unique<DetectionDataset>(tar_cfg_, root, true, "", false);  // label files never opened
+    // The teacher labels the target in test mode (DTS: target_loader.dataset.eval()), on its training split.
+    target_eval_ = std::make_unique<DetectionDataset>(tar_cfg_, root, false, tar_cfg_.data_config.data_split.train, false);
+    LSF_CHECK(target_eval_->size() == target_->size(), "DTS target %s: %lld frames in test mode, %lld in training",
+              root.c_str(), (long long)target_eval_->size(), (long long)target_->size());
     LSF_CHECK(target_->size() > 0, "DTS: the target training split of %s is empty", root.c_str());
     LSF_CHECK(!target_->gt_sampling(), "%s: gt_sampling needs labels; disable it for the target",
               config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
@@ -153,7 +120,7 @@ DtsStep::DtsStep(const StepContext& ctx, const DtsTrainOptions& opts)
     }
     LSF_CHECK(world <= 1, "%s: list random_world_flip, random_world_rotation, random_world_scaling in that order (one "
               "world transform, which the object graph undoes)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
-    ps_.assign(size_t(target_->size()), PseudoLabels{});
+    ps_.assign(size_t(target_->size()), FramePseudoLabels{});
     // The teacher starts as the student (after --pretrained_model, as DTS loads it into both).
     Rng init(Rng::from_stream(seed_, 0xd757eac4ull));
     teacher_ = build_detector(cfg_, init);
@@ -163,25 +130,21 @@ DtsStep::DtsStep(const StepContext& ctx, const DtsTrainOptions& opts)
 
 DtsStep::~DtsStep() = default;
 
-bool DtsStep::regenerate_at(int epoch) const {
-    const SelfTrainConfig& s = *cfg_.self_train;
-    const bool listed = std::find(s.update_pseudo_label.begin(), s.update_pseudo_label.end(), epoch) !=
-                        s.update_pseudo_label.end();
-    return listed || (epoch != 0 && epoch % s.update_pseudo_label_interval == 0);
-}
+int64_t DtsStep::epoch_frames() const { return target_->size(); }
+
+bool DtsStep::regenerate_at(int epoch) const { return is_pseudo_label_epoch(*cfg_.self_train, epoch); }
 
 void DtsStep::make_pseudo_labels(int epoch) {
     const int B = std::max(1, cfg_.optimization.batch_size_per_gpu);
     const SelfTrainConfig& s = *cfg_.self_train;
     int64_t pos = 0, ign = 0;
-    for (int64_t first = 0; first < target_->size(); first += B) {
+    for (int64_t first = 0; first < target_eval_->size(); first += B) {
         Batch batch;
         std::vector<int64_t> ids;
-        for (int64_t j = first; j < std::min<int64_t>(first + B, target_->size()); ++j) {
-            Rng rng = DetectionDataset::item_rng(j, seed_ ^ kPseudoStream, epoch);
-            FrameData f = target_->finish_frame(target_->load_frame(j), rng, "target frame " + target_->frame_id(j));
+        for (int64_t j = first; j < std::min<int64_t>(first + B, target_eval_->size()); ++j) {
+            FrameData f = target_eval_->get_item(j, seed_, epoch);  // test mode: no augmentation, no shuffle
             if (f.voxels.num_voxels == 0) {
-                ps_[size_t(j)] = PseudoLabels{};  // nothing to see
+                ps_[size_t(j)] = FramePseudoLabels{};  // nothing to see
                 continue;
             }
             batch.frames.push_back(std::move(f));
@@ -190,8 +153,8 @@ void DtsStep::make_pseudo_labels(int epoch) {
         if (batch.frames.empty()) continue;
         const std::vector<Detections> pred = teacher_->predict(batch);
         for (size_t b = 0; b < ids.size(); ++b) {
-            PseudoLabels p = pseudo_labels_from(pred[b], s.score_thresh, s.neg_thresh);
-            for (int l : p.labels) (l > 0 ? pos : ign) += 1;
+            FramePseudoLabels p = pseudo_labels_from_detections(pred[b], s.score_thresh, s.neg_thresh);
+            for (const PseudoBox& x : p) (x.label > 0 ? pos : ign) += 1;
             ps_[size_t(ids[b])] = std::move(p);
         }
     }
@@ -203,7 +166,6 @@ void DtsStep::make_pseudo_labels(int epoch) {
 }
 
 DtsStep::Views DtsStep::target_views(const std::vector<int64_t>& frames, int epoch) const {
-    const int K = int(cfg_.class_names.size());
     Views v;
     for (int64_t j0 : frames) {
         Rng rng = DetectionDataset::item_rng(j0, seed_ ^ kTargetStream, epoch);
@@ -214,12 +176,9 @@ DtsStep::Views DtsStep::target_views(const std::vector<int64_t>& frames, int epo
         auto make = [&](int64_t j, Rng& r) {
             const std::string what = "target frame " + target_->frame_id(j);
             augment::AugFrame a = target_->load_frame(j);  // no boxes: the label files are not read
-            const PseudoLabels& p = ps_[size_t(j)];
-            for (size_t g = 0; g < p.labels.size(); ++g) {
-                const float* b = p.boxes.data() + g * 7;
-                a.boxes.push_back(Box3D{b[0], b[1], b[2], b[3], b[4], b[5], b[6]});
-                const int l = p.labels[g];
-                a.names.push_back((l > 0 ? "" : kIgnoredPrefix) + cfg_.class_names[size_t(std::abs(l) - 1)]);
+            for (const PseudoBox& p : ps_[size_t(j)]) {  // ignored ones travel as "ignored:Car" (label -k)
+                a.boxes.push_back(p.box);
+                a.names.push_back((p.label > 0 ? "" : kIgnoredNamePrefix) + cfg_.class_names[size_t(std::abs(p.label) - 1)]);
             }
             augment::AugFrame t = a;  // DTS: the teacher's view is not augmented
             Item it;
@@ -233,8 +192,6 @@ DtsStep::Views DtsStep::target_views(const std::vector<int64_t>& frames, int epo
             }
             it.student = target_->finish_frame(std::move(a), r, what + " (student)");
             it.teacher = target_->finish_frame(std::move(t), r, what + " (teacher)");
-            relabel_ignored(&it.student.gt, K);
-            relabel_ignored(&it.teacher.gt, K);
             return it;
         };
         auto empty = [](const Item& it) {
@@ -248,19 +205,16 @@ DtsStep::Views DtsStep::target_views(const std::vector<int64_t>& frames, int epo
     return v;
 }
 
+FrameData DtsStep::source_item(int64_t q) const {  // the source cycled in shuffled passes (ST3D's DataReader)
+    const int64_t n = source_.size(), pass = q / n;
+    const std::vector<int64_t> order = Rng::from_stream(seed_ ^ kSourceStream, uint64_t(pass)).permutation(n);
+    return source_.get_item(order[size_t(q % n)], seed_ ^ kSourceStream, pass);
+}
+
 StepOutput DtsStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t it) {
     if (ps_epoch_ < 0 || (regenerate_at(epoch) && ps_epoch_ != epoch)) make_pseudo_labels(epoch);
     const SelfTrainConfig& st = *cfg_.self_train;
-    // The target frames of this iteration: a seeded permutation of the target per epoch, consumed in
-    // order (the epoch's length is the source's, the loop's; the target wraps around).
-    const int64_t B = std::max(1, cfg_.optimization.batch_size_per_gpu);
-    const int64_t per_epoch = (source_.size() + B - 1) / B;
-    const int64_t k = it - int64_t(epoch) * per_epoch;
-    const std::vector<int64_t> order =
-        Rng::from_stream(seed_, kTargetOrder + uint64_t(epoch)).permutation(target_->size());
-    std::vector<int64_t> frames;
-    for (size_t b = 0; b < indices.size(); ++b)
-        frames.push_back(order[size_t((k * B + int64_t(b)) % target_->size())]);
+    const std::vector<int64_t>& frames = indices;  // target frames (epoch_frames)
     Views v = target_views(frames, epoch);
 
     TwoStageDetector& tt = *teacher_->two_stage();
@@ -296,10 +250,16 @@ StepOutput DtsStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t
     l.terms.push_back({"dts_oga", oga.loss.item()});
     if (st.src.use_data) {  // SELF_TRAIN.SRC.USE_DATA: the labelled source's detection loss as well
         Batch src;
-        for (int64_t i : indices) src.frames.push_back(source_.get_item(i, seed_, epoch));
-        const LossTerms ls = student_.training_loss(src);
-        l.total = add(l.total, mul_scalar(ls.total, st.src.loss_weight));
-        l.terms.push_back({"dts_src_loss", ls.total.item()});
+        const int64_t B = cfg_.optimization.batch_size_per_gpu;
+        for (size_t b = 0; b < indices.size(); ++b) src.frames.push_back(source_item(it * B + int64_t(b)));
+        if (st.src.use_grad) {
+            const LossTerms ls = student_.training_loss(src);
+            l.total = add(l.total, mul_scalar(ls.total, st.src.loss_weight));
+            l.terms.push_back({"dts_src_loss", ls.total.item()});
+        } else {  // SRC.USE_GRAD False (ST3D's meaning): forwarded (BatchNorm statistics), no gradient
+            NoGradGuard ng;
+            l.terms.push_back({"dts_src_loss", student_.training_loss(src).total.item()});
+        }
     }
     l.terms.push_back({"dts_loss", l.total.item()});
     double pos = 0, ign = 0;
@@ -327,22 +287,25 @@ std::vector<nn::NamedTensor> DtsStep::state() const {
     std::vector<nn::NamedTensor> s;
     for (const nn::NamedTensor& t : teacher_->module().state_dict()) s.push_back({kTeacher + t.name, t.tensor});
     std::vector<int64_t> counts;
-    std::vector<float> boxes, scores;
+    std::vector<double> boxes;  // Box3D holds doubles: kept exactly
+    std::vector<float> scores;
     std::vector<int64_t> labels;
-    for (const PseudoLabels& p : ps_) {
-        counts.push_back(int64_t(p.labels.size()));
-        boxes.insert(boxes.end(), p.boxes.begin(), p.boxes.end());
-        scores.insert(scores.end(), p.scores.begin(), p.scores.end());
-        labels.insert(labels.end(), p.labels.begin(), p.labels.end());
+    for (const FramePseudoLabels& f : ps_) {
+        counts.push_back(int64_t(f.size()));
+        for (const PseudoBox& p : f) {
+            boxes.insert(boxes.end(), {p.box.x, p.box.y, p.box.z, p.box.l, p.box.w, p.box.h, p.box.yaw});
+            scores.push_back(p.score);
+            labels.push_back(p.label);
+        }
     }
     // One padding entry each, so no record is empty (a frame count of 0 boxes is common early on).
-    boxes.insert(boxes.end(), 7, 0.f);
+    boxes.insert(boxes.end(), 7, 0.0);
     scores.push_back(0.f);
     labels.push_back(0);
     const int64_t g = int64_t(labels.size());
     s.push_back({kPsEpoch, Tensor::from_vector<int64_t>({ps_epoch_}, {1})});
     s.push_back({kPsCounts, Tensor::from_vector<int64_t>(counts, {int64_t(counts.size())})});
-    s.push_back({kPsBoxes, Tensor::from_vector<float>(boxes, {g, 7})});
+    s.push_back({kPsBoxes, Tensor::from_vector<double>(boxes, {g, 7})});
     s.push_back({kPsLabels, Tensor::from_vector<int64_t>(labels, {g})});
     s.push_back({kPsScores, Tensor::from_vector<float>(scores, {g})});
     return s;
@@ -366,7 +329,8 @@ void DtsStep::load_state(const std::vector<nn::NamedTensor>& extra, const std::s
     const std::vector<int64_t> c = counts->to_vector<int64_t>();
     LSF_CHECK(int64_t(c.size()) == target_->size(), "%s: pseudo-labels for %zu target frames, the target has %lld",
               path.c_str(), c.size(), (long long)target_->size());
-    const std::vector<float> bx = boxes->to_vector<float>(), sc = scores->to_vector<float>();
+    const std::vector<double> bx = boxes->to_vector<double>();
+    const std::vector<float> sc = scores->to_vector<float>();
     const std::vector<int64_t> lb = labels->to_vector<int64_t>();
     int64_t total = 0;
     for (int64_t n : c) total += n;
@@ -374,12 +338,15 @@ void DtsStep::load_state(const std::vector<nn::NamedTensor>& extra, const std::s
               "%s: pseudo-label records disagree with their counts", path.c_str());
     size_t at = 0;
     for (size_t j = 0; j < c.size(); ++j) {
-        PseudoLabels& p = ps_[j];
-        p = PseudoLabels{};
+        FramePseudoLabels& f = ps_[j];
+        f.clear();
         for (int64_t g = 0; g < c[j]; ++g, ++at) {
-            p.boxes.insert(p.boxes.end(), bx.begin() + long(at * 7), bx.begin() + long(at * 7 + 7));
-            p.labels.push_back(int(lb[at]));
-            p.scores.push_back(sc[at]);
+            const double* b = bx.data() + at * 7;
+            PseudoBox p;
+            p.box = Box3D{b[0], b[1], b[2], b[3], b[4], b[5], b[6]};
+            p.label = int(lb[at]);
+            p.score = sc[at];
+            f.push_back(p);
         }
     }
     ps_epoch_ = epoch->to_vector<int64_t>()[0];

@@ -15,6 +15,7 @@
 #include "detectors/config/config.h"
 #include "detectors/detector.h"
 #include "detectors/dts/dts_trainer.h"
+#include "detectors/self_training/st3d_trainer.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/io/io_util.h"
 #include "lib/sim/simulator.h"
@@ -160,7 +161,7 @@ TEST_F(DtsTrain, TargetLabelsAreNeverRead) {
     ASSERT_EQ(corrupted, 3);
     fs::remove_all(none + "/training/label_2");
     // The corruption is real: a labelled reader of that root fails.
-    EXPECT_NE(error_of([&] { DetectionDataset(target_config(tiny_dts(bad)), bad, true).get_item(0, 1, 0); }), "");
+    EXPECT_NE(error_of([&] { DetectionDataset(St3dStep::target_config(tiny_dts(bad), 0), bad, true).get_item(0, 1, 0); }), "");
     const TrainResult b = train_model(tiny_dts(bad), options(source_, source_ + "/labels_bad"));
     const TrainResult n = train_model(tiny_dts(none), options(source_, source_ + "/labels_none"));
     EXPECT_EQ(metrics_without_time(source_ + "/labels_ok/metrics.csv"),
@@ -209,6 +210,7 @@ TEST_F(DtsTrain, ResumesExactlyInsideAnEpoch) {
 TEST_F(DtsTrain, SourceLossIgnoredLabelsAndTotals) {
     DetectorConfig c = tiny_dts(target_);
     c.self_train->src.use_data = true;
+    c.self_train->src.use_grad = true;  // ST3D's meaning: False only forwards the source batch
     c.self_train->score_thresh = {0.99};  // nearly every prediction an ignored pseudo-label
     c.self_train->neg_thresh = {0.0};
     validate_config(c);
@@ -233,8 +235,8 @@ TEST(DtsConfig, ErrorsNameTheKey) {
     const std::string f = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/dts_second_iou.yaml";
     DetectorConfig c = load_config(f);
     validate_config(c);
-    EXPECT_EQ(c.data_config_tar->data_path, "../data/sim_nuscenes");
-    EXPECT_EQ(c.data_config_tar->data_augmentor.aug_config_list.size(), 6u);
+    EXPECT_EQ(c.data_config_tar->data.data_path, "../data/sim_nuscenes");
+    EXPECT_EQ(c.data_config_tar->data.data_augmentor.aug_config_list.size(), 6u);
     EXPECT_EQ(*c.model.mean_teacher.ema_model_alpha, 0.999);
     DetectorConfig p = c;
     p.self_train->prog_aug.enabled = true;
@@ -243,17 +245,17 @@ TEST(DtsConfig, ErrorsNameTheKey) {
     s.self_train.reset();
     EXPECT_NE(error_of([&] { validate_config(s); }).find("SELF_TRAIN"), std::string::npos);
     DetectorConfig g = c;
-    g.data_config_tar->point_cloud_range[3] = 70.4;
+    g.data_config_tar->data.point_cloud_range[3] = 70.4;
     EXPECT_NE(error_of([&] { validate_config(g); }).find("DATA_CONFIG_TAR.POINT_CLOUD_RANGE"), std::string::npos);
     // strict keys inside DATA_CONFIG_TAR, and --set reaches it
     EXPECT_NE(error_of([&] { apply_overrides(c, {"DATA_CONFIG_TAR.NO_SUCH_KEY=1"}); }).find("NO_SUCH_KEY"),
               std::string::npos);
     apply_overrides(c, {"DATA_CONFIG_TAR.DATA_PATH=/tmp/t"});
-    EXPECT_EQ(c.data_config_tar->data_path, "/tmp/t");
+    EXPECT_EQ(c.data_config_tar->data.data_path, "/tmp/t");
     // the full-size Waymo -> nuScenes config loads and validates
     const DetectorConfig w = load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/waymo/dts_second_iou.yaml");
     validate_config(w);
-    EXPECT_EQ(w.data_config_tar->shift_coor, (std::vector<double>{0, 0, 1.8}));
+    EXPECT_EQ(w.data_config_tar->data.shift_coor, (std::vector<double>{0, 0, 1.8}));
     EXPECT_EQ(w.optimization.num_epochs, 15);
     // a plain config prints no DTS key
     EXPECT_EQ(config_to_yaml(load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou.yaml")).find("EMA_"),

@@ -2,14 +2,14 @@
 // values, the IoU matching, the loss on 3 objects against a hand computation written with plain
 // loops (trace(F^T A F) summed element by element), the batch average and upstream's zero rule, a
 // float64 central-difference check of the student features' gradient, and no gradient to the
-// teacher. Also the pseudo-label thresholds (dts_trainer.h).
+// teacher.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "detectors/dts/dts_trainer.h"
 #include "detectors/dts/oga.h"
 #include "lib/autograd/autograd.h"
+#include "lib/core/rng.h"
 #include "lib/ops/ops.h"
 #include "tests/test_util.h"
 
@@ -167,19 +167,4 @@ TEST(Oga, GradcheckStudentFeatures) {
     lsf::backward(oga_loss({OgaObjects{fs, kStudentBoxes, sa}}, {OgaObjects{ft, kTeacherBoxes, sb}}, OgaOptions{}).loss);
     EXPECT_TRUE(fs.grad().defined());
     EXPECT_FALSE(ft.grad().defined());
-}
-
-TEST(Oga, PseudoLabelThresholds) {
-    Detections d;
-    for (float s : {0.9f, 0.55f, 0.5f, 0.35f, 0.2f, 0.1f}) {
-        d.boxes.push_back(Box3D{s * 10, 0, -1, 4, 1.8, 1.5, 0});
-        d.scores.push_back(s);
-        d.labels.push_back(1);
-    }
-    const PseudoLabels p = pseudo_labels_from(d, {0.5}, {0.2});
-    // >= 0.5 positive, [0.2, 0.5) ignored (-1), < 0.2 dropped (DTS / ST3D save_pseudo_label_batch)
-    EXPECT_EQ(p.labels, (std::vector<int>{1, 1, 1, -1, -1}));
-    ASSERT_EQ(p.boxes.size(), 5u * 7);
-    EXPECT_FLOAT_EQ(p.boxes[3 * 7], 3.5f);
-    EXPECT_FLOAT_EQ(p.scores[4], 0.2f);
 }

@@ -24,7 +24,6 @@ DATA_CONFIG_TAR:
     DATA_PATH: '../data/sim_nuscenes'
     TARGET: True
     USE_PSEUDO_LABEL: True
-    CLASS_NAMES: ['Car']
     FOV_POINTS_ONLY: False
     # nuScenes-like mount 1.84 m vs the Waymo-like source's 2.2 m: the grounds meet (docs/eval.md)
     SHIFT_COOR: [0.0, 0.0, -0.36]
@@ -95,14 +94,6 @@ SELF_TRAIN:
         ENABLED: False
         NAME: consistency_ensemble
         IOU_THRESH: 0.1
-
-        NMS_CONFIG:
-            NMS_TYPE: nms_gpu
-            MULTI_CLASSES_NMS: False
-            NMS_PRE_MAXSIZE: 512
-            NMS_POST_MAXSIZE: 100
-            NMS_THRESH: 0.1
-
         MEMORY_VOTING:
             ENABLED: False
             IGNORE_THRESH: 2

@@ -15,7 +15,6 @@ DATA_CONFIG:
 DATA_CONFIG_TAR:
     _BASE_CONFIG_: cfgs/dataset_configs/sim_kitti_dataset.yaml
     DATA_PATH: 'set-by-the-test'
-    CLASS_NAMES: ['Car']
     POINT_CLOUD_RANGE: [0, -12.8, -3, 25.6, 12.8, 1]
     FOV_POINTS_ONLY: False
     POINT_FEATURE_ENCODING: {

@@ -15,7 +15,6 @@ DATA_CONFIG_TAR:
     DATA_PATH: '../data/nuscenes_kitti'
     TARGET: True
     USE_PSEUDO_LABEL: True
-    CLASS_NAMES: ['car']
     MIN_POINTS_OF_GT: 0
     SAMPLED_INTERVAL: {'train': 1, 'test': 1}
     INFO_WITH_FAKELIDAR: False
@@ -78,5 +77,4 @@ SELF_TRAIN:
         ENABLED: False
         NAME: consistency_ensemble
         IOU_THRESH: 0.1
-        NMS_CONFIG: {NMS_TYPE: nms_gpu, MULTI_CLASSES_NMS: False, NMS_PRE_MAXSIZE: 512, NMS_POST_MAXSIZE: 100, NMS_THRESH: 0.1}
         MEMORY_VOTING: {ENABLED: False, IGNORE_THRESH: 2, RM_THRESH: 3}
