@@ -97,6 +97,36 @@ TEST(SelfTraining, TwoIterationsThroughTheBinary) {
             EXPECT_EQ(p.counter, 0);
         }
     EXPECT_GT(boxes, 0);
+    // INIT_PS: epoch 0 starts from a given file instead of predicting (0 not an update epoch).
+    const CmdResult init = run_lsf(st3d_args(r.target, r.dir + "/init") + " --max-iters 1 --set " +
+                                   "SELF_TRAIN.UPDATE_PSEUDO_LABEL=[] --set SELF_TRAIN.UPDATE_PSEUDO_LABEL_INTERVAL=100 " +
+                                   "--set SELF_TRAIN.INIT_PS=" + run + "/ps_label/ps_label_e0.txt");
+    ASSERT_EQ(init.code, 0) << init.out;
+    EXPECT_NE(init.out.find("from INIT_PS"), std::string::npos) << init.out;
+    EXPECT_EQ(read_file_text(r.dir + "/init/ps_label/ps_label_e0.txt"), read_file_text(run + "/ps_label/ps_label_e0.txt"));
+    // Source batches too (SRC.USE_DATA): their loss terms are logged under OpenPCDet's names. The
+    // target batch runs first, so the first step's target loss is the target-only run's; its gradient
+    // norm too when the source gradient is dropped (USE_GRAD False), not when it is added.
+    auto first_row = [](const std::string& dir) {
+        const std::vector<std::string> rows = lsf::split_lines(read_file_text(dir + "/metrics.csv"));
+        std::vector<std::string> cells;
+        size_t b = 0;
+        for (size_t e; (e = rows.at(1).find(',', b)) != std::string::npos; b = e + 1)
+            cells.push_back(rows[1].substr(b, e - b));
+        return cells;  // epoch, iter, lr, grad_norm, seconds, st_rpn_loss_cls, ...
+    };
+    for (const char* grad : {"True", "False"}) {
+        const std::string out = r.dir + "/src_" + grad;
+        const CmdResult src = run_lsf(st3d_args(r.target, out) + " --max-iters 2 --set SELF_TRAIN.SRC.USE_DATA=True " +
+                                      "--set SELF_TRAIN.SRC.USE_GRAD=" + grad + " --set SELF_TRAIN.SRC.LOSS_WEIGHT=0.5");
+        ASSERT_EQ(src.code, 0) << src.out;
+        const std::string h = lsf::split_lines(read_file_text(out + "/metrics.csv"))[0];
+        EXPECT_NE(h.find(",st_rpn_loss,"), std::string::npos) << h;
+        EXPECT_NE(h.find(",rpn_loss,"), std::string::npos) << h;
+        EXPECT_EQ(first_row(out).at(5), first_row(run).at(5));  // st_rpn_loss_cls of step 0
+        if (std::string(grad) == "False") EXPECT_EQ(first_row(out).at(3), first_row(run).at(3));
+        else EXPECT_NE(first_row(out).at(3), first_row(run).at(3));
+    }
     // A missing target split is an error before anything runs.
     const CmdResult bad = run_lsf(st3d_args(r.dir + "/nowhere", r.dir + "/bad") + " --max-iters 1");
     EXPECT_EQ(bad.code, 2) << bad.out;
