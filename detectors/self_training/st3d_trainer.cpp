@@ -1,6 +1,7 @@
 // St3dStep: see st3d_trainer.h.
 #include "detectors/self_training/st3d_trainer.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -156,9 +157,13 @@ void St3dStep::ensure_pseudo_labels(int epoch) {
             return;
         }
         if (labels_.epoch < 0 && epoch > 0) load_recorded(epoch - 1);  // the previous round, for the ensemble
+        log(strprintf("ST3D: predicting the %lld target training frames for the pseudo-labels of epoch %d",
+                      (long long)tar_eval_->size(), epoch));
+        const auto t0 = std::chrono::steady_clock::now();
         PseudoLabelSet s = generate(epoch, labels_.epoch >= 0 ? &labels_ : nullptr);
         write_pseudo_labels(path, s);
-        adopt(std::move(s), path, "written to");
+        const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        adopt(std::move(s), path, strprintf("(%.1f s) written to", sec).c_str());
         return;
     }
     if (labels_.epoch >= 0) return;
