@@ -62,6 +62,15 @@ MODELS:
     LABEL: RBRS
     STAGES:
       - {NAME: train, CFG: cfgs/sim/second_iou_rbrs.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+  # DTS (Hu et al., CVPR 2023; docs/dts.md) adapts to the unlabelled training frames of one target,
+  # so its stage needs the stage key TARGET_DATA (that domain's frames become
+  # DATA_CONFIG_TAR.DATA_PATH, read with its EVAL_SET settings; docs/experiments.md) and a row is
+  # adapted to one target. This table evaluates every row on both targets, so the row stays commented
+  # out; a plan with the one target nuscenes (as table4_st3d.yaml) takes it as it is:
+  # - NAME: dts
+  #   LABEL: DTS
+  #   STAGES:
+  #     - {NAME: adapt, CFG: cfgs/sim/dts_second_iou.yaml, PRETRAINED: source_only, TARGET_DATA: nuscenes}
   - NAME: ours
     LABEL: Ours (LSF)
     STAGES:
