@@ -119,7 +119,7 @@ DtsStep::DtsStep(const StepContext& ctx, const DtsTrainOptions& opts)
                   "DISABLE_AUG_LIST)", s.where.c_str(), s.name.c_str());
     }
     LSF_CHECK(world <= 1, "%s: list random_world_flip, random_world_rotation, random_world_scaling in that order (one "
-              "world transform, which the object graph undoes)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
+              "world transform, which moves the teacher's proposals into the student's frame)", config_origin(cfg_, "DATA_CONFIG_TAR.DATA_AUGMENTOR").c_str());
     ps_.assign(size_t(target_->size()), FramePseudoLabels{});
     // The teacher starts as the student (after --pretrained_model, as DTS loads it into both).
     Rng init(Rng::from_stream(seed_, 0xd757eac4ull));
@@ -227,7 +227,8 @@ StepOutput DtsStep::loss(const std::vector<int64_t>& indices, int epoch, int64_t
         temb = tt.roi_embeddings(tt.roi_head_features(trunk, tprop));
     }
     std::vector<OgaObjects> teacher_objs;
-    for (int64_t b = 0; b < tprop.batch; ++b) teacher_objs.push_back(frame_objects(tprop, temb, b, &v.global[size_t(b)]));
+    for (int64_t b = 0; b < tprop.batch; ++b)
+        teacher_objs.push_back(frame_objects(tprop, temb, b, opts_.map_teacher_proposals ? &v.global[size_t(b)] : nullptr));
 
     TwoStageDetector& st2 = *student_.two_stage();
     OgaTerms oga;

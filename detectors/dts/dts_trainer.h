@@ -28,6 +28,10 @@ namespace lsf::det {
 
 struct DtsTrainOptions {
     std::function<void(const std::string&)> log;  // per-epoch summary lines (none when empty)
+    // true: the teacher's proposals are moved by the student's world transform before OGA matches
+    // them (the same object in both lists); false: matched as they are, the DTS code's behaviour
+    // (its reverse_augmentation does not reach rois_mt). Not a config key; tests compare the two.
+    bool map_teacher_proposals = true;
 };
 
 class DtsStep : public TrainStep {

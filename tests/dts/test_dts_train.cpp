@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -229,6 +230,39 @@ TEST_F(DtsTrain, SourceLossIgnoredLabelsAndTotals) {
     }
     EXPECT_GT(ignored, 0);
     for (double p : column(m, "dts_pos_ps_bbox")) EXPECT_EQ(p, 0);
+}
+
+TEST(DtsMatching, TeacherProposalsMovedIntoTheStudentFrame) {
+    // A detector that has learnt a few dense frames under world rotation sees the same cars in the
+    // teacher's view and in the student's rotated one; moved into the student's frame, the
+    // teacher's proposals overlap the student's (IoU >= 0.5) far more often than left as they are.
+    const std::string root = make_root("match", 4, 45, 8, 10);
+    const std::vector<std::string> window = {"DATA_CONFIG.POINT_CLOUD_RANGE=0,-12.8,-3,25.6,12.8,1",
+                                             "DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z",
+                                             "DATA_CONFIG.FOV_POINTS_ONLY=False", "OPTIMIZATION.LR=0.01"};
+    DetectorConfig plain = load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou_tiny.yaml");
+    apply_overrides(plain, window);
+    TrainOptions po = options(root, root + "/pre", 60);
+    po.step = {};
+    const TrainResult pre = train_model(plain, po);
+    DetectorConfig c = tiny_dts(root);
+    apply_overrides(c, {"MODEL.INTER_GRAPH_THRESHOLD=0.5", "DATA_CONFIG_TAR.DATA_AUGMENTOR.AUG_CONFIG_LIST.2.WORLD_ROT_ANGLE=[-0.78,0.78]"});
+    validate_config(c);
+    double matched[2] = {0, 0};
+    for (int mapped : {0, 1}) {
+        DtsTrainOptions d;
+        d.map_teacher_proposals = mapped;
+        TrainOptions o = options(root, root + "/dts" + std::to_string(mapped), 1);
+        o.step = dts_step_factory(d);
+        o.pretrained_model = pre.last_checkpoint;
+        train_model(c, o);
+        for (double m : column(root + "/dts" + std::to_string(mapped) + "/metrics.csv", "dts_matched")) matched[mapped] += m;
+    }
+    std::printf("OGA pairs at IoU >= 0.5 over 4 steps: teacher proposals moved %g, as they are %g\n", matched[1],
+                matched[0]);
+    EXPECT_GT(matched[1], 1.5 * matched[0]) << "matched pairs at IoU >= 0.5: moved " << matched[1] << ", as they are "
+                                          << matched[0];
+    fs::remove_all(root);
 }
 
 TEST(DtsConfig, ErrorsNameTheKey) {
