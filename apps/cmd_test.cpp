@@ -78,6 +78,7 @@ eval::EvalProtocol protocol_of(const det::DetectorConfig& cfg, const std::string
                   {"shift_coor", list(d.shift_coor)},
                   {"fov_points_only", d.fov_points_only ? "true" : "false"},
                   {"fov_filter", d.test.box_filter.fov_filter ? "true" : "false"},
+                  {"eval_in_range", d.test.eval_in_range ? "true" : "false"},
                   {"point_cloud_range", list(d.point_cloud_range)},
                   {"anchors", anchors}};
     return p;
@@ -138,7 +139,7 @@ int run_test(int argc, char** argv) {
                 out.c_str());
     if (!a.has("--no-eval")) {
         const det::DataConfig& dc = m.cfg.data_config;
-        const eval::EvalResult r = app::evaluate_frames(root, inf, m.cfg.class_names, dc.eval_mode);
+        const eval::EvalResult r = app::evaluate_frames(root, inf, m.cfg.class_names, dc);
         const std::string table = eval::format_openpcdet_table(r);
         std::printf("%s", table.c_str());
         for (const eval::ClassResult& c : r.classes)

@@ -111,14 +111,20 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
 }
 
 eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes, const std::string& eval_mode) {
+                                 const std::vector<std::string>& classes, const det::DataConfig& dc) {
+    const std::string& eval_mode = dc.eval_mode;
     LSF_CHECK(eval_mode == "kitti" || eval_mode == "overall", "evaluation: EVAL_MODE '%s' (kitti, overall)",
               eval_mode.c_str());
     std::vector<std::vector<KittiObject>> gt, det = inf.objects;
-    for (const std::string& id : inf.ids) {
-        const std::string p = root + "/training/label_2/" + id + ".txt";
+    for (size_t i = 0; i < inf.ids.size(); ++i) {
+        const std::string p = root + "/training/label_2/" + inf.ids[i] + ".txt";
         LSF_CHECK(file_exists(p), "evaluation: label file %s missing", p.c_str());
         gt.push_back(eval::parse_eval_objects(read_file_text(p), false, p));
+        if (dc.test.eval_in_range) {
+            const Calib calib = read_kitti_calib(root + "/training/calib/" + inf.ids[i] + ".txt");
+            gt[i] = det::objects_in_range(std::move(gt[i]), calib, dc);
+            det[i] = det::objects_in_range(std::move(det[i]), calib, dc);
+        }
     }
     if (eval_mode == "overall")  // ST3D's 360-degree protocol (docs/eval.md)
         for (size_t i = 0; i < gt.size(); ++i) {
@@ -179,7 +185,7 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
     const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
     const double t0 = now_s();
     InferenceOutput inf = run_inference(*m.det, m.cfg, o.train.data_root, split, dir + "/final_result/data", false);
-    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names, m.cfg.data_config.eval_mode);
+    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names, m.cfg.data_config);
     write_file_atomic(dir + "/result.txt", eval::format_openpcdet_table(r));
     const std::string csv_path = o.train.out_dir + "/eval_metrics.csv";
     const bool fresh = !file_exists(csv_path);

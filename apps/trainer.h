@@ -68,10 +68,11 @@ InferenceOutput run_inference(det::Detector3D& det, const det::DetectorConfig& c
                               const FrameCallback& on_frame = {});
 
 // KITTI evaluation of inference output against root/training/label_2 (all label objects, as the
-// devkit reads them) for the classes given; eval_mode "overall" (DATA_CONFIG.EVAL_MODE) first turns
+// devkit reads them) for the classes given, under the dataset config's evaluation keys: with
+// TEST.EVAL_IN_RANGE only the objects inside POINT_CLOUD_RANGE (x, y) count; EVAL_MODE "overall" turns
 // labels and results into ST3D's dummy-box objects (eval::to_overall_objects).
 eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes, const std::string& eval_mode = "kitti");
+                                 const std::vector<std::string>& classes, const det::DataConfig& dc);
 // AP (percent) of class `cls`, metric (eval::k3d, kBev, kBbox), difficulty 0..2, first overlap set.
 double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40 = true);
 

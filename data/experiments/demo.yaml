@@ -1,9 +1,8 @@
-# The demo-sized cross-sensor experiment (docs/experiments.md): SECOND-IoU trained on a simulated
-# Waymo-like source, evaluated on the source and on simulated KITTI-like and nuScenes-like targets
-# (the -urban profiles), rows Source Only and Ours (LSF stage 1 from the Source Only checkpoint, then
-# stage 2 with the stage-1 checkpoint as frozen teacher). Sized for under 20 minutes on 2 cores
-# (measured: 718 s of CPU time, 36 min wall on a heavily loaded machine; docs/experiments.md). The
-# evaluation settings are the cross-domain keys of docs/eval.md (SHIFT_COOR, EVAL_MODE, the FOV filter).
+# The demo-sized cross-sensor experiment (`make demo`, docs/experiments.md): SECOND-IoU trained on a
+# simulated Waymo-like source (360 degrees, +-51.2 m: data/cfgs/sim_waymo/), evaluated on the source
+# and on simulated KITTI-like and nuScenes-like targets (the -urban profiles). Rows: Source Only and
+# Ours (LSF stage 2 started from the Source Only checkpoint, teacher = Source Only: the warm start of
+# docs/lsf.md). The evaluation settings are the cross-domain keys of docs/eval.md.
 #   lsf experiment --plan data/experiments/demo.yaml --out output/experiments/demo
 NAME: demo
 DESCRIPTION: "Demo: Waymo-like -> KITTI-like / nuScenes-like (simulated), SECOND-IoU, demo-sized"
@@ -18,13 +17,12 @@ DOMAINS:
   waymo:
     LABEL: Waymo-like
     PROFILE: waymo-like-urban
-    FRAMES: 600
+    FRAMES: 700
     VAL_FRAMES: 60
     SEED: 11
-    # The cross-domain evaluation settings (ST3D's protocol, docs/eval.md) as `lsf test --set` strings:
-    # 360 degrees, one overall value (dummy 2-D boxes).
+    # The model's own settings (sim_waymo_dataset.yaml): 360 degrees, one overall value (dummy 2-D
+    # boxes), the objects inside +-51.2 m.
     DIFFICULTY: reported
-    EVAL_SET: ['DATA_CONFIG.FOV_POINTS_ONLY=False', 'DATA_CONFIG.EVAL_MODE=overall']
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
@@ -32,9 +30,13 @@ DOMAINS:
     VAL_FRAMES: 60
     SEED: 12
     DIFFICULTY: reported
-    # Mount 1.73 m vs 2.2 m; the camera-FOV crop and ST3D's FOV box filter, KITTI's moderate column.
+    # Mount 1.73 m vs 2.2 m (SHIFT_COOR), the camera-FOV crop, ST3D's FOV box filter, KITTI's
+    # moderate column over every labelled car (as the devkit), and the reference code's test-time
+    # anchor [4.2, 2.0, 1.6] (trained with [4.7, 2.1, 1.7]; docs/eval.md "anchor").
     EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
-               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti']
+               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti',
+               'DATA_CONFIG.TEST.EVAL_IN_RANGE=False',
+               'MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]']
   nuscenes:
     LABEL: nuScenes-like
     PROFILE: nuscenes-like-urban
@@ -43,17 +45,15 @@ DOMAINS:
     SEED: 13
     DIFFICULTY: reported
     # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
-    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
-               'DATA_CONFIG.EVAL_MODE=overall']
+    EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]']
 
 MODELS:
   - NAME: source_only
     LABEL: Source Only
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, EPOCHS: 3,
-         SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou.yaml, EPOCHS: 4}
   - NAME: ours
     LABEL: Ours (LSF)
     STAGES:
-      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, EPOCHS: 1, PRETRAINED: source_only}
-      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, EPOCHS: 1, PRETRAINED: stage1, TEACHER: stage1}
+      - {NAME: stage2, CFG: cfgs/sim_waymo/lsf_second_iou_stage2.yaml, EPOCHS: 1, PRETRAINED: source_only,
+         TEACHER: source_only, SET: ['LSF.TEACHER_INIT=source_only']}

@@ -185,10 +185,17 @@ struct BoxFilterConfig {
     bool fov_filter = false;
 };
 template <class V> void visit(BoxFilterConfig& c, V& v) { v("FOV_FILTER", c.fov_filter); }
+// EVAL_IN_RANGE: the evaluation leaves out ground truth and predictions whose centre, in the model's
+// (shifted) LiDAR frame, lies outside POINT_CLOUD_RANGE in x or y (docs/eval.md): for a model whose
+// range is smaller than the labelled area, as nuScenes' evaluation keeps cars within 50 m.
 struct DatasetTestConfig {
     BoxFilterConfig box_filter;
+    bool eval_in_range = false;
 };
-template <class V> void visit(DatasetTestConfig& c, V& v) { v("BOX_FILTER", c.box_filter); }
+template <class V> void visit(DatasetTestConfig& c, V& v) {
+    v("BOX_FILTER", c.box_filter);
+    v("EVAL_IN_RANGE", c.eval_in_range);
+}
 
 struct DataConfig {
     std::string dataset = "KittiDataset";

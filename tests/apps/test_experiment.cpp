@@ -21,6 +21,7 @@
 #include "apps/experiment/report.h"
 #include "apps/experiment/scheduler.h"
 #include "apps/experiment/tables.h"
+#include "detectors/config/config.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 #include "tests/cli_util.h"
@@ -146,6 +147,37 @@ TEST(ExperimentPlan, ErrorsNameFileLineAndKey) {
     EXPECT_NE(e.find("row r trains on domain a, which has FRAMES: 0"), std::string::npos) << e;
     e = load_error(plan_text("", "BASELINE: oracle_b\n"));
     EXPECT_NE(e.find("BASELINE 'oracle_b' is not a (non-Oracle) row"), std::string::npos) << e;
+}
+
+// Every shipped plan (data/experiments/) loads, and every stage's config takes the stage's --set
+// tokens, and the source model's config every domain's evaluation tokens, as `lsf train` and
+// `lsf test` would (a typo in a plan's key or value fails here, not an hour into `make experiments`).
+TEST(ExperimentPlan, ShippedPlansLoadAndTheirOverridesApply) {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(std::string(LSF_SOURCE_DIR) + "/data/experiments")) {
+        if (e.path().extension() != ".yaml") continue;
+        SCOPED_TRACE(e.path().string());
+        const Plan p = load_plan(e.path().string());
+        for (const Row& r : p.rows)
+            for (const Stage& s : r.stages) {
+                SCOPED_TRACE(r.name + "/" + s.name);
+                lsf::det::DetectorConfig c = lsf::det::load_config(s.cfg);
+                EXPECT_NO_THROW({
+                    lsf::det::apply_overrides(c, s.set);
+                    lsf::det::validate_config(c);
+                });
+                for (const Domain& d : p.domains) {
+                    SCOPED_TRACE(d.name);
+                    lsf::det::DetectorConfig t = c;
+                    EXPECT_NO_THROW({
+                        lsf::det::apply_overrides(t, d.eval_set);
+                        lsf::det::validate_config(t);
+                    });
+                }
+            }
+        ++n;
+    }
+    EXPECT_GE(n, 5);
 }
 
 TEST(ExperimentPlan, CliNamesThePlanFile) {

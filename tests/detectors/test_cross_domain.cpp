@@ -17,6 +17,7 @@
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/roi_heads/target_assigner/proposal_target_layer.h"
 #include "tests/detectors/sim_fixture.h"
+#include "lib/geometry/transforms.h"
 
 using namespace lsf;
 using namespace lsf::det;
@@ -139,6 +140,33 @@ TEST(FovFilter, KeepsCentresProjectingInsideTheImageWithAFivePixelMargin) {
     EXPECT_THROW(fov_filter_detections(&f, kitti_like_calib(), 0, 0), Error);  // needs the image size
 }
 
+// TEST.EVAL_IN_RANGE: label objects (camera frame) placed by their LiDAR centre just inside and just
+// outside a +-10 m range; the shift moves them before the test, DontCare regions stay.
+TEST(EvalInRange, KeepsObjectsWhoseShiftedCentreIsInsideTheRangeInXAndY) {
+    const Calib calib = kitti_like_calib();
+    auto object = [&](const char* type, double x, double y) {
+        KittiObject o;
+        o.type = type;
+        o.box = lidar_to_camera({x, y, -1.0, 3.9, 1.6, 1.5, 0.3}, calib);
+        return o;
+    };
+    DataConfig dc;
+    dc.point_cloud_range = {-10, -10, -3, 10, 10, 1};
+    const std::vector<KittiObject> objs = {object("Car", 9.99, 0), object("Car", 10.0, 0), object("Car", 0, -10.0),
+                                           object("Car", 0, -10.01), object("Pedestrian", -9.9, 9.9),
+                                           object("DontCare", 50, 50)};
+    std::vector<KittiObject> kept = objects_in_range(objs, calib, dc);
+    ASSERT_EQ(kept.size(), 4u);  // x_max and y_min are half-open as the voxel grid: 10.0 out, -10.0 in
+    EXPECT_NEAR(camera_to_lidar(kept[0].box, calib).x, 9.99, 1e-9);
+    EXPECT_NEAR(camera_to_lidar(kept[1].box, calib).y, -10.0, 1e-9);
+    EXPECT_EQ(kept[2].type, "Pedestrian");
+    EXPECT_EQ(kept[3].type, "DontCare");
+    dc.shift_coor = {0.5, 0, -0.47};  // the model sees x + 0.5: the car at 9.99 leaves, z does not matter
+    kept = objects_in_range(objs, calib, dc);
+    ASSERT_EQ(kept.size(), 3u);
+    EXPECT_NEAR(camera_to_lidar(kept[0].box, calib).y, -10.0, 1e-9);
+}
+
 namespace {
 template <class F> void expect_throw_contains(const F& f, const std::string& what) {
     try {
@@ -156,12 +184,13 @@ TEST(CrossDomainConfig, KeysAreCheckedAndRoundTrip) {
     EXPECT_EQ(c.data_config.eval_mode, "kitti");
     EXPECT_FALSE(c.data_config.test.box_filter.fov_filter);
     apply_overrides(c, {"DATA_CONFIG.SHIFT_COOR=[0,0,1.8]", "DATA_CONFIG.EVAL_MODE=overall",
-                        "DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True"});
+                        "DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True", "DATA_CONFIG.TEST.EVAL_IN_RANGE=True"});
     validate_config(c);
     const DetectorConfig back = load_config_string(config_to_yaml(c), "round trip");
     EXPECT_EQ(back.data_config.shift_coor, (std::vector<double>{0, 0, 1.8}));
     EXPECT_EQ(back.data_config.eval_mode, "overall");
     EXPECT_TRUE(back.data_config.test.box_filter.fov_filter);
+    EXPECT_TRUE(back.data_config.test.eval_in_range);
 
     DetectorConfig bad = tiny_sim_second();
     apply_overrides(bad, {"DATA_CONFIG.SHIFT_COOR=[0,1.6]"});

@@ -1,6 +1,8 @@
 // SHIFT_COOR and the FOV box filter: see cross_domain.h.
 #include "detectors/datasets/kitti/cross_domain.h"
 
+#include <algorithm>
+
 #include "lib/core/check.h"
 #include "lib/geometry/transforms.h"
 
@@ -50,6 +52,20 @@ void fov_filter_detections(Detections* d, const Calib& calib, int image_w, int i
 void to_dataset_frame(const DataConfig& dc, const Calib& calib, int image_w, int image_h, Detections* det) {
     unshift_detections(dc.shift_coor, det);
     if (dc.test.box_filter.fov_filter) fov_filter_detections(det, calib, image_w, image_h);
+}
+
+std::vector<KittiObject> objects_in_range(std::vector<KittiObject> objs, const Calib& calib, const DataConfig& d) {
+    const std::vector<double>& r = d.point_cloud_range;
+    LSF_CHECK(r.size() == 6, "objects_in_range: POINT_CLOUD_RANGE has %zu values, not 6", r.size());
+    const double sx = d.shift_coor.empty() ? 0 : d.shift_coor.at(0), sy = d.shift_coor.empty() ? 0 : d.shift_coor.at(1);
+    auto outside = [&](const KittiObject& o) {
+        if (o.type == "DontCare") return false;
+        const Box3D b = camera_to_lidar(o.box, calib);
+        const double x = b.x + sx, y = b.y + sy;
+        return x < r[0] || x >= r[3] || y < r[1] || y >= r[4];
+    };
+    objs.erase(std::remove_if(objs.begin(), objs.end(), outside), objs.end());
+    return objs;
 }
 
 }  // namespace lsf::det

@@ -3,13 +3,15 @@
 // DATA_CONFIG.SHIFT_COOR moves the points and GT boxes of every loaded frame (training and test)
 // and is subtracted from the predictions before they are written and evaluated;
 // DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER then keeps the predictions whose centre projects into the
-// image with a 5-px margin (get_fov_flag with margin=5). Protocol: docs/eval.md.
+// image with a 5-px margin (get_fov_flag with margin=5). DATA_CONFIG.TEST.EVAL_IN_RANGE (this
+// project's) limits the evaluation to the model's range. Protocol: docs/eval.md.
 #pragma once
 #include <vector>
 
 #include "detectors/config/schema.h"
 #include "detectors/model_utils/post_processing.h"
 #include "lib/geometry/box.h"
+#include "lib/io/kitti_label.h"
 #include "lib/io/point_cloud.h"
 
 namespace lsf::det {
@@ -28,5 +30,9 @@ void fov_filter_detections(Detections* d, const Calib& calib, int image_w, int i
 // The predictions of a frame in the network's frame -> the dataset's frame, as ST3D: unshift,
 // then the FOV filter when DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER (image size needed then).
 void to_dataset_frame(const DataConfig& d, const Calib& calib, int image_w, int image_h, Detections* det);
+// DATA_CONFIG.TEST.EVAL_IN_RANGE: the label or result objects (camera frame) whose centre, moved by
+// SHIFT_COOR into the model's LiDAR frame, lies inside POINT_CLOUD_RANGE in x and y
+// (x_min <= x < x_max, y_min <= y < y_max); DontCare regions are kept; order kept.
+std::vector<KittiObject> objects_in_range(std::vector<KittiObject> objs, const Calib& calib, const DataConfig& d);
 
 }  // namespace lsf::det
