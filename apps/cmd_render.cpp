@@ -1,6 +1,7 @@
 // `lsf render`: a bird's-eye-view PNG of one point cloud with optional ground-truth labels and
 // detections (KITTI label / result files, converted to LiDAR boxes with the frame's calib).
 // Drawing lives in apps/render_bev.h so `lsf test --render` and the main job reuse it.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -17,11 +18,13 @@ namespace {
 
 const char* kUsage =
     "usage: lsf render --points F [--format auto|kitti|nuscenes|bin|pcd|ply] [--dim N]\n"
-    "                  [--labels F] [--results F] [--calib F] [--range x0,y0,x1,y1 | x0,y0,z0,x1,y1,z1]\n"
+    "                  [--labels F] [--results F ...] [--calib F] [--range x0,y0,x1,y1 | x0,y0,z0,x1,y1,z1]\n"
     "                  [--resolution M] [--shade height|intensity] [--intensity-max V]\n"
     "                  [--min-score S] [--grid M] --out bev.png|bev.ppm\n"
     "  Ground truth (--labels, KITTI label_2) is drawn green, detections (--results, KITTI result\n"
     "  files with scores) red with their score; both need --calib. Image up = LiDAR +x, left = +y.\n"
+    "  --results given k times: k panels side by side (same points and ground truth), one per file in\n"
+    "  the order given, 8 px apart (e.g. two models on one frame).\n"
     "  --range      metres; default 0,-40,-3,70.4,40,1 (OpenPCDet KITTI); z sets the height colours\n"
     "  --resolution metres per pixel (default 0.1)\n";
 
@@ -58,7 +61,7 @@ int run_render(int argc, char** argv) {
     LSF_CHECK(a.positional().empty(), "render: unexpected argument '%s'\n%s", a.positional()[0].c_str(), kUsage);
     std::string points_path = a.str("--points"), out = a.str("--out");
     for (const char* in : {"--points", "--labels", "--results", "--calib"})  // by file identity
-        if (a.has(in)) lsf::check_not_same(out, a.str(in), "render: --out");
+        for (const std::string& f : a.all(in)) lsf::check_not_same(out, f, "render: --out");
     lsf::PointFormat fmt = lsf::point_format_from_name(a.str("--format", "auto"));
     const int dim = int(a.integer("--dim", 0, 3, 64));  // the numeric options before any file is read
     lsf::app::BevOptions o;
@@ -81,18 +84,27 @@ int run_render(int argc, char** argv) {
                     lsf::PointFormat::NuscenesBin;
     o.intensity_max = a.positive("--intensity-max", nuscenes ? 255.0 : 1.0, 1e30);
 
-    std::vector<lsf::Box3D> gt, det;
-    std::vector<double> scores;
-    if (a.has("--labels") || a.has("--results")) {
+    std::vector<lsf::Box3D> gt;
+    const std::vector<std::string> results = a.all("--results");
+    std::vector<std::vector<lsf::Box3D>> det(std::max<size_t>(results.size(), 1));
+    std::vector<std::vector<double>> scores(det.size());
+    if (a.has("--labels") || !results.empty()) {
         LSF_CHECK(a.has("--calib"), "render: --labels / --results need --calib (camera -> LiDAR boxes)");
         lsf::Calib calib = lsf::read_kitti_calib(a.str("--calib"));
         if (a.has("--labels")) gt = lidar_boxes(lsf::read_kitti_label(a.str("--labels")), calib, nullptr);
-        if (a.has("--results")) det = lidar_boxes(lsf::read_kitti_result(a.str("--results")), calib, &scores);
+        for (size_t k = 0; k < results.size(); ++k)
+            det[k] = lidar_boxes(lsf::read_kitti_result(results[k]), calib, &scores[k]);
     }
-    lsf::app::BevImage img = lsf::app::render_bev(pc, gt, det, scores, o);
+    std::vector<lsf::app::BevImage> panels;
+    size_t boxes = 0;
+    for (size_t k = 0; k < det.size(); ++k) {
+        panels.push_back(lsf::app::render_bev(pc, gt, det[k], scores[k], o));
+        boxes += det[k].size();
+    }
+    const lsf::app::BevImage img = lsf::app::side_by_side(panels, 8, o.background);
     lsf::app::write_image_atomic(out, img);
-    std::printf("%s: %d x %d pixels, %lld points, %zu ground-truth boxes, %zu detections\n", out.c_str(), img.width,
-                img.height, (long long)pc.size(), gt.size(), det.size());
+    std::printf("%s: %d x %d pixels, %lld points, %zu ground-truth boxes, %zu detections in %zu panel(s)\n",
+                out.c_str(), img.width, img.height, (long long)pc.size(), gt.size(), boxes, panels.size());
     return 0;
 }
 

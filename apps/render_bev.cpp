@@ -217,4 +217,25 @@ void write_image_atomic(const std::string& path, const BevImage& img) {
     LSF_FAIL("%s: unknown picture format (use .png or .ppm)", path.c_str());
 }
 
+BevImage side_by_side(const std::vector<BevImage>& panels, int gap, Rgb fill) {
+    LSF_CHECK(!panels.empty(), "side_by_side: no panels");
+    BevImage out;
+    out.height = panels[0].height;
+    for (size_t k = 0; k < panels.size(); ++k) {
+        LSF_CHECK(panels[k].height == out.height, "side_by_side: panel %zu is %d pixels high, not %d", k,
+                  panels[k].height, out.height);
+        out.width += panels[k].width + (k ? gap : 0);
+    }
+    out.rgb.resize(size_t(out.width) * size_t(out.height) * 3);
+    for (int r = 0; r < out.height; ++r)
+        for (int c = 0; c < out.width; ++c) out.set(c, r, fill);
+    int col0 = 0;
+    for (const BevImage& p : panels) {
+        for (int r = 0; r < p.height; ++r)
+            for (int c = 0; c < p.width; ++c) out.set(col0 + c, r, p.at(c, r));
+        col0 += p.width + gap;
+    }
+    return out;
+}
+
 }  // namespace lsf::app

@@ -51,6 +51,9 @@ BevImage render_bev(const PointCloud& points, const std::vector<Box3D>& gt_boxes
                     const std::vector<Box3D>& det_boxes, const std::vector<double>& det_scores,
                     const BevOptions& options = {});
 
+// Images of equal height next to each other, left to right, `gap` pixels of `fill` between them.
+BevImage side_by_side(const std::vector<BevImage>& panels, int gap, Rgb fill);
+
 // Drawing primitives (exposed for other pictures, e.g. range images).
 void draw_line(BevImage& img, double c0, double r0, double c1, double r1, Rgb c);
 void draw_box(BevImage& img, const BevOptions& o, const Box3D& box, Rgb c);

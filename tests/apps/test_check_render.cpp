@@ -211,6 +211,28 @@ TEST(CliRender, PointsBoxesAndScoresLandOnTheExpectedPixels) {
     EXPECT_EQ(red_only, 0);
     EXPECT_GT(green_only, 2 * 2 * (37 + 19));
     EXPECT_GT(red, green_only);  // the score digits add red pixels beyond the outline
+
+    // --results twice: two panels 8 px apart, each exactly the single-results picture of its file
+    // (an empty result file = ground truth only).
+    write_file(t / "none.txt", "");
+    r = run_lsf("render --points " + t / "p.bin --grid 0 --labels " + t / "gt.txt --results " + t / "det.txt --results " +
+                t / "none.txt --calib " + calib + " --out " + t / "two.ppm");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("in 2 panel(s)"), std::string::npos) << r.out;
+    Ppm two = read_ppm(t / "two.ppm");
+    ASSERT_EQ(two.w, 2 * b.w + 8);
+    ASSERT_EQ(two.h, b.h);
+    int diff_left = 0, diff_right = 0, gap = 0;
+    for (int rr = 0; rr < b.h; ++rr) {
+        for (int c = 0; c < b.w; ++c) {
+            diff_left += two.at(c, rr) != b.at(c, rr);
+            diff_right += two.at(b.w + 8 + c, rr) != g.at(c, rr);
+        }
+        for (int c = b.w; c < b.w + 8; ++c) gap += two.at(c, rr) != kBackground;
+    }
+    EXPECT_EQ(diff_left, 0);
+    EXPECT_EQ(diff_right, 0);
+    EXPECT_EQ(gap, 0);
 }
 
 TEST(CliRender, BadInputIsAnErrorNamingTheFile) {
