@@ -59,8 +59,10 @@ function(lsf_add_tests)
         LSF_BIN="${CMAKE_BINARY_DIR}/bin/lsf")
     gtest_discover_tests(test_${n} DISCOVERY_TIMEOUT 60
         # ctest runs two test processes at once on 2 cores: OpenMP threads must sleep, not
-        # spin, while they wait, or oversubscription makes small-op tests 10-40x slower.
-        PROPERTIES ENVIRONMENT "LSF_SOURCE_DIR=${CMAKE_SOURCE_DIR};OMP_WAIT_POLICY=passive")
+        # spin, while they wait, or oversubscription makes small-op tests 10-40x slower. One
+        # variable only: gtest_discover_tests splits a list-valued ENVIRONMENT into separate
+        # arguments, so a second entry never reached the tests (the source folder is compiled in).
+        PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=passive")
   endforeach()
   # test_op_table lists the gradient checks of every other test binary (tests/op_table): it
   # builds them first and gets their names.
