@@ -32,7 +32,7 @@ for dom in kitti nuscenes; do
             --labels "$OUT/data/$dom/training/label_2/$id.txt" --calib "$OUT/data/$dom/training/calib/$id.txt" \
             --results "$OUT/eval/source_only/seed0/$dom/final_result/data/$id.txt" \
             --results "$OUT/eval/ours/seed0/$dom/final_result/data/$id.txt" \
-            --range -51.2,-51.2,-3,51.2,51.2,1 --min-score 0.3 --out "$OUT/bev/${dom}_$id.png"
+            --range -51.2,-51.2,-4.2,51.2,51.2,1.8 --min-score 0.3 --out "$OUT/bev/${dom}_$id.png"
     done
 done
 

@@ -1,13 +1,15 @@
 # Simulated waymo-like data written by `lsf simulate` (KITTI layout, labels all around the car as on
 # Waymo), cropped for 2-core training: 360 degrees out to +-51.2 m (Waymo configs: +-75.2 m), voxels
-# 0.1 m (Waymo: 0.1 x 0.1 x 0.15 m). The origin is the sensor (the simulator's convention), so the
-# ground lies near -2.2 m. x, y, z features as the LSF Waymo configs. The evaluation counts only the
+# 0.1 x 0.1 x 0.15 m as Waymo's. The origin is the sensor (the simulator's convention), so the ground
+# lies near -2.2 m; z spans 2 m below to 4 m above it, as Waymo's [-2, 4] around its ground-level
+# origin: the urban scenes' slopes put 1 % of the car bottoms below -3.78 m and 1 % of the tops
+# above 1.42 m within 51.2 m (a KITTI-style [-3, 1] cut 12 % of the bottoms). x, y, z features as the LSF Waymo configs. The evaluation counts only the
 # objects inside the range (TEST.EVAL_IN_RANGE, docs/eval.md): the simulator labels cars out to 75 m,
 # which a +-51.2 m model cannot see. gt_sampling from ROOT/lsf_gt_database_train.bin (`lsf gt-database`).
 DATASET: 'KittiDataset'
 DATA_PATH: '../data/sim_waymo'
 
-POINT_CLOUD_RANGE: [-51.2, -51.2, -3, 51.2, 51.2, 1]
+POINT_CLOUD_RANGE: [-51.2, -51.2, -4.2, 51.2, 51.2, 1.8]
 
 DATA_SPLIT: {
     'train': train,
@@ -69,7 +71,7 @@ DATA_PROCESSOR:
       }
 
     - NAME: transform_points_to_voxels
-      VOXEL_SIZE: [0.1, 0.1, 0.1]
+      VOXEL_SIZE: [0.1, 0.1, 0.15]
       MAX_POINTS_PER_VOXEL: 5
       MAX_NUMBER_OF_VOXELS: {
         'train': 60000,
