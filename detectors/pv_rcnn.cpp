@@ -38,12 +38,14 @@ TrunkOutput PVRCNN::trunk(const Batch& batch, StageObserver* obs) {
     t.point_head = point_head_->forward(point_head_->config().use_point_features_before_fusion
                                             ? k.point_features_before_fusion
                                             : k.point_features);
-    end_stage(obs, "point_head", {{"point_cls_preds", &t.point_head->point_cls_preds},
-                                  {"point_cls_scores", &t.point_head->point_cls_scores}});
-    // PVRCNNHead.roi_grid_pool's input: point_features * point_cls_scores (not detached).
+    // PVRCNNHead.roi_grid_pool's input: point_features * point_cls_scores (not detached); tapped as
+    // point_features_scored, which the LSF step's GERA pools on the shared ROIs.
     const Tensor& s = t.point_head->point_cls_scores;
     t.point_coords = k.point_coords;
     t.point_features = k.point_features * reshape(s, {s.size(0), 1});
+    end_stage(obs, "point_head", {{"point_cls_preds", &t.point_head->point_cls_preds},
+                                  {"point_cls_scores", &t.point_head->point_cls_scores},
+                                  {"point_features_scored", &t.point_features}});
     return t;
 }
 

@@ -29,18 +29,37 @@ double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock:
 const char* kCounts = "lsf/selection_counts";
 const char* kTeacher = "lsf/teacher/";
 
-// Computes FCA and GERA on the shared ROIs when the student's backbone_2d has produced its map.
+// Computes FCA (and GERA for SECOND-IoU) on the shared ROIs when the student's backbone_2d has
+// produced its map; for PV-RCNN, GERA when its point_head has scored the keypoints (PVRCNNHead's
+// RoI-grid input: pfe's point_coords and point_head's point_features_scored).
 class SharedRoiHook : public StageObserver {
 public:
     std::function<void(const Tensor& bev)> on_bev;
-    bool fired = false;
+    std::function<void(const Tensor& point_coords, const Tensor& point_features)> on_keypoints;
+    bool fired = false, fired_keypoints = false;
     void on_stage_end(const char* stage, const StageTap& tap) override {
-        if (std::string(stage) != "backbone_2d") return;
+        const std::string s(stage);
+        if (s == "pfe" && on_keypoints) {
+            const Tensor* c = tap.find("point_coords");
+            LSF_CHECK(c != nullptr && c->defined(), "LSF: the student's pfe gave no point_coords");
+            point_coords_ = *c;
+        }
+        if (s == "point_head" && on_keypoints) {
+            const Tensor* f = tap.find("point_features_scored");
+            LSF_CHECK(f != nullptr && f->defined() && point_coords_.defined(),
+                      "LSF: the student's point_head gave no point_features_scored (or pfe no point_coords)");
+            on_keypoints(point_coords_, *f);
+            fired_keypoints = true;
+        }
+        if (s != "backbone_2d") return;
         const Tensor* bev = tap.find("spatial_features_2d");
         LSF_CHECK(bev != nullptr && bev->defined(), "LSF: the student's backbone_2d gave no spatial_features_2d");
         on_bev(*bev);
         fired = true;
     }
+
+private:
+    Tensor point_coords_;
 };
 
 }  // namespace
@@ -62,10 +81,12 @@ LsfStep::LsfStep(const StepContext& ctx, const LsfTrainOptions& opts)
     if (lsf_.fca.weight == 0 && lsf_.gera.weight == 0) return;  // stage 1: no teacher
     LSF_CHECK(student_.two_stage() != nullptr, "LSF alignment (LSF.FCA.WEIGHT / LSF.GERA.WEIGHT > 0) needs a "
               "two-stage detector (SECONDNetIoU); %s is one-stage", cfg_.model.name.c_str());
-    // GERA reads the ROI head's embeddings of the student's shared ROIs; for PV-RCNN those come from
-    // the keypoints (roi_head_features), after the backbone_2d stage this step hooks into.
-    LSF_CHECK(lsf_.gera.weight == 0 || cfg_.model.name != "PVRCNN", "LSF.GERA.WEIGHT %g: GERA on PVRCNN's "
-              "RoI-grid embeddings is not wired into the LSF step yet (FCA is); set it to 0", lsf_.gera.weight);
+    // GERA reads the ROI head's embeddings of the shared ROIs; for PV-RCNN those are the RoI-grid
+    // pooling of the scored keypoints (roi_head_features), never detached, as in 3DOD-LSF.
+    gera_on_keypoints_ = cfg_.model.name == "PVRCNN";
+    LSF_CHECK(lsf_.gera.weight == 0 || !gera_on_keypoints_ || lsf_.gera.detach_bev, "LSF.GERA.DETACH_BEV: False "
+              "has no meaning for PVRCNN: its GERA input is the RoI-grid pooling of the keypoints, not the BEV map, "
+              "and reaches VSA, the point head and the backbones as in 3DOD-LSF; leave it True");
     LSF_CHECK(!opts.teacher_ckpt.empty(), "LSF alignment (LSF.FCA.WEIGHT %g, LSF.GERA.WEIGHT %g) needs a teacher: "
               "--teacher CKPT (the stage-1 checkpoint; set both weights to 0 for stage 1)", lsf_.fca.weight,
               lsf_.gera.weight);
@@ -142,8 +163,10 @@ StepOutput LsfStep::student_loss(const Batch& student, const Batch* tb) {
         const TrunkOutput trunk = tt.trunk(*tb);
         shared = tt.sample_rois(tt.proposals(trunk, ProposalMode::train), tb->gt(), teacher_rng_).rois;
         if (alpha > 0 && fca_mode_ == FcaMode::RoiMask) bev_t = trunk.bev();
-        if (pooled_fca || beta > 0) pooled_t = tt.pool_roi_features(trunk, shared, true);  // once for FCA and GERA
-        if (beta > 0) emb_t = tt.roi_embeddings(pooled_t);
+        // SECOND-IoU: the BEV pooling once for FCA and GERA; PV-RCNN: GERA pools the keypoints
+        if (pooled_fca || (beta > 0 && !gera_on_keypoints_)) pooled_t = tt.pool_roi_features(trunk, shared, true);
+        if (beta > 0)
+            emb_t = tt.roi_embeddings(gera_on_keypoints_ ? tt.roi_head_features(trunk, shared) : pooled_t);
     }
     times_.teacher += since(t0);
     t0 = Clock::now();
@@ -153,15 +176,24 @@ StepOutput LsfStep::student_loss(const Batch& student, const Batch* tb) {
     hook.on_bev = [&](const Tensor& bev) {
         TrunkOutput s;
         s.rpn.backbone_2d.spatial_features_2d = bev;
+        const bool bev_gera = beta > 0 && !gera_on_keypoints_;
         Tensor pooled;  // the student's features on the shared ROIs, differentiable into its map
-        if (pooled_fca || beta > 0) pooled = st.pool_roi_features(s, shared, false);
+        if (pooled_fca || bev_gera) pooled = st.pool_roi_features(s, shared, false);
         if (alpha > 0)
             fca = pooled_fca ? fca_roi_pooled(pooled_t, pooled, shared.batch) : fca_roi_mask(bev_t, bev, shared, grid_);
-        if (beta > 0)  // DETACH_BEV: pooling the detached map = detaching the pooled features
+        if (bev_gera)  // DETACH_BEV: pooling the detached map = detaching the pooled features
             gera = gera_loss(st.roi_embeddings(lsf_.gera.detach_bev ? pooled.detach() : pooled), emb_t, shared, gera_);
     };
+    if (beta > 0 && gera_on_keypoints_)  // before the student's roi_head: its shared_fc_layer sees these ROIs first
+        hook.on_keypoints = [&](const Tensor& coords, const Tensor& features) {
+            TrunkOutput s;
+            s.point_coords = coords;
+            s.point_features = features;
+            gera = gera_loss(st.roi_embeddings(st.roi_head_features(s, shared)), emb_t, shared, gera_);
+        };
     StepOutput o{student_.training_loss(student, &hook), {}};
     LSF_CHECK(hook.fired, "LSF: the student's forward did not report its backbone_2d stage");
+    LSF_CHECK(!hook.on_keypoints || hook.fired_keypoints, "LSF: the student's forward did not report its point_head");
     if (alpha > 0) {
         o.loss.total = o.loss.total + fca * alpha;
         o.loss.terms.push_back({"lsf_fca", fca.item()});

@@ -60,6 +60,7 @@ private:
     FcaMode fca_mode_;
     TeacherMode teacher_mode_;
     GeraOptions gera_;
+    bool gera_on_keypoints_ = false;  // PVRCNN: GERA on the RoI-grid pooling of the keypoints
     sparse::GridInfo grid_;  // the BEV map's geometry (FCA roi_mask footprints)
     std::unique_ptr<Detector3D> teacher_;
     Rng selection_rng_, teacher_rng_;

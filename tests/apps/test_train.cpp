@@ -7,7 +7,8 @@
 // (LSF_FORCE_NO_BF16=1), and on 4 small kitti-like
 // frames with data/cfgs/sim/second_iou_tiny.yaml: exact resumption (2 epochs straight == 1 +
 // resume 1, checkpoints byte for byte), the NaN/Inf stop keeping the last good checkpoint, and
-// valid result files on a real KITTI frame.
+// valid result files on a real KITTI frame; the PV-RCNN overfit check (data/cfgs/sim/pv_rcnn_overfit.yaml
+// on the same 4 dense frames, 3D AP_R40 moderate >= 90).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -289,6 +290,42 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
     }
     ASSERT_EQ(d16.code, 0) << d16.out;
     expect_bf16_matches_f32(printed_boxes(d32.out), printed_boxes(d16.out));
+}
+
+// The PV-RCNN overfit check: data/cfgs/sim/pv_rcnn_overfit.yaml (sim/pv_rcnn.yaml shrunk to the tiny
+// trunk, 512 keypoints) on the same 4 dense frames, 80 epochs at batch 1: every loss term falls and
+// Car 3D AP_R40 moderate reaches >= 90 (measured 99.85 in 34 s of training on the 2-core machine).
+TEST_F(TrainCli, PvRcnnOverfitsFourFrames) {
+    const std::string dense = tmp_ + "/dense_pv", run = tmp_ + "/overfit_pv";
+    const CmdResult si = run_lsf("simulate --profile " + kDenseProfile + " --frames 4 --val-frames 0 --seed 45 --out " + dense);
+    ASSERT_EQ(si.code, 0) << si.out;
+    const CmdResult tr = run_lsf("train --cfg " + std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/pv_rcnn_overfit.yaml"
+                                 " --data " + dense + " --out " + run + " --no-progress");
+    ASSERT_EQ(tr.code, 0) << tr.out;
+    const std::string m = run + "/metrics.csv";
+    const std::vector<double> loss = csv_column(m, "loss"), rpn = csv_column(m, "rpn_loss"),
+                              point = csv_column(m, "point_loss_cls"), rcnn = csv_column(m, "rcnn_loss");
+    ASSERT_EQ(loss.size(), 320u);  // 80 epochs x 4 frames at batch 1
+    ASSERT_EQ(point.size(), 320u);
+    ASSERT_EQ(rcnn.size(), 320u);
+    const auto [first, last] = head_tail_mean(loss, 8);
+    const auto [rpn_first, rpn_last] = head_tail_mean(rpn, 8);
+    const auto [pt_first, pt_last] = head_tail_mean(point, 8);
+    const auto [rc_first, rc_last] = head_tail_mean(rcnn, 8);
+    // Measured: loss 3.2 -> 0.26 (the RCNN cls BCE against IoU-based soft targets has a floor),
+    // anchor-head loss 1.9 -> 0.0009, point head 0.23 -> 0.0006, RCNN 1.1 -> 0.27.
+    EXPECT_LT(last, first / 5) << "loss " << first << " -> " << last;
+    EXPECT_LT(rpn_last, rpn_first / 100) << "rpn loss " << rpn_first << " -> " << rpn_last;
+    EXPECT_LT(pt_last, pt_first / 10) << "point loss " << pt_first << " -> " << pt_last;
+    EXPECT_LT(rc_last, rc_first / 2) << "rcnn loss " << rc_first << " -> " << rc_last;
+    const CmdResult te = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + dense +
+                                 " --split train --out " + tmp_ + "/test_pv");
+    ASSERT_EQ(te.code, 0) << te.out;
+    const double ap = car_3d_r40_moderate(te.out);
+    std::printf("PV-RCNN overfit on 4 dense frames: loss %.3f -> %.3f, rpn %.4f -> %.4f, point %.4f -> %.4f, "
+                "rcnn %.3f -> %.3f, Car 3D AP_R40 moderate %.2f\n", first, last, rpn_first, rpn_last, pt_first,
+                pt_last, rc_first, rc_last, ap);
+    EXPECT_GE(ap, 90.0) << te.out;  // the overfit target (measured 99.85)
 }
 
 // --precision bf16 without the CPU feature (forced off): exit 2 and a message naming it, before any
