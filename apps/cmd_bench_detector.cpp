@@ -52,10 +52,13 @@ const char* kUsage =
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
     "                          [--lsf [--candidates 64,32,16^]] [--precision f32|bf16]\n"
     "                          [--sweep [--sweep-points N] [--sweep-profiles N]] [--threads-scaling]\n"
-    "                          [--ab-rounds N]\n"
+    "                          [--ab-rounds N] [--vs-cfg B.yaml]\n"
     "  --precision bf16: the eval forward in f32 and in bf16 interleaved (A B A B), per stage, with\n"
     "  the f32 / bf16 ratios and the dense 2-D stages against the FMA and bf16 dot-product peaks\n"
     "  --ab-rounds N: the PyTorch peer in N rounds alternating with ours (A B A B), ratio median + range\n"
+    "  --vs-cfg B.yaml: the eval forwards of --cfg (A) and of B on the same frame, interleaved A B A B,\n"
+    "  per stage and the ratio A / B (median + range); a PV-RCNN side also times its FPS alone after\n"
+    "  each forward (its share of the forward; docs/performance.md)\n"
     "  --sweep: the forward against voxel count (simulated frames of every shipped profile + the real\n"
     "  KITTI scan when present), median and range, fitted exponent; --threads-scaling: forward and\n"
     "  training step at 1 and 2 threads, interleaved (docs/performance.md)\n"
@@ -335,25 +338,109 @@ std::vector<double> inference_memory_child(const app::Args& a, const std::string
     return pclose(p) == 0 ? v : std::vector<double>{};
 }
 
+// Timing only: no augmentation (gt_sampling needs a database), the frame as read.
+det::DetectorConfig bench_config(const std::string& path) {
+    det::DetectorConfig cfg = det::load_config(path);
+    cfg.data_config.data_augmentor.disable_aug_list.clear();
+    for (const auto& c : cfg.data_config.data_augmentor.aug_config_list)
+        cfg.data_config.data_augmentor.disable_aug_list.push_back(c.name);
+    return cfg;
+}
+
+std::string load_average() {  // /proc/loadavg's first three fields
+    std::ifstream f("/proc/loadavg");
+    std::string a, b, c;
+    f >> a >> b >> c;
+    return a + " " + b + " " + c;
+}
+
+// --vs-cfg: A (--cfg) and B interleaved on the same frame (apps/bench/detector_scaling.h).
+int run_vs_cfg(const app::Args& a, const det::DetectorConfig& cfg_a, const std::string& root, const std::string& what,
+               int reps) {
+    const det::DetectorConfig cfg_b = bench_config(a.str("--vs-cfg"));
+    const std::string load0 = load_average();
+    const double fma0 = bench::fma_peak_gflops(0.5);
+    Rng init(0);
+    std::unique_ptr<det::Detector3D> ma = det::build_detector(cfg_a, init), mb = det::build_detector(cfg_b, init);
+    const det::DetectionDataset da(cfg_a, root, false, lsf::kAllFrames), db(cfg_b, root, false, lsf::kAllFrames);
+    int64_t idx = 0;
+    if (a.has("--frame"))
+        for (idx = 0; idx < da.size() && da.frame_id(idx) != a.str("--frame"); ++idx) {
+        }
+    LSF_CHECK(idx < da.size(), "bench detector: frame %s not in %s", a.str("--frame", "").c_str(), root.c_str());
+    det::Batch ba, bb;
+    ba.frames.push_back(da.get_item(idx, 0, 0));
+    bb.frames.push_back(db.get_item(idx, 0, 0));
+    std::printf("lsf bench detector --vs-cfg: %s, frame %s, %d threads, %d repetitions, load average %s\n"
+                "  A %s (%s): %lld points, %lld voxels\n  B %s (%s): %lld points, %lld voxels\n", what.c_str(),
+                da.frame_id(idx).c_str(), omp_get_max_threads(), reps, load0.c_str(), a.str("--cfg").c_str(),
+                cfg_a.model.name.c_str(), (long long)(ba.frames[0].points.size() / cfg_a.data_config.point_feature_encoding.used_feature_list.size()),
+                (long long)ba.frames[0].voxels.num_voxels, a.str("--vs-cfg").c_str(), cfg_b.model.name.c_str(),
+                (long long)(bb.frames[0].points.size() / cfg_b.data_config.point_feature_encoding.used_feature_list.size()), (long long)bb.frames[0].voxels.num_voxels);
+    const bench::AbDetectors r = bench::ab_detectors(*ma, ba, *mb, bb, reps);
+    auto cell = [](const std::vector<double>& v) {
+        const bench::Spread s = bench::spread_of(v);
+        return strprintf("%8.1f [%7.1f - %7.1f]", 1e3 * s.median, 1e3 * s.min, 1e3 * s.max);
+    };
+    bench::Report rep;
+    rep.begin();
+    rep.kv("config", a.str("--cfg")), rep.kv("vs_config", a.str("--vs-cfg")), rep.kv("input", what);
+    rep.kv("frame", da.frame_id(idx)), rep.kv("threads", double(omp_get_max_threads())), rep.kv("reps", double(reps));
+    rep.kv("load_average_start", load0);
+    std::printf("\neval forward, interleaved A B A B (median [min - max] ms over %d repetitions each)\n", reps);
+    for (const auto* side : {&r.a, &r.b}) {
+        const char* tag = side == &r.a ? "A" : "B";
+        std::printf("  %s %s\n", tag, (side == &r.a ? a.str("--cfg") : a.str("--vs-cfg")).c_str());
+        for (const auto& st : side->stages) {
+            std::printf("    %-20s %s\n", st.first.c_str(), cell(st.second).c_str());
+            rep.kv(std::string(tag) + "_forward_median_ms/" + st.first, 1e3 * bench::spread_of(st.second).median);
+        }
+        const bench::Spread tot = bench::spread_of(side->stages.empty() ? std::vector<double>{} : side->stages.back().second);
+        rep.kv(std::string(tag) + "_forward_min_ms", 1e3 * tot.min), rep.kv(std::string(tag) + "_forward_max_ms", 1e3 * tot.max);
+    }
+    std::printf("  forward A / B per repetition: %.2f [%.2f - %.2f]\n", r.ratio.median, r.ratio.min, r.ratio.max);
+    rep.kv("forward_a_over_b_median", r.ratio.median), rep.kv("forward_a_over_b_min", r.ratio.min);
+    rep.kv("forward_a_over_b_max", r.ratio.max);
+    for (const auto* side : {&r.a, &r.b}) {
+        if (side->fps.empty()) continue;
+        const char* tag = side == &r.a ? "A" : "B";
+        const bench::Spread sh = bench::spread_of(side->fps_share);
+        std::printf("  %s: FPS of %lld keypoints from %lld points (VoxelSetAbstraction::sample_keypoints alone, after "
+                    "each forward): %s ms, %.1f %% [%.1f - %.1f] of the forward (target <= 5 %%)\n", tag,
+                    (long long)side->keypoints, (long long)side->fps_points, cell(side->fps).c_str(), 100 * sh.median,
+                    100 * sh.min, 100 * sh.max);
+        rep.kv(std::string(tag) + "_fps_keypoints", double(side->keypoints));
+        rep.kv(std::string(tag) + "_fps_points", double(side->fps_points));
+        rep.kv(std::string(tag) + "_fps_median_ms", 1e3 * bench::spread_of(side->fps).median);
+        rep.kv(std::string(tag) + "_fps_share_median", sh.median), rep.kv(std::string(tag) + "_fps_share_min", sh.min);
+        rep.kv(std::string(tag) + "_fps_share_max", sh.max);
+    }
+    const double fma1 = bench::fma_peak_gflops(0.5);
+    const std::string load1 = load_average();
+    std::printf("load average at the end %s; FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", load1.c_str(), fma0,
+                fma1, std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: the load changed, trust the ratios" : "stable");
+    rep.kv("load_average_end", load1), rep.kv("fma_start_gflops", fma0), rep.kv("fma_end_gflops", fma1);
+    if (a.has("--json")) rep.write(a.str("--json"));
+    if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);
+    return 0;
+}
+
 int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates",
-                 "--precision", "--sweep-points", "--sweep-profiles", "--ab-rounds"},
+                 "--precision", "--sweep-points", "--sweep-profiles", "--ab-rounds", "--vs-cfg"},
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help", "--sweep", "--threads-scaling"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
     const bool compare = app::precision_option(a) == nn::Precision::bf16;
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
-    det::DetectorConfig cfg = det::load_config(a.str("--cfg"));
-    // Timing only: no augmentation (gt_sampling needs a database), the frame as read.
-    cfg.data_config.data_augmentor.disable_aug_list.clear();
-    for (const auto& c : cfg.data_config.data_augmentor.aug_config_list)
-        cfg.data_config.data_augmentor.disable_aug_list.push_back(c.name);
+    det::DetectorConfig cfg = bench_config(a.str("--cfg"));
     const bool sweep = a.has("--sweep"), scaling = a.has("--threads-scaling");
     if (sweep)  // the sweep's large end exceeds the test-time cap (OpenPCDet KITTI: 40000)
         for (auto& dp : cfg.data_config.data_processor) dp.max_number_of_voxels.test = 1 << 24;
     std::string what;
     const std::string root = input_root(a, &what);
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);
+    if (a.has("--vs-cfg")) return run_vs_cfg(a, cfg, root, what, reps);
     if (a.has("--lsf")) {
         KittiDatasetOptions ko;
         ko.split = kAllFrames;

@@ -11,6 +11,8 @@
 #include "lib/autograd/autograd.h"
 #include "lib/core/clock.h"
 #include "lib/core/rng.h"
+#include "detectors/backbones_3d/pfe/voxel_set_abstraction.h"
+#include "detectors/pv_rcnn.h"
 #include "detectors/stage_observer.h"
 
 namespace lsf::bench {
@@ -163,6 +165,57 @@ AbResult ab_dense_peer(det::Detector3D& model, const det::Batch& batch, int roun
     AbResult r;
     r.ours = spread_of(ours), r.peer = spread_of(theirs), r.ratio = spread_of(ratio);
     r.rounds = int(ratio.size());
+    return r;
+}
+
+namespace {
+
+// One eval forward of `model`, its stage times appended to side->stages (made on first use); then,
+// for PV-RCNN, its FPS call alone on the same points. Returns the forward's total seconds.
+double timed_side(det::Detector3D& model, const det::Batch& batch, const det::StackedPoints& pts, bool keep,
+                  AbSide* side) {
+    det::StageTimer t;
+    model.predict(batch, &t);
+    const double total = t.total();
+    auto* pv = dynamic_cast<det::PVRCNN*>(&model.module());
+    double fps = 0;
+    if (pv) {
+        const double t0 = now_s();
+        const Tensor idx = pv->pfe().sample_keypoints(pts.xyz, pts.cnt);
+        fps = now_s() - t0;
+        side->keypoints = idx.numel();
+        side->fps_points = pts.xyz.size(0);
+    }
+    if (!keep) return total;
+    auto add = [&](const std::string& name, double s) {
+        for (auto& st : side->stages)
+            if (st.first == name) return st.second.push_back(s);
+        side->stages.push_back({name, {s}});
+    };
+    for (const auto& st : t.stages()) add(st.first, st.second);
+    add("total", total);
+    if (pv) side->fps.push_back(fps), side->fps_share.push_back(fps / total);
+    return total;
+}
+
+}  // namespace
+
+AbDetectors ab_detectors(det::Detector3D& a, const det::Batch& batch_a, det::Detector3D& b, const det::Batch& batch_b,
+                         int reps) {
+    a.module().eval();
+    b.module().eval();
+    const det::StackedPoints pa = det::stack_points(batch_a), pb = det::stack_points(batch_b);
+    AbDetectors r;
+    std::vector<double> ratio;
+    for (int rep = 0; rep < reps + 1; ++rep) {  // repetition 0: the warm-up of each
+        const double ta = timed_side(a, batch_a, pa, rep > 0, &r.a);
+        const double tb = timed_side(b, batch_b, pb, rep > 0, &r.b);
+        if (rep > 0) ratio.push_back(ta / tb);
+    }
+    // "total" last in both lists (a stage seen first in a later repetition cannot occur: same model)
+    for (AbSide* s : {&r.a, &r.b})
+        std::stable_partition(s->stages.begin(), s->stages.end(), [](const auto& st) { return st.first != "total"; });
+    r.ratio = spread_of(ratio);
     return r;
 }
 

@@ -35,4 +35,21 @@ struct AbResult {
 AbResult ab_dense_peer(det::Detector3D& model, const det::Batch& batch, int rounds, int reps,
                        const std::function<std::vector<double>()>& peer);
 
+// `--vs-cfg B`: two detectors' eval forwards on the same frame (each through its own config's data
+// processor), interleaved A B A B after one warm-up of each, so both see the same machine load. Per
+// repetition the ratio A / B of the forward totals; per stage each side's median and range. For a
+// PV-RCNN side its VoxelSetAbstraction::sample_keypoints (the forward's own FPS call) is also timed
+// alone right after each of its forwards, on the same stacked points, and divided by that forward.
+struct AbSide {
+    std::vector<std::pair<std::string, std::vector<double>>> stages;  // seconds per repetition, "total" last
+    std::vector<double> fps, fps_share;  // PV-RCNN only: FPS alone (s) and FPS / forward
+    int64_t fps_points = 0, keypoints = 0;
+};
+struct AbDetectors {
+    AbSide a, b;
+    Spread ratio;  // forward A / forward B per repetition
+};
+AbDetectors ab_detectors(det::Detector3D& a, const det::Batch& batch_a, det::Detector3D& b, const det::Batch& batch_b,
+                         int reps);
+
 }  // namespace lsf::bench
