@@ -1,6 +1,7 @@
 // The scaling helpers of the benchmarks (apps/bench/scaling.h): the log-log power-law fit recovers
 // the exponent of exact synthetic data, median and range, the sweep plan; and the JSON schema of a
-// tiny `lsf bench sparse --sweep` and `lsf bench detector --sweep --threads-scaling` run.
+// tiny `lsf bench sparse --sweep` and `lsf bench detector --sweep --threads-scaling` run, of
+// `lsf bench detector --vs-cfg` (two detectors interleaved) and of `lsf bench point`.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -140,6 +141,49 @@ TEST(BenchScaling, DetectorSweepAndThreadsJson) {
                           "scaling_forward_efficiency", "dense_ceiling_ms"})
         EXPECT_TRUE(std::isfinite(field(j, k))) << k << " in " << j;
     EXPECT_GT(field(j, "scaling_forward_speedup_median"), 0);
+}
+
+// --vs-cfg: PV-RCNN (the overfit config) against the tiny SECOND-IoU, interleaved: a finite ratio
+// with its range, both sides' stage totals, and PV-RCNN's FPS share (512 keypoints) for side A only.
+TEST(BenchScaling, DetectorVsCfgJson) {
+    const std::string json = "/tmp/lsf_test_vs_" + std::to_string(getpid()) + ".json";
+    const std::string cfgs = std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/";
+    const auto r = lsf::test::run_lsf("bench detector --cfg " + cfgs + "pv_rcnn_overfit.yaml --vs-cfg " + cfgs +
+                                      "second_iou_tiny.yaml --reps 2 --threads 2 --json " + json);
+    ASSERT_EQ(r.code, 0) << r.out;
+    const std::string j = slurp(json);
+    std::filesystem::remove(json);
+    const double med = field(j, "forward_a_over_b_median");
+    EXPECT_GT(med, 0) << j;
+    EXPECT_LE(field(j, "forward_a_over_b_min"), med);
+    EXPECT_GE(field(j, "forward_a_over_b_max"), med);
+    EXPECT_GT(field(j, "A_forward_median_ms/total"), field(j, "A_forward_median_ms/pfe"));
+    EXPECT_GT(field(j, "B_forward_median_ms/roi_head"), 0);
+    EXPECT_EQ(field(j, "A_fps_keypoints"), 512);
+    const double share = field(j, "A_fps_share_median");
+    EXPECT_GT(share, 0);
+    EXPECT_LT(share, 1);
+    EXPECT_EQ(j.find("B_fps_share_median"), std::string::npos);  // SECOND-IoU samples no keypoints
+    EXPECT_NE(j.find("load_average_start"), std::string::npos);
+    EXPECT_NE(r.out.find("forward A / B per repetition"), std::string::npos) << r.out;
+}
+
+// `lsf bench point --json`: the waymo-like stress frame has >= 150,000 points and 4096 keypoints.
+TEST(BenchScaling, PointBenchStressFrameJson) {
+    const std::string kitti = std::string(LSF_REAL_DATA_DIR) + "/kitti_openpcdet_pr653/training/velodyne/000000.bin";
+    if (!std::filesystem::exists(kitti)) GTEST_SKIP() << "real data not found at " << kitti;
+    const std::string json = "/tmp/lsf_test_point_" + std::to_string(getpid()) + ".json";
+    const auto r = lsf::test::run_lsf("bench point --repeats 1 --threads 2 --kitti " + kitti + " --json " + json);
+    ASSERT_EQ(r.code, 0) << r.out;
+    const std::string j = slurp(json);
+    std::filesystem::remove(json);
+    EXPECT_GE(field(j, "waymo_like_150k/points"), 150000) << j;
+    EXPECT_EQ(field(j, "waymo_like_150k/keypoints"), 4096);
+    EXPECT_EQ(field(j, "kitti_range/keypoints"), 2048);
+    for (const char* k : {"waymo_like_150k/fps_median_ms", "kitti_range/fps_median_ms", "kitti_whole/fps_median_ms"}) {
+        EXPECT_GT(field(j, k), 0) << k;
+        EXPECT_TRUE(std::isfinite(field(j, k))) << k;
+    }
 }
 
 }  // namespace
