@@ -80,7 +80,7 @@ LsfStep::LsfStep(const StepContext& ctx, const LsfTrainOptions& opts)
     grid_ = grid_info(cfg_);
     if (lsf_.fca.weight == 0 && lsf_.gera.weight == 0) return;  // stage 1: no teacher
     LSF_CHECK(student_.two_stage() != nullptr, "LSF alignment (LSF.FCA.WEIGHT / LSF.GERA.WEIGHT > 0) needs a "
-              "two-stage detector (SECONDNetIoU); %s is one-stage", cfg_.model.name.c_str());
+              "two-stage detector (SECONDNetIoU, PVRCNN); %s is one-stage", cfg_.model.name.c_str());
     // GERA reads the ROI head's embeddings of the shared ROIs; for PV-RCNN those are the RoI-grid
     // pooling of the scored keypoints (roi_head_features), never detached, as in 3DOD-LSF.
     gera_on_keypoints_ = cfg_.model.name == "PVRCNN";
