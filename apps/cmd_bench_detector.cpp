@@ -437,6 +437,9 @@ int run_bench_detector(int argc, char** argv) {
     const bool sweep = a.has("--sweep"), scaling = a.has("--threads-scaling");
     if (sweep)  // the sweep's large end exceeds the test-time cap (OpenPCDet KITTI: 40000)
         for (auto& dp : cfg.data_config.data_processor) dp.max_number_of_voxels.test = 1 << 24;
+    for (const char* o : {"--lsf", "--sweep", "--threads-scaling", "--ab-rounds", "--precision"})
+        LSF_CHECK(!a.has("--vs-cfg") || !a.has(o), "bench detector: --vs-cfg runs alone (the eval forwards of two "
+                  "configs); drop %s", o);
     std::string what;
     const std::string root = input_root(a, &what);
     if (a.has("--inference-child")) return run_inference_child(cfg, root, a.str("--frame", ""), reps);

@@ -166,6 +166,10 @@ TEST(BenchScaling, DetectorVsCfgJson) {
     EXPECT_EQ(j.find("B_fps_share_median"), std::string::npos);  // SECOND-IoU samples no keypoints
     EXPECT_NE(j.find("load_average_start"), std::string::npos);
     EXPECT_NE(r.out.find("forward A / B per repetition"), std::string::npos) << r.out;
+    const auto bad = lsf::test::run_lsf("bench detector --cfg " + cfgs + "second_iou_tiny.yaml --vs-cfg " + cfgs +
+                                        "second_iou_tiny.yaml --lsf");
+    EXPECT_EQ(bad.code, 2) << bad.out;
+    EXPECT_NE(bad.out.find("--vs-cfg runs alone"), std::string::npos) << bad.out;
 }
 
 // `lsf bench point --json`: the waymo-like stress frame has >= 150,000 points and 4096 keypoints.
