@@ -21,6 +21,7 @@
 #include "apps/experiment/report.h"
 #include "apps/experiment/scheduler.h"
 #include "apps/experiment/tables.h"
+#include "detectors/config/config.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
 #include "tests/cli_util.h"
@@ -194,6 +195,37 @@ TEST(ExperimentPlan, TargetDataOfASelfTrainingStage) {
     EXPECT_EQ(t4.row("ours_st3d").stages[0].pretrained.row, "ours");
 }
 
+// Every shipped plan (data/experiments/) loads, and every stage's config takes the stage's --set
+// tokens, and the source model's config every domain's evaluation tokens, as `lsf train` and
+// `lsf test` would (a typo in a plan's key or value fails here, not an hour into `make experiments`).
+TEST(ExperimentPlan, ShippedPlansLoadAndTheirOverridesApply) {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(std::string(LSF_SOURCE_DIR) + "/data/experiments")) {
+        if (e.path().extension() != ".yaml") continue;
+        SCOPED_TRACE(e.path().string());
+        const Plan p = load_plan(e.path().string());
+        for (const Row& r : p.rows)
+            for (const Stage& s : r.stages) {
+                SCOPED_TRACE(r.name + "/" + s.name);
+                lsf::det::DetectorConfig c = lsf::det::load_config(s.cfg);
+                EXPECT_NO_THROW({
+                    lsf::det::apply_overrides(c, s.set);
+                    lsf::det::validate_config(c);
+                });
+                for (const Domain& d : p.domains) {
+                    SCOPED_TRACE(d.name);
+                    lsf::det::DetectorConfig t = c;
+                    EXPECT_NO_THROW({
+                        lsf::det::apply_overrides(t, d.eval_set);
+                        lsf::det::validate_config(t);
+                    });
+                }
+            }
+        ++n;
+    }
+    EXPECT_GE(n, 5);
+}
+
 TEST(ExperimentPlan, CliNamesThePlanFile) {
     const std::string d = tmp_dir("cli");
     std::ofstream(d + "/bad.yaml") << plan_text("", "SEEDZ: 3\n");
@@ -203,6 +235,35 @@ TEST(ExperimentPlan, CliNamesThePlanFile) {
     EXPECT_NE(r.out.find(d + "/bad.yaml:6: unknown key 'SEEDZ'"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(d + "/o"));
     fs::remove_all(d);
+}
+
+// Every shipped plan of data/experiments/ loads (configs resolved and read); the PV-RCNN half of
+// Table II has its Source Only and Ours rows on the PV-RCNN configs, Ours' stage 2 taught by its
+// stage 1, and Closed Gap from its own Source Only.
+TEST(ExperimentPlan, ShippedPlansLoadWithThePvRcnnTable) {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(std::string(LSF_SOURCE_DIR) + "/data/experiments")) {
+        if (e.path().extension() != ".yaml") continue;
+        SCOPED_TRACE(e.path().string());
+        const Plan p = load_plan(e.path().string());
+        EXPECT_FALSE(p.rows.empty());
+        ++n;
+    }
+    EXPECT_GE(n, 6);
+    const Plan p = load_plan(std::string(LSF_SOURCE_DIR) + "/data/experiments/table2_pv_rcnn.yaml");
+    EXPECT_EQ(p.baseline, "source_only");
+    EXPECT_EQ(p.targets, (std::vector<std::string>{"nuscenes", "kitti"}));
+    const Row& so = p.row("source_only");
+    ASSERT_EQ(so.stages.size(), 1u);
+    EXPECT_NE(so.stages[0].cfg.find("cfgs/sim/pv_rcnn.yaml"), std::string::npos) << so.stages[0].cfg;
+    const Row& ours = p.row("ours");
+    ASSERT_EQ(ours.stages.size(), 2u);
+    EXPECT_NE(ours.stages[0].cfg.find("lsf_pv_rcnn_stage1.yaml"), std::string::npos);
+    EXPECT_NE(ours.stages[1].cfg.find("lsf_pv_rcnn_stage2.yaml"), std::string::npos);
+    EXPECT_EQ(ours.stages[0].pretrained.row, "source_only");
+    EXPECT_EQ(ours.stages[1].teacher.row, "ours");
+    EXPECT_EQ(ours.stages[1].teacher.stage, "stage1");
+    EXPECT_EQ(p.row("oracle_kitti").oracle, "kitti");
 }
 
 // ---------------- scheduler ----------------
