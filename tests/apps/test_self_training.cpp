@@ -79,7 +79,8 @@ TEST(SelfTraining, TwoIterationsThroughTheBinary) {
     const std::string run = r.dir + "/two";
     const CmdResult c = run_lsf(st3d_args(r.target, run) + " --max-iters 2");
     ASSERT_EQ(c.code, 0) << c.out;
-    EXPECT_NE(c.out.find("ST3D pseudo-labels of epoch 0 written to"), std::string::npos) << c.out;
+    EXPECT_NE(c.out.find("ST3D pseudo-labels of epoch 0 ("), std::string::npos) << c.out;
+    EXPECT_NE(c.out.find(") written to " + run + "/ps_label/ps_label_e0.txt"), std::string::npos) << c.out;
     EXPECT_TRUE(fs::exists(run + "/ckpt/checkpoint_epoch_1_iter_2.lsf"));
     const std::string header = lsf::split_lines(read_file_text(run + "/metrics.csv"))[0];
     for (const char* col : {"st_rpn_loss", "st_rcnn_loss_iou", "pos_ps_box", "ign_ps_box"})
