@@ -11,10 +11,12 @@
 #include <fstream>
 
 #include "detectors/config/config.h"
+#include "detectors/datasets/dataset.h"
 #include "detectors/dense_heads/anchor_head_single.h"
 #include "detectors/self_training/pseudo_label.h"
 #include "lib/core/check.h"
 #include "tests/detectors/assigner_fixture.h"
+#include "tests/detectors/sim_fixture.h"
 #include "tests/test_util.h"
 
 using namespace lsf;
@@ -243,6 +245,30 @@ TEST(SelfTrainIgnore, AnIgnoreBandBoxIsIgnoredByTheAnchorAssigner) {
     EXPECT_EQ(t.labels[det::test::idx(1, 1, 0)], 1);   // the positive pseudo-label
     EXPECT_EQ(t.labels[det::test::idx(3, 1, 0)], -1);  // IoU 1 with the ignored one: ignored, not positive
     EXPECT_EQ(t.num_positives(), 1);
+}
+
+TEST(SelfTrainIgnore, IgnoredNamesBecomeNegativeLabelsAndLabelsAreNotRead) {
+    // A frame read with read_labels = false has no boxes; boxes named "ignored:Car" come out of
+    // finish_frame as label -1, other classes are dropped as usual, the order is kept.
+    const std::string root = det::test::make_sim_root("st3d_ignore", 1);
+    DetectorConfig c = det::test::tiny_sim_second();
+    apply_overrides(c, {"DATA_CONFIG.DATA_AUGMENTOR.DISABLE_AUG_LIST=gt_sampling,random_world_flip,"
+                        "random_world_rotation,random_world_scaling"});
+    const DetectionDataset labelled(c, root, true), blind(c, root, true, "", false);
+    EXPECT_FALSE(labelled.load_frame(0).boxes.empty());  // the frame has labels ...
+    augment::AugFrame a = blind.load_frame(0);
+    EXPECT_TRUE(a.boxes.empty());                          // ... which read_labels = false never reads
+    a.boxes = {{8, 0, -1, 3.9, 1.6, 1.56, 0}, {12, 3, -1, 3.9, 1.6, 1.56, 0}, {16, -3, -1, 0.8, 0.6, 1.7, 0},
+               {20, 0, -1, 3.9, 1.6, 1.56, 0}};
+    a.names = {"Car", std::string(kIgnoredNamePrefix) + "Car", std::string(kIgnoredNamePrefix) + "Pedestrian",
+               std::string(kIgnoredNamePrefix) + "Car"};
+    Rng rng(3);
+    const FrameData f = blind.finish_frame(a, rng, "test frame");
+    EXPECT_EQ(f.gt.labels, (std::vector<int>{1, -1, -1}));
+    ASSERT_EQ(f.gt.boxes.size(), 21u);
+    EXPECT_FLOAT_EQ(f.gt.boxes[7], 12.f);
+    EXPECT_FLOAT_EQ(f.gt.boxes[14], 20.f);
+    std::filesystem::remove_all(root);
 }
 
 TEST(SelfTrainConfig, ShippedConfigAndChecks) {
