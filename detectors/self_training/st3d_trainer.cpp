@@ -12,6 +12,7 @@
 #include "lib/autograd/autograd.h"
 #include "lib/core/check.h"
 #include "lib/io/io_util.h"
+#include "lib/io/run_folder.h"
 #include "lib/ops/ops.h"
 
 namespace lsf::det {
@@ -58,6 +59,8 @@ St3dStep::St3dStep(const StepContext& ctx, const St3dTrainOptions& o)
         fs::remove_all(opts_.out_dir + "/ps_label", ec);
     }
     fs::create_directories(opts_.out_dir + "/ps_label");
+    for (const std::string& f : remove_stale_temp_files(opts_.out_dir + "/ps_label"))
+        log("removed a stale temporary file " + f);
     log(strprintf("ST3D self-training: target %s (%lld frames, labels not read), SCORE_THRESH %g, NEG_THRESH %g, "
                   "memory ensemble %s, source data %s", tar_root_.c_str(), (long long)tar_train_->size(),
                   st_.score_thresh[0], st_.neg_thresh.empty() ? 0.0 : st_.neg_thresh[0],
