@@ -210,6 +210,8 @@ TEST(ExperimentPlan, ShippedPlansLoadAndTheirOverridesApply) {
                 lsf::det::DetectorConfig c = lsf::det::load_config(s.cfg);
                 EXPECT_NO_THROW({
                     lsf::det::apply_overrides(c, s.set);
+                    if (!s.target_data.empty())  // a self-training stage's target (TARGET_DATA)
+                        lsf::det::apply_overrides(c, target_data_set(p.domain(s.target_data), "DIR"));
                     lsf::det::validate_config(c);
                 });
                 for (const Domain& d : p.domains) {

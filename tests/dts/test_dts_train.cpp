@@ -291,6 +291,9 @@ TEST(DtsConfig, ErrorsNameTheKey) {
     validate_config(w);
     EXPECT_EQ(w.data_config_tar->data.shift_coor, (std::vector<double>{0, 0, 1.8}));
     EXPECT_EQ(w.optimization.num_epochs, 15);
+    const DetectorConfig sw = load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim_waymo/dts_second_iou.yaml");
+    validate_config(sw);
+    EXPECT_EQ(sw.data_config_tar->data.point_cloud_range, sw.data_config.point_cloud_range);
     // a plain config prints no DTS key
     EXPECT_EQ(config_to_yaml(load_config(std::string(LSF_SOURCE_DIR) + "/data/cfgs/sim/second_iou.yaml")).find("EMA_"),
               std::string::npos);
