@@ -3,7 +3,8 @@
 #   make deps      install missing Debian packages (apt-get, via sudo when not root)
 #   make build     Release build into build/ (PORTABLE=1: generic x86-64; SANITIZE=1: ASan+UBSan)
 #   make test      build and run the GoogleTest suite (ctest)
-#   make demo      the main job on simulated data
+#   make demo      the main job on simulated data: Source Only vs LSF across simulated sensors
+#   make demo-single  the single-domain SECOND-IoU demo (kitti-like, train / test / pictures)
 #   make experiments  the paper's cross-sensor tables and Fig. 4 (data/experiments/; about a day on 2 cores)
 #   make bench     the benchmarks (lsf bench ...; JSON in output/bench/); bench-deps adds the PyTorch peer
 #   make install   install lsf, headers and data under PREFIX (default /usr/local)
@@ -27,7 +28,7 @@ DEB_PACKAGES := cmake g++ make pkg-config libeigen3-dev libdnnl-dev libgtest-dev
                 libyaml-cpp-dev libpng-dev libcairo2-dev zlib1g-dev
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: all deps bench-deps build test demo experiments bench install clean
+.PHONY: all deps bench-deps build test demo demo-single experiments bench install clean
 # Optional: the PyTorch peers of the benchmarks (Debian's torch, tuned with OpenBLAS; docs/performance.md).
 BENCH_PACKAGES := python3-torch python3-numpy libopenblas0-pthread
 
@@ -59,6 +60,9 @@ test: build
 
 demo: build
 	./tools/demo.sh $(BUILD_DIR)/bin/lsf
+
+demo-single: build
+	./tools/demo_single_domain.sh $(BUILD_DIR)/bin/lsf
 
 # The full plans of docs/experiments.md, resumable: re-running continues where it stopped.
 EXPERIMENTS ?= table2_second_iou table4_st3d fig4_beams table3_ablation

@@ -23,6 +23,7 @@ DOMAINS:
     # The model's own settings (sim_waymo_dataset.yaml): 360 degrees, one overall value (dummy 2-D
     # boxes), the objects inside +-51.2 m.
     DIFFICULTY: reported
+    VARIANTS: ['32', '32^', '16', '16^']  # beam-downsampled copies (Fig. 4: AP against beam count)
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
@@ -30,7 +31,6 @@ DOMAINS:
     VAL_FRAMES: 60
     SEED: 12
     DIFFICULTY: reported
-    VARIANTS: ['32', '32^', '16', '16^']  # beam-downsampled copies of its val frames (Fig. 4)
     # Mount 1.73 m vs 2.2 m (SHIFT_COOR), the camera-FOV crop, ST3D's FOV box filter, KITTI's
     # moderate column over every labelled car (as the devkit), and the reference code's test-time
     # anchor [4.2, 2.0, 1.6] (trained with [4.7, 2.1, 1.7]; docs/eval.md "anchor").

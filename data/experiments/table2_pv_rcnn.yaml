@@ -34,6 +34,7 @@ DOMAINS:
     # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
     EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
                'DATA_CONFIG.EVAL_MODE=overall']
+    TRAIN_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]']  # the Oracle, in the source's frame
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
@@ -43,25 +44,31 @@ DOMAINS:
     DIFFICULTY: reported
     # Mount 1.73 m vs 2.2 m; the camera-FOV crop and ST3D's FOV box filter, KITTI's moderate column.
     EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
-               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti']
+               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti',
+               'DATA_CONFIG.TEST.EVAL_IN_RANGE=False',
+               'MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]']
+    # The Oracle trains on the labelled target in the source's frame (its ground moved to -2.2 m)
+    # with the test-time anchor as its own, so the anchor setting above leaves it unchanged.
+    TRAIN_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
+                'MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]']
 
 MODELS:
   - NAME: source_only
     LABEL: Source Only
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/pv_rcnn.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/pv_rcnn.yaml}
   - NAME: ours
     LABEL: Ours (LSF)
     STAGES:
-      - {NAME: stage1, CFG: cfgs/sim/lsf_pv_rcnn_stage1.yaml, PRETRAINED: source_only}
-      - {NAME: stage2, CFG: cfgs/sim/lsf_pv_rcnn_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
+      - {NAME: stage1, CFG: cfgs/sim_waymo/lsf_pv_rcnn_stage1.yaml}
+      - {NAME: stage2, CFG: cfgs/sim_waymo/lsf_pv_rcnn_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
   - NAME: oracle_nuscenes
     LABEL: Oracle
     ORACLE: nuscenes
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/pv_rcnn.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/pv_rcnn.yaml}
   - NAME: oracle_kitti
     LABEL: Oracle
     ORACLE: kitti
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/pv_rcnn.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/pv_rcnn.yaml}

@@ -33,6 +33,7 @@ DOMAINS:
     # Mount 1.84 m vs the source's 2.2 m: target points lowered so the grounds meet (docs/eval.md).
     EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]', 'DATA_CONFIG.FOV_POINTS_ONLY=False',
                'DATA_CONFIG.EVAL_MODE=overall']
+    TRAIN_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.36]']  # the Oracle, in the source's frame
   kitti:
     LABEL: KITTI-like
     PROFILE: kitti-like-urban
@@ -42,26 +43,32 @@ DOMAINS:
     DIFFICULTY: reported
     # Mount 1.73 m vs 2.2 m; the camera-FOV crop and ST3D's FOV box filter, KITTI's moderate column.
     EVAL_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
-               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti']
+               'DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True', 'DATA_CONFIG.EVAL_MODE=kitti',
+               'DATA_CONFIG.TEST.EVAL_IN_RANGE=False',
+               'MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]']
+    # The Oracle trains on the labelled target in the source's frame (its ground moved to -2.2 m)
+    # with the test-time anchor as its own, so the anchor setting above leaves it unchanged.
+    TRAIN_SET: ['DATA_CONFIG.SHIFT_COOR=[0,0,-0.47]', 'DATA_CONFIG.FOV_POINTS_ONLY=True',
+                'MODEL.DENSE_HEAD.ANCHOR_GENERATOR_CONFIG.0.anchor_sizes=[[4.2,2.0,1.6]]']
 
 MODELS:
   - NAME: source_only
     LABEL: Source Only
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou.yaml}
   # The augmentation baselines of Table II (docs/configs.md "Baselines"), as Source Only on x, y, z.
   - NAME: ros
     LABEL: ROS
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou_ros.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou_ros.yaml}
   - NAME: pa_aug
     LABEL: PA-AUG
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou_pa_aug.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou_pa_aug.yaml}
   - NAME: rbrs
     LABEL: RBRS
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou_rbrs.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou_rbrs.yaml}
   # DTS (Hu et al., CVPR 2023; docs/dts.md) adapts to the unlabelled training frames of one target,
   # so its stage needs the stage key TARGET_DATA (that domain's frames become
   # DATA_CONFIG_TAR.DATA_PATH, read with its EVAL_SET settings; docs/experiments.md) and a row is
@@ -70,19 +77,19 @@ MODELS:
   # - NAME: dts
   #   LABEL: DTS
   #   STAGES:
-  #     - {NAME: adapt, CFG: cfgs/sim/dts_second_iou.yaml, PRETRAINED: source_only, TARGET_DATA: nuscenes}
+  #     - {NAME: adapt, CFG: cfgs/sim_waymo/dts_second_iou.yaml, PRETRAINED: source_only, TARGET_DATA: nuscenes}
   - NAME: ours
     LABEL: Ours (LSF)
     STAGES:
-      - {NAME: stage1, CFG: cfgs/sim/lsf_second_iou_stage1.yaml, PRETRAINED: source_only}
-      - {NAME: stage2, CFG: cfgs/sim/lsf_second_iou_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
+      - {NAME: stage1, CFG: cfgs/sim_waymo/lsf_second_iou_stage1.yaml}
+      - {NAME: stage2, CFG: cfgs/sim_waymo/lsf_second_iou_stage2.yaml, PRETRAINED: stage1, TEACHER: stage1}
   - NAME: oracle_nuscenes
     LABEL: Oracle
     ORACLE: nuscenes
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou.yaml}
   - NAME: oracle_kitti
     LABEL: Oracle
     ORACLE: kitti
     STAGES:
-      - {NAME: train, CFG: cfgs/sim/second_iou.yaml, SET: ['DATA_CONFIG.POINT_FEATURE_ENCODING.used_feature_list=x,y,z']}
+      - {NAME: train, CFG: cfgs/sim_waymo/second_iou.yaml}

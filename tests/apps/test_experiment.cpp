@@ -225,7 +225,7 @@ TEST(ExperimentPlan, ShippedPlansLoadAndTheirOverridesApply) {
             }
         ++n;
     }
-    EXPECT_GE(n, 5);
+    EXPECT_GE(n, 6);
 }
 
 TEST(ExperimentPlan, CliNamesThePlanFile) {
@@ -239,30 +239,21 @@ TEST(ExperimentPlan, CliNamesThePlanFile) {
     fs::remove_all(d);
 }
 
-// Every shipped plan of data/experiments/ loads (configs resolved and read); the PV-RCNN half of
-// Table II has its Source Only and Ours rows on the PV-RCNN configs, Ours' stage 2 taught by its
-// stage 1, and Closed Gap from its own Source Only.
-TEST(ExperimentPlan, ShippedPlansLoadWithThePvRcnnTable) {
-    int n = 0;
-    for (const auto& e : fs::directory_iterator(std::string(LSF_SOURCE_DIR) + "/data/experiments")) {
-        if (e.path().extension() != ".yaml") continue;
-        SCOPED_TRACE(e.path().string());
-        const Plan p = load_plan(e.path().string());
-        EXPECT_FALSE(p.rows.empty());
-        ++n;
-    }
-    EXPECT_GE(n, 6);
+// The PV-RCNN half of Table II has its Source Only and Ours rows on the PV-RCNN configs of the
+// waymo-like source, Ours' stage 1 from scratch (as the paper) and stage 2 taught by it, and Closed
+// Gap from its own Source Only (every shipped plan loading: ShippedPlansLoadAndTheirOverridesApply).
+TEST(ExperimentPlan, ThePvRcnnTable) {
     const Plan p = load_plan(std::string(LSF_SOURCE_DIR) + "/data/experiments/table2_pv_rcnn.yaml");
     EXPECT_EQ(p.baseline, "source_only");
     EXPECT_EQ(p.targets, (std::vector<std::string>{"nuscenes", "kitti"}));
     const Row& so = p.row("source_only");
     ASSERT_EQ(so.stages.size(), 1u);
-    EXPECT_NE(so.stages[0].cfg.find("cfgs/sim/pv_rcnn.yaml"), std::string::npos) << so.stages[0].cfg;
+    EXPECT_NE(so.stages[0].cfg.find("cfgs/sim_waymo/pv_rcnn.yaml"), std::string::npos) << so.stages[0].cfg;
     const Row& ours = p.row("ours");
     ASSERT_EQ(ours.stages.size(), 2u);
     EXPECT_NE(ours.stages[0].cfg.find("lsf_pv_rcnn_stage1.yaml"), std::string::npos);
     EXPECT_NE(ours.stages[1].cfg.find("lsf_pv_rcnn_stage2.yaml"), std::string::npos);
-    EXPECT_EQ(ours.stages[0].pretrained.row, "source_only");
+    EXPECT_TRUE(ours.stages[0].pretrained.empty());
     EXPECT_EQ(ours.stages[1].teacher.row, "ours");
     EXPECT_EQ(ours.stages[1].teacher.stage, "stage1");
     EXPECT_EQ(p.row("oracle_kitti").oracle, "kitti");

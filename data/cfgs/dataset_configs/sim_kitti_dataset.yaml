@@ -3,7 +3,7 @@
 # FOV crop works), cropped for 2-core training. Differences from kitti_dataset.yaml: 51.2 x 51.2 m in
 # front (KITTI 70.4 x 80 m), 0.1 m voxels in x/y (KITTI 0.05 m: 4x fewer BEV pixels, coarser
 # localisation). gt_sampling as KITTI, from ROOT/lsf_gt_database_train.bin: build it once with
-# `lsf gt-database ROOT` (tools/demo.sh does).
+# `lsf gt-database ROOT` (tools/demo_single_domain.sh does).
 # FOV_POINTS_ONLY True matters: without it the unlabelled cars beside the car (outside +-45 deg but
 # inside the range) are trained as background (measured on the demo: 3D AP_R40 moderate 1.6 -> 28).
 DATASET: 'KittiDataset'

@@ -8,7 +8,7 @@
 #  - camera-FOV crop as KITTI (FOV_POINTS_ONLY True): labels exist only in front of the car;
 #  - 5 epochs at batch 2 on 1,600 simulated frames (4,000 steps; KITTI: 80 epochs of 3,712 frames
 #    at batch 4 x 8 GPUs), fewer proposals (train NMS 2048 -> 256).
-# `make demo` trains it (tools/demo.sh): Car 3D AP_R40 moderate ~80 at IoU 0.7 on the simulated
+# `make demo-single` trains it (tools/demo_single_domain.sh): Car 3D AP_R40 moderate ~80 at IoU 0.7 on the simulated
 # validation frames; README has the measured table.
 _BASE_CONFIG_: cfgs/kitti_models/second_iou.yaml
 
