@@ -65,7 +65,7 @@ demo-single: build
 	./tools/demo_single_domain.sh $(BUILD_DIR)/bin/lsf
 
 # The full plans of docs/experiments.md, resumable: re-running continues where it stopped.
-EXPERIMENTS ?= table2_second_iou table4_st3d fig4_beams table3_ablation
+EXPERIMENTS ?= table2_second_iou table2_pv_rcnn table4_st3d fig4_beams table3_ablation
 experiments: build
 	for p in $(EXPERIMENTS); do \
 	  OMP_WAIT_POLICY=$${OMP_WAIT_POLICY:-passive} $(BUILD_DIR)/bin/lsf experiment \
