@@ -22,6 +22,7 @@
 #include "lib/sim/simulator.h"
 #include "nn/checkpoint.h"
 #include "tests/detectors/sim_fixture.h"
+#include "tests/run_util.h"
 #include "tests/test_util.h"
 
 using namespace lsf;
@@ -60,43 +61,6 @@ TrainOptions options(const std::string& root, const std::string& out, int epochs
     return o;
 }
 
-std::vector<std::vector<std::string>> metrics_without_time(const std::string& path) {
-    std::vector<std::vector<std::string>> rows;
-    int drop = -1;
-    for (const std::string& l : split_lines(read_file_text(path))) {
-        std::vector<std::string> c;
-        std::stringstream ss(l);
-        for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
-        if (rows.empty())
-            for (size_t i = 0; i < c.size(); ++i)
-                if (c[i] == "seconds") drop = int(i);
-        if (drop >= 0 && size_t(drop) < c.size()) c.erase(c.begin() + drop);
-        rows.push_back(c);
-    }
-    return rows;
-}
-
-// Column `name` of metrics.csv as numbers.
-std::vector<double> column(const std::string& path, const std::string& name) {
-    const auto rows = metrics_without_time(path);
-    std::vector<double> v;
-    if (rows.empty()) return v;
-    const auto it = std::find(rows[0].begin(), rows[0].end(), name);
-    if (it == rows[0].end()) return v;
-    const size_t k = size_t(it - rows[0].begin());
-    for (size_t r = 1; r < rows.size(); ++r) v.push_back(std::stod(rows[r].at(k)));
-    return v;
-}
-
-std::map<std::string, std::vector<uint8_t>> records(const std::string& ckpt) {
-    std::map<std::string, std::vector<uint8_t>> m;
-    for (const auto& t : nn::checkpoint_read(ckpt).tensors) {
-        const uint8_t* p = static_cast<const uint8_t*>(t.tensor.raw());
-        m[t.name] = std::vector<uint8_t>(p, p + t.tensor.numel() * dtype_size(t.tensor.dtype()));
-    }
-    return m;
-}
-
 std::vector<float> floats(const std::vector<uint8_t>& b) {
     std::vector<float> v(b.size() / sizeof(float));
     std::memcpy(v.data(), b.data(), v.size() * sizeof(float));
@@ -126,7 +90,7 @@ TEST_F(DtsTrain, EmaTeacherAfterOneStepIsTheHandBlend) {
     o.max_iters = 1;
     const TrainResult r = train_model(c, o);
     ASSERT_EQ(r.iterations, 1);
-    const auto rec = records(r.last_checkpoint);
+    const auto rec = checkpoint_records(r.last_checkpoint);
     // The start: the model train_model builds from the seed (teacher = student at step 0).
     Rng init(o.seed);
     const std::unique_ptr<Detector3D> start = build_detector(c, init);
@@ -169,9 +133,9 @@ TEST_F(DtsTrain, TargetLabelsAreNeverRead) {
               metrics_without_time(source_ + "/labels_bad/metrics.csv"));
     EXPECT_EQ(metrics_without_time(source_ + "/labels_ok/metrics.csv"),
               metrics_without_time(source_ + "/labels_none/metrics.csv"));
-    EXPECT_TRUE(records(a.last_checkpoint) == records(b.last_checkpoint));
-    EXPECT_TRUE(records(a.last_checkpoint) == records(n.last_checkpoint));
-    EXPECT_GT(column(source_ + "/labels_ok/metrics.csv", "dts_pos_ps_bbox")[0], 0);  // pseudo-labels were trained on
+    EXPECT_TRUE(checkpoint_records(a.last_checkpoint) == checkpoint_records(b.last_checkpoint));
+    EXPECT_TRUE(checkpoint_records(a.last_checkpoint) == checkpoint_records(n.last_checkpoint));
+    EXPECT_GT(metrics_column(source_ + "/labels_ok/metrics.csv", "dts_pos_ps_bbox")[0], 0);  // pseudo-labels were trained on
     fs::remove_all(bad);
     fs::remove_all(none);
 }
@@ -203,7 +167,7 @@ TEST_F(DtsTrain, ResumesExactlyInsideAnEpoch) {
     EXPECT_EQ(resumed.iterations, 6);
     EXPECT_EQ(read_file_text(full.last_checkpoint), read_file_text(resumed.last_checkpoint));
     EXPECT_EQ(metrics_without_time(source_ + "/full/metrics.csv"), metrics_without_time(source_ + "/cut/metrics.csv"));
-    const auto rec = records(full.last_checkpoint);
+    const auto rec = checkpoint_records(full.last_checkpoint);
     for (const char* k : {"extra/dts/pseudo_label_epoch", "extra/dts/pseudo_label_counts", "extra/dts/pseudo_label_boxes"})
         EXPECT_TRUE(rec.count(k)) << k;
 }
@@ -218,8 +182,8 @@ TEST_F(DtsTrain, SourceLossIgnoredLabelsAndTotals) {
     const TrainResult r = train_model(c, options(source_, source_ + "/src", 1));
     ASSERT_EQ(r.iterations, 3);
     const std::string m = source_ + "/src/metrics.csv";
-    const std::vector<double> loss = column(m, "loss"), oga = column(m, "dts_oga"), src = column(m, "dts_src_loss"),
-                              total = column(m, "dts_loss"), ign = column(m, "dts_ign_ps_bbox");
+    const std::vector<double> loss = metrics_column(m, "loss"), oga = metrics_column(m, "dts_oga"), src = metrics_column(m, "dts_src_loss"),
+                              total = metrics_column(m, "dts_loss"), ign = metrics_column(m, "dts_ign_ps_bbox");
     ASSERT_EQ(src.size(), 3u);
     double ignored = 0;
     for (size_t i = 0; i < 3; ++i) {
@@ -229,7 +193,7 @@ TEST_F(DtsTrain, SourceLossIgnoredLabelsAndTotals) {
         ignored += ign[i];
     }
     EXPECT_GT(ignored, 0);
-    for (double p : column(m, "dts_pos_ps_bbox")) EXPECT_EQ(p, 0);
+    for (double p : metrics_column(m, "dts_pos_ps_bbox")) EXPECT_EQ(p, 0);
 }
 
 TEST(DtsMatching, TeacherProposalsMovedIntoTheStudentFrame) {
@@ -256,7 +220,7 @@ TEST(DtsMatching, TeacherProposalsMovedIntoTheStudentFrame) {
         o.step = dts_step_factory(d);
         o.pretrained_model = pre.last_checkpoint;
         train_model(c, o);
-        for (double m : column(root + "/dts" + std::to_string(mapped) + "/metrics.csv", "dts_matched")) matched[mapped] += m;
+        for (double m : metrics_column(root + "/dts" + std::to_string(mapped) + "/metrics.csv", "dts_matched")) matched[mapped] += m;
     }
     std::printf("OGA pairs at IoU >= 0.5 over 4 steps: teacher proposals moved %g, as they are %g\n", matched[1],
                 matched[0]);

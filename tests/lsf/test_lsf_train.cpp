@@ -24,9 +24,12 @@
 #include "lib/sim/simulator.h"
 #include "nn/checkpoint.h"
 #include "tests/detectors/sim_fixture.h"
+#include "tests/run_util.h"
 
 using namespace lsf;
 using namespace lsf::det;
+using lsf::test::checkpoint_records;
+using lsf::test::metrics_without_time;
 namespace fs = std::filesystem;
 
 namespace {
@@ -60,37 +63,6 @@ DetectorConfig with_lsf(DetectorConfig c, std::vector<std::string> cands, const 
 }
 
 std::vector<std::string> lines_of(const std::string& path) { return split_lines(read_file_text(path)); }
-
-std::vector<std::string> cells(const std::string& line) {
-    std::vector<std::string> v;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) v.push_back(c);
-    return v;
-}
-
-// metrics.csv as rows of cells with the timing column ("seconds") removed.
-std::vector<std::vector<std::string>> metrics_without_time(const std::string& path) {
-    std::vector<std::vector<std::string>> rows;
-    int drop = -1;
-    for (const std::string& l : lines_of(path)) {
-        std::vector<std::string> c = cells(l);
-        if (rows.empty())
-            for (size_t i = 0; i < c.size(); ++i)
-                if (c[i] == "seconds") drop = int(i);
-        if (drop >= 0 && size_t(drop) < c.size()) c.erase(c.begin() + drop);
-        rows.push_back(c);
-    }
-    return rows;
-}
-
-std::map<std::string, std::vector<uint8_t>> records(const std::string& ckpt) {
-    std::map<std::string, std::vector<uint8_t>> m;
-    for (const auto& t : nn::checkpoint_read(ckpt).tensors) {
-        const uint8_t* p = static_cast<const uint8_t*>(t.tensor.raw());
-        m[t.name] = std::vector<uint8_t>(p, p + t.tensor.numel() * dtype_size(t.tensor.dtype()));
-    }
-    return m;
-}
 
 TrainOptions options(const std::string& root, const std::string& out, int epochs) {
     TrainOptions o;
@@ -134,7 +106,7 @@ TEST_F(LsfTrain, MethodOffEqualsPlainTraining) {
     EXPECT_EQ(b[0].back(), "lsf_tie");
     // the checkpoint: every record of plain training is in the LSF one with the same bytes; the LSF
     // run adds its selection stream and counts (the config text differs by its LSF section).
-    const auto pa = records(plain.last_checkpoint), pb = records(off.last_checkpoint);
+    const auto pa = checkpoint_records(plain.last_checkpoint), pb = checkpoint_records(off.last_checkpoint);
     for (const auto& [name, bytes] : pa) {
         ASSERT_TRUE(pb.count(name)) << name;
         EXPECT_TRUE(pb.at(name) == bytes) << name;
@@ -164,7 +136,7 @@ TEST_F(LsfTrain, StageTwoResumesExactly) {
     EXPECT_EQ(resumed.iterations, 4);
     EXPECT_EQ(read_file_text(full.last_checkpoint), read_file_text(resumed.last_checkpoint));
     EXPECT_EQ(metrics_without_time(root_ + "/s2_full/metrics.csv"), metrics_without_time(root_ + "/s2_cut/metrics.csv"));
-    const auto rec = records(full.last_checkpoint);
+    const auto rec = checkpoint_records(full.last_checkpoint);
     for (const char* k : {"rng/lsf/selection", "rng/lsf/teacher_roi_sampler", "extra/lsf/selection_counts"})
         EXPECT_TRUE(rec.count(k)) << k;
     EXPECT_GT(std::count_if(rec.begin(), rec.end(), [](const auto& e) { return e.first.rfind("extra/lsf/teacher/", 0) == 0; }),
@@ -186,7 +158,7 @@ TEST_F(LsfTrain, FrozenTeacherStageTwoLogsSelectionAndTerms) {
         step = dynamic_cast<LsfStep*>(s.get());
         return s;
     };
-    const auto source = records(source_);
+    const auto source = checkpoint_records(source_);
     int epochs_checked = 0;
     std::vector<int64_t> counts;
     const TrainResult r = train_model(c, o, {}, [&](int, const std::string&) {
@@ -202,7 +174,7 @@ TEST_F(LsfTrain, FrozenTeacherStageTwoLogsSelectionAndTerms) {
     });
     EXPECT_EQ(epochs_checked, 2);
     // the student did train (its weights left the teacher's)
-    EXPECT_FALSE(records(r.last_checkpoint).at("model_state/roi_head.shared_fc_layer.0.weight") ==
+    EXPECT_FALSE(checkpoint_records(r.last_checkpoint).at("model_state/roi_head.shared_fc_layer.0.weight") ==
                  source.at("model_state/roi_head.shared_fc_layer.0.weight"));
     // metrics.csv: selection and loss terms, finite; lsf_loss = loss + FCA + 5 GERA
     const auto rows = metrics_without_time(root_ + "/s2_frozen/metrics.csv");
