@@ -16,13 +16,13 @@ struct CmdResult {
     std::string out;  // stdout + stderr
 };
 
-// Passive OpenMP waiting unless the environment sets a policy: on a machine shared with other jobs,
-// spinning worker threads make each small parallel region wait for descheduled spinners (30x
-// slower measured under load).
-inline CmdResult run_lsf(const std::string& args) {
+// Run a shell command line, stdout + stderr collected. Passive OpenMP waiting unless the environment
+// sets a policy: on a machine shared with other jobs, spinning worker threads make each small
+// parallel region wait for descheduled spinners (30x slower measured under load).
+inline CmdResult run_shell(const std::string& command_line) {
     CmdResult r;
     const char* wp = std::getenv("OMP_WAIT_POLICY");
-    const std::string cmd = std::string(wp ? "" : "OMP_WAIT_POLICY=passive ") + LSF_BIN + " " + args + " 2>&1";
+    const std::string cmd = std::string(wp ? "" : "OMP_WAIT_POLICY=passive ") + command_line + " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     if (!p) return r;
     char buf[4096];
@@ -31,6 +31,11 @@ inline CmdResult run_lsf(const std::string& args) {
     const int st = pclose(p);
     r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     return r;
+}
+
+// `lsf ARGS` through the built binary.
+inline CmdResult run_lsf(const std::string& args) {
+    return run_shell(std::string(LSF_BIN) + " " + args);
 }
 
 // A 32-beam sensor in front of the car, 4..7 cars inside the tiny config's 25.6 x 25.6 m window.

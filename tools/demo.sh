@@ -9,17 +9,10 @@
 # Sized for about 30 minutes on 2 cores; every step draws a progress bar. Re-running resumes.
 # usage: tools/demo.sh [LSF_BINARY] [OUT_DIR]; env: DEMO_PLAN (default data/experiments/demo.yaml),
 #        DEMO_SEEDS (default: the plan's), LSF_NUM_THREADS.
-set -euo pipefail
-LSF=${1:-build/bin/lsf}
-OUT=${2:-output/demo}
-HERE=$(cd "$(dirname "$0")/.." && pwd)
+DEMO_DEFAULT_OUT=output/demo
+source "$(dirname "$0")/demo_env.sh"
 PLAN=${DEMO_PLAN:-$HERE/data/experiments/demo.yaml}
-# Worker threads sleep instead of spinning while they wait: on a shared or busy machine spinning
-# threads make every small parallel region wait for descheduled spinners (docs/training.md).
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 
-"$LSF" --version
-start=$(date +%s)
 echo "== 1/2 the experiment: $PLAN -> $OUT (simulate, train Source Only and Ours, evaluate on every domain)"
 "$LSF" experiment --plan "$PLAN" --out "$OUT" ${DEMO_SEEDS:+--seeds "$DEMO_SEEDS"}
 
@@ -36,11 +29,10 @@ for dom in kitti nuscenes; do
     done
 done
 
-end=$(date +%s)
 echo
 cat "$OUT/tables.md"
 echo
-echo "demo finished in $(( (end - start) / 60 )) min $(( (end - start) % 60 )) s:"
+demo_finished
 echo "  tables            $OUT/tables.md (JSON: $OUT/tables.json)"
 echo "  plots             $OUT/fig4.png (AP_3D against beams), $OUT/bars.png (AP_3D per domain)"
 echo "  BEV pictures      $OUT/bev/*.png (left Source Only, right Ours)"

@@ -1,47 +1,41 @@
 #!/usr/bin/env bash
-# The main job (`make demo`): the cross-sensor experiment at demo size (data/experiments/demo.yaml,
-# docs/experiments.md). Simulates a waymo-like source (700 + 60 frames) and kitti-like and
-# nuscenes-like targets (60 validation frames each, the kitti-like one also at 32, 32^, 16 and 16^
-# beams), trains a 2-core SECOND-IoU on the source (Source Only) and the LSF method on top of it
-# (Ours), evaluates both on every domain with the cross-domain protocol, prints the table, draws the
-# AP-against-beams plot (Fig. 4) and the per-domain bars, and saves BEV pictures of a few target
-# frames with both models' boxes (left Source Only, right Ours; ground truth green, detections red).
-# Sized for about 30 minutes on 2 cores; every step draws a progress bar. Re-running resumes.
-# usage: tools/demo_single_domain.sh [LSF_BINARY] [OUT_DIR]; env: DEMO_PLAN (default data/experiments/demo.yaml),
-#        DEMO_SEEDS (default: the plan's), LSF_NUM_THREADS.
-set -euo pipefail
-LSF=${1:-build/bin/lsf}
-OUT=${2:-output/demo_single}
-HERE=$(cd "$(dirname "$0")/.." && pwd)
-PLAN=${DEMO_PLAN:-$HERE/data/experiments/demo.yaml}
-# Worker threads sleep instead of spinning while they wait: on a shared or busy machine spinning
-# threads make every small parallel region wait for descheduled spinners (docs/training.md).
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
+# The single-domain demo (`make demo-single`): simulate a kitti-like dataset (1,600 + 100 frames) and
+# its gt_sampling database, train a sim/ SECOND-IoU on it (5 epochs, validation AP after each), test
+# it on the simulated validation split, print the KITTI AP table and save BEV pictures (ground truth
+# green, detections red) of a few validation frames. Sized for under 30 minutes on 2 cores; every
+# step draws a progress bar. Re-running resumes.
+# usage: tools/demo_single_domain.sh [LSF_BINARY] [OUT_DIR]; env: DEMO_TRAIN_FRAMES, DEMO_VAL_FRAMES,
+#        DEMO_EPOCHS, DEMO_CFG (default data/cfgs/sim/second_iou.yaml), LSF_NUM_THREADS.
+DEMO_DEFAULT_OUT=output/demo_single
+source "$(dirname "$0")/demo_env.sh"
+CFG=${DEMO_CFG:-$HERE/data/cfgs/sim/second_iou.yaml}
+TRAIN_FRAMES=${DEMO_TRAIN_FRAMES:-1600}
+VAL_FRAMES=${DEMO_VAL_FRAMES:-100}
+EPOCHS=${DEMO_EPOCHS:-5}
 
-"$LSF" --version
-start=$(date +%s)
-echo "== 1/2 the experiment: $PLAN -> $OUT (simulate, train Source Only and Ours, evaluate on every domain)"
-"$LSF" experiment --plan "$PLAN" --out "$OUT" ${DEMO_SEEDS:+--seeds "$DEMO_SEEDS"}
+DATA=$OUT/sim_kitti_${TRAIN_FRAMES}_${VAL_FRAMES}  # named by its size: other sizes never reuse it
+RUN=$OUT/run_$(basename "$CFG" .yaml)_${TRAIN_FRAMES}x${EPOCHS}
+echo "== 1/3 simulate: $TRAIN_FRAMES train + $VAL_FRAMES val kitti-like frames -> $DATA"
+if [ ! -f "$DATA/ImageSets/val.txt" ]; then
+    "$LSF" simulate --profile kitti-like --frames "$TRAIN_FRAMES" --val-frames "$VAL_FRAMES" --seed 2024 --out "$DATA"
+else
+    echo "   (already there)"
+fi
+if [ ! -f "$DATA/lsf_gt_database_train.bin" ]; then  # the gt_sampling database of the training split
+    "$LSF" gt-database "$DATA"
+fi
 
-echo "== 2/2 BEV pictures of target frames: left Source Only, right Ours (ground truth green, detections red)"
-mkdir -p "$OUT/bev"
-for dom in kitti nuscenes; do
-    ids=$(head -n 2 "$OUT/data/$dom/ImageSets/val.txt")
-    for id in $ids; do
-        "$LSF" render --points "$OUT/data/$dom/training/velodyne/$id.bin" \
-            --labels "$OUT/data/$dom/training/label_2/$id.txt" --calib "$OUT/data/$dom/training/calib/$id.txt" \
-            --results "$OUT/eval/source_only/seed0/$dom/final_result/data/$id.txt" \
-            --results "$OUT/eval/ours/seed0/$dom/final_result/data/$id.txt" \
-            --range -51.2,-51.2,-4.2,51.2,51.2,1.8 --min-score 0.3 --out "$OUT/bev/${dom}_$id.png"
-    done
-done
+echo "== 2/3 train: $(basename "$CFG"), $EPOCHS epochs -> $RUN (log: $RUN/train.log)"
+"$LSF" train --cfg "$CFG" --data "$DATA" --out "$RUN" --epochs "$EPOCHS" --resume --ckpt-keep 2 \
+    --eval-every 1 --eval-split val  # validation AP after every epoch: $RUN/eval_metrics.csv
 
-end=$(date +%s)
+echo "== 3/3 test on the simulated validation split (AP table, BEV pictures of 4 frames)"
+CKPT="$RUN/ckpt/checkpoint_epoch_$EPOCHS.lsf"
+"$LSF" test --ckpt "$CKPT" --data "$DATA" --split val --out "$OUT/test" --render 4
+
 echo
-cat "$OUT/tables.md"
-echo
-echo "demo finished in $(( (end - start) / 60 )) min $(( (end - start) % 60 )) s:"
-echo "  tables            $OUT/tables.md (JSON: $OUT/tables.json)"
-echo "  plots             $OUT/fig4.png (AP_3D against beams), $OUT/bars.png (AP_3D per domain)"
-echo "  BEV pictures      $OUT/bev/*.png (left Source Only, right Ours)"
-echo "  runs and logs     $OUT/runs/, $OUT/eval/, $OUT/logs/"
+demo_finished
+echo "  AP table          $OUT/test/result.txt (JSON: $OUT/test/eval.json)"
+echo "  result files      $OUT/test/final_result/data/"
+echo "  BEV pictures      $OUT/test/bev/*.png (ground truth green, detections red)"
+echo "  training metrics  $RUN/metrics.csv, validation AP per epoch $RUN/eval_metrics.csv, checkpoints $RUN/ckpt/"
