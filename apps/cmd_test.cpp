@@ -139,7 +139,7 @@ int run_test(int argc, char** argv) {
                 out.c_str());
     if (!a.has("--no-eval")) {
         const det::DataConfig& dc = m.cfg.data_config;
-        const eval::EvalResult r = app::evaluate_frames(root, inf, m.cfg.class_names, dc);
+        const eval::EvalResult r = app::evaluate_frames(inf, m.cfg.class_names, dc);
         const std::string table = eval::format_openpcdet_table(r);
         std::printf("%s", table.c_str());
         for (const eval::ClassResult& c : r.classes)

@@ -103,6 +103,8 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
         out.ids.push_back(id);
         out.detections.push_back(std::move(d[0]));
         out.objects.push_back(std::move(objs));
+        out.calibs.push_back(calib);
+        out.label_paths.push_back(kitti.label_path(id));
         if (progress) bar.update(i + 1, strprintf("%zu boxes", out.detections.back().boxes.size()));
     }
     if (progress) bar.finish();
@@ -110,20 +112,19 @@ InferenceOutput run_inference(det::Detector3D& model, const det::DetectorConfig&
     return out;
 }
 
-eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes, const det::DataConfig& dc) {
+eval::EvalResult evaluate_frames(const InferenceOutput& inf, const std::vector<std::string>& classes,
+                                 const det::DataConfig& dc) {
     const std::string& eval_mode = dc.eval_mode;
     LSF_CHECK(eval_mode == "kitti" || eval_mode == "overall", "evaluation: EVAL_MODE '%s' (kitti, overall)",
               eval_mode.c_str());
     std::vector<std::vector<KittiObject>> gt, det = inf.objects;
     for (size_t i = 0; i < inf.ids.size(); ++i) {
-        const std::string p = root + "/training/label_2/" + inf.ids[i] + ".txt";
+        const std::string& p = inf.label_paths[i];
         LSF_CHECK(file_exists(p), "evaluation: label file %s missing", p.c_str());
         gt.push_back(eval::parse_eval_objects(read_file_text(p), false, p));
         if (dc.test.eval_in_range) {
-            const Calib calib = read_kitti_calib(root + "/training/calib/" + inf.ids[i] + ".txt");
-            gt[i] = det::objects_in_range(std::move(gt[i]), calib, dc);
-            det[i] = det::objects_in_range(std::move(det[i]), calib, dc);
+            gt[i] = det::objects_in_range(std::move(gt[i]), inf.calibs[i], dc);
+            det[i] = det::objects_in_range(std::move(det[i]), inf.calibs[i], dc);
         }
     }
     if (eval_mode == "overall")  // ST3D's 360-degree protocol (docs/eval.md)
@@ -185,7 +186,7 @@ void validate_epoch(const det::DetectorConfig& cfg, const TrainAppOptions& o, in
     const std::string dir = o.train.out_dir + "/eval/epoch_" + std::to_string(epoch) + "/" + split;
     const double t0 = now_s();
     InferenceOutput inf = run_inference(*m.det, m.cfg, o.train.data_root, split, dir + "/final_result/data", false);
-    const eval::EvalResult r = evaluate_frames(o.train.data_root, inf, m.cfg.class_names, m.cfg.data_config);
+    const eval::EvalResult r = evaluate_frames(inf, m.cfg.class_names, m.cfg.data_config);
     write_file_atomic(dir + "/result.txt", eval::format_openpcdet_table(r));
     const std::string csv_path = o.train.out_dir + "/eval_metrics.csv";
     const bool fresh = !file_exists(csv_path);

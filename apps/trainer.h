@@ -59,6 +59,8 @@ struct InferenceOutput {
     std::vector<std::string> ids;
     std::vector<det::Detections> detections;      // LiDAR frame
     std::vector<std::vector<KittiObject>> objects;  // the result-file lines
+    std::vector<Calib> calibs;                      // each frame's calibration, as read for its results
+    std::vector<std::string> label_paths;           // each frame's label file (KittiDataset::label_path)
     StageTimes times;
 };
 using FrameCallback = std::function<void(int64_t index, const std::string& id, const det::FrameData& frame,
@@ -67,12 +69,12 @@ InferenceOutput run_inference(det::Detector3D& det, const det::DetectorConfig& c
                               const std::string& split, const std::string& result_dir, bool progress,
                               const FrameCallback& on_frame = {});
 
-// KITTI evaluation of inference output against root/training/label_2 (all label objects, as the
+// KITTI evaluation of inference output against the frames' label files (all label objects, as the
 // devkit reads them) for the classes given, under the dataset config's evaluation keys: with
 // TEST.EVAL_IN_RANGE only the objects inside POINT_CLOUD_RANGE (x, y) count; EVAL_MODE "overall" turns
 // labels and results into ST3D's dummy-box objects (eval::to_overall_objects).
-eval::EvalResult evaluate_frames(const std::string& root, const InferenceOutput& inf,
-                                 const std::vector<std::string>& classes, const det::DataConfig& dc);
+eval::EvalResult evaluate_frames(const InferenceOutput& inf, const std::vector<std::string>& classes,
+                                 const det::DataConfig& dc);
 // AP (percent) of class `cls`, metric (eval::k3d, kBev, kBbox), difficulty 0..2, first overlap set.
 double ap_of(const eval::EvalResult& r, const std::string& cls, int metric, int difficulty, bool r40 = true);
 
