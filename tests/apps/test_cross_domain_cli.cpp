@@ -5,16 +5,19 @@
 // with 5 px to spare), SHIFT_COOR + EVAL_MODE overall + the test-time anchor of the →KITTI protocol
 // (eval.json's protocol and reported values, one value in every difficulty column, `lsf eval
 // --eval-mode overall` on the same files agreeing), a --target-cfg file (model keys kept, --set
-// winning over it), and bad values refused.
+// winning over it), TEST.EVAL_IN_RANGE (the same APs as `lsf eval` on the in-range lines), and bad
+// values refused.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "lib/core/check.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
 #include "lib/io/kitti.h"
@@ -207,4 +210,80 @@ TEST_F(CrossDomainCli, TargetCfgFileAppliesItsKeysAndKeepsTheModelsRange) {
                                                                "/data/cfgs/dataset_targets/" + t + ".yaml");
         EXPECT_EQ(s.code, 0) << t << s.out;
     }
+}
+
+// The label or result lines of a file whose LiDAR-frame centre lies inside the tiny config's range
+// in x and y ([0, 25.6) x [-12.8, 12.8)), DontCare kept; counts the lines dropped.
+std::string lines_in_range(const std::string& path, const lsf::Calib& calib, int* dropped) {
+    std::istringstream in(lsf::read_file_text(path));
+    std::string line, kept;
+    while (std::getline(in, line)) {
+        std::istringstream f(line);
+        std::string type;
+        double v[14] = {};
+        f >> type;
+        for (double& x : v) f >> x;  // truncated .. ry; location x y z = fields 11..13
+        const lsf::Vec3 c = lsf::rect_to_lidar({v[10], v[11], v[12]}, calib);
+        const bool inside = c[0] >= 0 && c[0] < 25.6 && c[1] >= -12.8 && c[1] < 12.8;
+        if (type == "DontCare" || inside)
+            kept += line + "\n";
+        else
+            ++*dropped;
+    }
+    return kept;
+}
+
+TEST_F(CrossDomainCli, EvalInRangeEqualsTheEvaluationOfTheInRangeLines) {
+    // A copy of the frames with 20 more cars per label file, 30-48 m ahead (beyond the 25.6 m window).
+    // `lsf test` with TEST.EVAL_IN_RANGE reports what `lsf eval` reports on copies of the label and
+    // result files holding only the lines inside the model's range; without it the far cars count
+    // (missed: the recall, and so the AP, falls).
+    const std::string far = tmp_ + "/far";
+    fs::copy(data_, far, fs::copy_options::recursive);
+    for (const char* id : kIds) {
+        const lsf::Calib calib = lsf::read_kitti_calib(far + "/training/calib/" + id + ".txt");
+        std::ofstream lab(far + "/training/label_2/" + id + ".txt", std::ios::app);
+        for (int k = 0; k < 20; ++k) {
+            const lsf::Vec3 c = lsf::lidar_to_rect({30.0 + 6.0 * (k % 4), -10.0 + 5.0 * (k / 4), -1.7}, calib);
+            lab << lsf::strprintf("Car 0.00 0 0.00 600.0 170.0 640.0 200.0 1.50 1.60 3.90 %.2f %.2f %.2f 0.00\n",
+                                  c[0], c[1], c[2]);
+        }
+    }
+    auto test_far = [&](const std::string& out, const std::string& extra) {
+        return run_lsf("test --ckpt " + ckpt_ + " --data " + far + " --split train --out " + tmp_ + "/" + out +
+                       " --no-progress --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0"
+                       " --set DATA_CONFIG.FOV_POINTS_ONLY=False" + extra);
+    };
+    const CmdResult r = test_far("inrange", " --set DATA_CONFIG.TEST.EVAL_IN_RANGE=True"),
+                    all = test_far("allrange", " --set DATA_CONFIG.TEST.EVAL_IN_RANGE=False");
+    ASSERT_EQ(r.code, 0) << r.out;
+    ASSERT_EQ(all.code, 0) << all.out;
+    const std::string labels = tmp_ + "/inrange_labels", res = tmp_ + "/inrange_results";
+    fs::create_directories(labels);
+    fs::create_directories(res);
+    int labels_dropped = 0, results_dropped = 0;
+    for (const char* id : kIds) {
+        const lsf::Calib calib = lsf::read_kitti_calib(far + "/training/calib/" + id + ".txt");
+        std::ofstream(labels + "/" + id + ".txt")
+            << lines_in_range(far + "/training/label_2/" + id + ".txt", calib, &labels_dropped);
+        std::ofstream(res + "/" + id + ".txt") << lines_in_range(results("inrange", id), calib, &results_dropped);
+    }
+    EXPECT_EQ(labels_dropped, 80);  // exactly the added far cars
+    const CmdResult ev = run_lsf("eval --labels " + labels + " --results " + res + " --frames " + far +
+                                 "/ImageSets/train.txt --classes Car --json " + tmp_ + "/inrange_eval.json");
+    ASSERT_EQ(ev.code, 0) << ev.out;
+    const std::string js = lsf::read_file_text(tmp_ + "/inrange/eval.json"),
+                      ej = lsf::read_file_text(tmp_ + "/inrange_eval.json"),
+                      aj = lsf::read_file_text(tmp_ + "/allrange/eval.json");
+    // The per-class block (bbox, bev, 3d, aos at every difficulty) and the reported values.
+    auto aps = [](const std::string& j) {
+        const size_t a = j.find("\"Car\": {"), p = j.find("\"protocol\""), r = j.find("\"reported\"");
+        return a == std::string::npos || p == std::string::npos || r == std::string::npos
+                   ? std::string("(missing)")
+                   : j.substr(a, p - a) + j.substr(r);
+    };
+    EXPECT_NE(aps(js), "(missing)") << js;
+    EXPECT_EQ(aps(ej), aps(js));
+    EXPECT_NE(js.find("\"eval_in_range\": true"), std::string::npos) << js;
+    EXPECT_NE(aps(aj), aps(js)) << "the far cars, missed, should lower the AP without the range filter";
 }
