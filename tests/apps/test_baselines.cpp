@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "tests/cli_util.h"
+#include "tests/run_util.h"
 
 namespace fs = std::filesystem;
 
@@ -39,24 +40,6 @@ const std::string kTinyPv =
     " --set MODEL.PFE.NUM_KEYPOINTS=256 --set MODEL.ROI_HEAD.TARGET_CONFIG.ROI_PER_IMAGE=16"
     " --set MODEL.ROI_HEAD.SHARED_FC=64,64 --set OPTIMIZATION.BATCH_SIZE_PER_GPU=1";
 
-// The column `name` of a metrics.csv.
-std::vector<double> column(const std::string& path, const std::string& name) {
-    std::ifstream f(path);
-    std::string line, cell;
-    std::getline(f, line);
-    std::stringstream hs(line);
-    int col = -1;
-    for (int k = 0; std::getline(hs, cell, ','); ++k)
-        if (cell == name) col = k;
-    std::vector<double> v;
-    while (col >= 0 && std::getline(f, line)) {
-        std::stringstream ls(line);
-        for (int k = 0; std::getline(ls, cell, ','); ++k)
-            if (k == col) v.push_back(std::stod(cell));
-    }
-    return v;
-}
-
 class BaselineCli : public ::testing::Test {
 protected:
     static std::string tmp_, data_;
@@ -79,7 +62,7 @@ protected:
         const CmdResult r = run_lsf("train --cfg " + kCfgs + cfg + " --data " + data_ + " --out " + tmp_ + "/" + run +
                                     " --epochs 1 --max-iters 2 --no-progress" + tiny + extra);
         EXPECT_EQ(r.code, 0) << r.out;
-        const std::vector<double> loss = column(tmp_ + "/" + run + "/metrics.csv", "loss");
+        const std::vector<double> loss = lsf::test::metrics_column(tmp_ + "/" + run + "/metrics.csv", "loss");
         EXPECT_EQ(loss.size(), 2u) << cfg;
         for (double l : loss) EXPECT_TRUE(std::isfinite(l)) << cfg;
         return loss;
@@ -120,8 +103,8 @@ TEST_F(BaselineCli, LsfPvRcnnStagesTrain) {
     ASSERT_TRUE(fs::exists(s1));
     train("lsf_pv_rcnn_stage2.yaml", "pv_s2", cands + " --teacher " + s1 + " --pretrained_model " + s1, kTinyPv);
     const std::string m = tmp_ + "/pv_s2/metrics.csv";
-    const std::vector<double> loss = column(m, "loss"), fca = column(m, "lsf_fca"), gera = column(m, "lsf_gera"),
-                              total = column(m, "lsf_loss"), point = column(m, "point_loss_cls");
+    const std::vector<double> loss = lsf::test::metrics_column(m, "loss"), fca = lsf::test::metrics_column(m, "lsf_fca"), gera = lsf::test::metrics_column(m, "lsf_gera"),
+                              total = lsf::test::metrics_column(m, "lsf_loss"), point = lsf::test::metrics_column(m, "point_loss_cls");
     ASSERT_EQ(gera.size(), 2u);
     ASSERT_EQ(fca.size(), 2u);
     ASSERT_EQ(total.size(), 2u);

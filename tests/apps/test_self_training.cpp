@@ -15,6 +15,7 @@
 #include "detectors/self_training/pseudo_label.h"
 #include "lib/io/io_util.h"
 #include "tests/cli_util.h"
+#include "tests/run_util.h"
 
 namespace fs = std::filesystem;
 using lsf::read_file_text;
@@ -55,21 +56,6 @@ std::string st3d_args(const std::string& target, const std::string& out) {
     const St3dRoots& r = roots();
     return "train --cfg " + kSt3dCfg + " --data " + r.source + " --out " + out + " --no-progress --pretrained_model " +
            r.source_ckpt + " --set DATA_CONFIG_TAR.DATA_PATH=" + target;
-}
-
-// metrics.csv without its wall-time column (the 5th).
-std::string metrics_without_time(const std::string& run) {
-    std::string out;
-    for (const std::string& line : lsf::split_lines(read_file_text(run + "/metrics.csv"))) {
-        std::vector<std::string> cells;
-        size_t b = 0;
-        for (size_t e; (e = line.find(',', b)) != std::string::npos; b = e + 1) cells.push_back(line.substr(b, e - b));
-        cells.push_back(line.substr(b));
-        for (size_t i = 0; i < cells.size(); ++i)
-            if (i != 4) out += cells[i] + ",";
-        out += "\n";
-    }
-    return out;
 }
 
 }  // namespace
@@ -150,7 +136,7 @@ TEST(SelfTraining, TargetLabelsAreNeverRead) {
     const CmdResult b = run_lsf(st3d_args(broken, r.dir + "/broken") + " --max-iters 6");
     ASSERT_EQ(a.code, 0) << a.out;
     ASSERT_EQ(b.code, 0) << b.out;
-    EXPECT_EQ(metrics_without_time(r.dir + "/clean"), metrics_without_time(r.dir + "/broken"));
+    EXPECT_EQ(lsf::test::metrics_without_time(r.dir + "/clean/metrics.csv"), lsf::test::metrics_without_time(r.dir + "/broken/metrics.csv"));
     for (const char* f : {"/ps_label/ps_label_e0.txt", "/ps_label/ps_label_e1.txt"})
         EXPECT_EQ(read_file_text(r.dir + "/clean" + f), read_file_text(r.dir + "/broken" + f)) << f;
     // The corruption is real: a labelled run on the broken root fails on its labels.
@@ -171,7 +157,7 @@ TEST(SelfTraining, ResumeReloadsPseudoLabelsExactly) {
     ASSERT_EQ(b2.code, 0) << b2.out;
     EXPECT_NE(b2.out.find("ST3D pseudo-labels of epoch 1 reloaded from"), std::string::npos) << b2.out;
     EXPECT_EQ(read_file_text(cut + "/ps_label/ps_label_e1.txt"), e1);
-    EXPECT_EQ(metrics_without_time(straight), metrics_without_time(cut));
+    EXPECT_EQ(lsf::test::metrics_without_time(straight + "/metrics.csv"), lsf::test::metrics_without_time(cut + "/metrics.csv"));
     for (const char* f : {"/ps_label/ps_label_e0.txt", "/ps_label/ps_label_e1.txt"})
         EXPECT_EQ(read_file_text(straight + f), read_file_text(cut + f)) << f;
     EXPECT_EQ(read_file_text(straight + "/ckpt/checkpoint_epoch_2.lsf"), read_file_text(cut + "/ckpt/checkpoint_epoch_2.lsf"));
