@@ -3,9 +3,11 @@
 // small simulated dataset and the tiny SECOND-IoU training the apps tests start from.
 #pragma once
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -31,6 +33,16 @@ inline CmdResult run_shell(const std::string& command_line) {
     const int st = pclose(p);
     r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     return r;
+}
+
+// An empty folder /tmp/lsf_test_NAME_PID (emptied first when an earlier run left it).
+inline std::string fresh_tmp_dir(const std::string& name) {
+    namespace fs = std::filesystem;
+    const std::string d =
+        (fs::temp_directory_path() / ("lsf_test_" + name + "_" + std::to_string(::getpid()))).string();
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
 }
 
 // `lsf ARGS` through the built binary.

@@ -18,13 +18,7 @@ namespace {
 
 const std::string kTools = std::string(LSF_SOURCE_DIR) + "/tools/";
 
-std::string tmp_dir(const std::string& name) {
-    const std::string d =
-        (fs::temp_directory_path() / ("lsf_test_demo_" + name + "_" + std::to_string(getpid()))).string();
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
+std::string tmp_dir(const std::string& name) { return lsf::test::fresh_tmp_dir("demo_" + name); }
 
 int count_png(const std::string& dir) {
     int n = 0;

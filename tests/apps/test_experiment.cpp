@@ -31,13 +31,7 @@ using namespace lsf::exp;
 
 namespace {
 
-std::string tmp_dir(const std::string& name) {
-    const std::string d =
-        (fs::temp_directory_path() / ("lsf_test_exp_" + name + "_" + std::to_string(getpid()))).string();
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
+std::string tmp_dir(const std::string& name) { return lsf::test::fresh_tmp_dir("exp_" + name); }
 
 const std::string kFixtures = std::string(LSF_SOURCE_DIR) + "/tests/apps/fixtures/";
 
