@@ -1,7 +1,9 @@
 // Reading a training run's outputs in tests: metrics.csv without its wall-clock column (so two runs
-// can be compared byte for byte), one of its columns as numbers, and a checkpoint's tensors as raw
-// bytes by name (exact equality of two checkpoints).
+// can be compared byte for byte), one of its columns as numbers, a checkpoint's tensors as raw
+// bytes by name (exact equality of two checkpoints), and the exact-resume check of a training.
 #pragma once
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cstdint>
 #include <map>
@@ -9,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "detectors/train_utils/train_utils.h"
 #include "lib/io/io_util.h"
 #include "nn/checkpoint.h"
 
@@ -51,6 +54,31 @@ inline std::map<std::string, std::vector<uint8_t>> checkpoint_records(const std:
         m[t.name] = std::vector<uint8_t>(p, p + t.tensor.numel() * dtype_size(t.tensor.dtype()));
     }
     return m;
+}
+
+// Trains `c` with `o` straight into FULL and, into CUT, stops after `stop_at` iterations and resumes
+// there: both end at `total` iterations with the same last checkpoint (bytes) and the same
+// metrics.csv (without time). Returns the full run's checkpoint records, for the caller's checks of
+// what the step saved.
+inline std::map<std::string, std::vector<uint8_t>> expect_exact_resume(const det::DetectorConfig& c,
+                                                                      det::TrainOptions o, const std::string& full,
+                                                                      const std::string& cut, int64_t stop_at,
+                                                                      int64_t total) {
+    o.out_dir = full;
+    o.max_iters = -1;
+    o.resume = false;
+    const det::TrainResult straight = det::train_model(c, o);
+    EXPECT_EQ(straight.iterations, total);
+    o.out_dir = cut;
+    o.max_iters = stop_at;
+    det::train_model(c, o);
+    o.max_iters = -1;
+    o.resume = true;
+    const det::TrainResult resumed = det::train_model(c, o);
+    EXPECT_EQ(resumed.iterations, total);
+    EXPECT_EQ(read_file_text(straight.last_checkpoint), read_file_text(resumed.last_checkpoint));
+    EXPECT_EQ(metrics_without_time(full + "/metrics.csv"), metrics_without_time(cut + "/metrics.csv"));
+    return checkpoint_records(straight.last_checkpoint);
 }
 
 }  // namespace lsf::test

@@ -155,19 +155,8 @@ TEST_F(DtsTrain, DeterministicPerSeed) {
 
 TEST_F(DtsTrain, ResumesExactlyInsideAnEpoch) {
     const DetectorConfig c = tiny_dts(target_);  // pseudo-labels regenerated at every epoch (interval 1)
-    TrainOptions o = options(source_, source_ + "/full");
-    const TrainResult full = train_model(c, o);
-    ASSERT_EQ(full.iterations, 6);
-    o.out_dir = source_ + "/cut";
-    o.max_iters = 4;  // inside epoch 2, after its pseudo-labels were made
-    train_model(c, o);
-    o.max_iters = -1;
-    o.resume = true;
-    const TrainResult resumed = train_model(c, o);
-    EXPECT_EQ(resumed.iterations, 6);
-    EXPECT_EQ(read_file_text(full.last_checkpoint), read_file_text(resumed.last_checkpoint));
-    EXPECT_EQ(metrics_without_time(source_ + "/full/metrics.csv"), metrics_without_time(source_ + "/cut/metrics.csv"));
-    const auto rec = checkpoint_records(full.last_checkpoint);
+    // stopped inside epoch 2, after its pseudo-labels were made
+    const auto rec = expect_exact_resume(c, options(source_, ""), source_ + "/full", source_ + "/cut", 4, 6);
     for (const char* k : {"extra/dts/pseudo_label_epoch", "extra/dts/pseudo_label_counts", "extra/dts/pseudo_label_boxes"})
         EXPECT_TRUE(rec.count(k)) << k;
 }

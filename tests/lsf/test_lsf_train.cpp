@@ -123,20 +123,11 @@ TEST_F(LsfTrain, StageTwoResumesExactly) {
     c.lsf->teacher.ema_momentum = 0.9;
     LsfTrainOptions lo;
     lo.teacher_ckpt = source_;
-    TrainOptions o = options(root_, root_ + "/s2_full", 2);
+    TrainOptions o = options(root_, "", 2);
     o.pretrained_model = source_;
     o.step = lsf_step_factory(lo);
-    const TrainResult full = train_model(c, o);
-    o.out_dir = root_ + "/s2_cut";
-    o.max_iters = 2;  // stopped after epoch 1's checkpoint
-    train_model(c, o);
-    o.max_iters = -1;
-    o.resume = true;
-    const TrainResult resumed = train_model(c, o);
-    EXPECT_EQ(resumed.iterations, 4);
-    EXPECT_EQ(read_file_text(full.last_checkpoint), read_file_text(resumed.last_checkpoint));
-    EXPECT_EQ(metrics_without_time(root_ + "/s2_full/metrics.csv"), metrics_without_time(root_ + "/s2_cut/metrics.csv"));
-    const auto rec = checkpoint_records(full.last_checkpoint);
+    // stopped after epoch 1's checkpoint
+    const auto rec = lsf::test::expect_exact_resume(c, o, root_ + "/s2_full", root_ + "/s2_cut", 2, 4);
     for (const char* k : {"rng/lsf/selection", "rng/lsf/teacher_roi_sampler", "extra/lsf/selection_counts"})
         EXPECT_TRUE(rec.count(k)) << k;
     EXPECT_GT(std::count_if(rec.begin(), rec.end(), [](const auto& e) { return e.first.rfind("extra/lsf/teacher/", 0) == 0; }),
