@@ -31,6 +31,7 @@ const char* kTrainUsage =
     "                 [--resume] [--epochs N] [--batch-size N] [--seed 666] [--ckpt-keep 5]\n"
     "                 [--eval-every N] [--eval-split SPLIT] [--max-iters N] [--threads N] [--no-progress]\n"
     "                 [--extra_tag T] [--overwrite] [--pretrained_model CKPT] [--teacher CKPT]\n"
+    "                 [--precision f32|bf16]\n"
     "  CFG: an OpenPCDet-style YAML (data/cfgs/...). ROOT: a KITTI-format root (default: the config's\n"
     "  DATA_PATH). RUN_DIR default: output/<EXP_GROUP_PATH>/<TAG>/<extra_tag>.\n"
     "  Writes RUN_DIR/ckpt/checkpoint_epoch_N.lsf (every epoch; the newest --ckpt-keep kept),\n"
@@ -43,6 +44,8 @@ const char* kTrainUsage =
     "  is an error; numbers are range-checked (--epochs >= 1, --threads 1..1024, ...).\n"
     "  OpenPCDet spellings accepted: --cfg_file, --batch_size, --max_ckpt_save_num, --max_iters.\n"
     "  --pretrained_model CKPT: initial weights (non-strict; the names not loaded are logged).\n"
+    "  --precision bf16 (= --set OPTIMIZATION.PRECISION bf16): the BEV backbone's training chains in bf16\n"
+    "  mixed precision (f32 weights, gradients, optimizer and checkpoints; needs a CPU with AVX512_BF16).\n"
     "  A config with an LSF section trains the LSF method (docs/lsf.md): stage 1 with LSF.FCA.WEIGHT and\n"
     "  LSF.GERA.WEIGHT 0, stage 2 with --teacher CKPT (the stage-1 checkpoint) and usually\n"
     "  --pretrained_model CKPT (the same one).\n"
@@ -100,7 +103,7 @@ int run_train(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--cfg", "--cfg_file", "--data", "--out", "--set", "--epochs", "--batch-size", "--batch_size",
                  "--seed", "--ckpt-keep", "--max_ckpt_save_num", "--extra_tag", "--max-iters", "--max_iters",
-                 "--eval-every", "--eval-split", "--threads", "--pretrained_model", "--teacher"},
+                 "--eval-every", "--eval-split", "--threads", "--pretrained_model", "--teacher", "--precision"},
                 {"--resume", "--overwrite", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTrainUsage, stdout);
@@ -109,6 +112,8 @@ int run_train(int argc, char** argv) {
     app::set_threads(a);
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     LSF_CHECK(!cfg_path.empty(), "train: --cfg CFG.yaml is required (lsf train --help)");
+    const bool has_precision = a.has("--precision");
+    const nn::Precision precision = app::precision_option(a);  // the CPU is checked before any input is read
     // Every option is read (and range-checked) before the config; -1 = "not given" (the config's value).
     app::TrainAppOptions o;
     o.train.epochs = int(a.integer("--epochs", -1, 1, 1000000));
@@ -129,6 +134,7 @@ int run_train(int argc, char** argv) {
 
     det::DetectorConfig cfg = det::load_config(cfg_path);
     det::apply_overrides(cfg, overrides);
+    if (has_precision) cfg.optimization.precision = nn::precision_name(precision);
     o.train.data_root = data.empty() ? cfg.data_config.data_path : data;
     o.train.out_dir = out.empty() ? det::config_output_dir(cfg, "output", extra_tag) : out;
     // The resolved config (logged, stored in every checkpoint) carries --epochs and --batch-size.

@@ -47,6 +47,8 @@ public:
 
     void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
     nn::Precision inference_precision() const override { return net_.inference_precision(); }
+    void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
+    nn::Precision train_precision() const override { return net_.train_precision(); }
 
 private:
     SECONDNet net_;
@@ -77,6 +79,8 @@ public:
     TwoStageDetector* two_stage() override { return &net_; }
     void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
     nn::Precision inference_precision() const override { return net_.inference_precision(); }
+    void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
+    nn::Precision train_precision() const override { return net_.train_precision(); }
 
 private:
     SECONDNetIoU net_;

@@ -47,6 +47,13 @@ public:
         LSF_CHECK(p == nn::Precision::f32, "this detector has no %s inference path", nn::precision_name(p));
     }
     virtual nn::Precision inference_precision() const { return nn::Precision::f32; }
+    // The arithmetic of training forwards and backwards (OPTIMIZATION.PRECISION): bf16 runs the BEV
+    // backbone's training chains in bf16 mixed precision (f32 weights, gradients and optimizer;
+    // docs/performance.md, "bf16 training"). Throws as set_inference_precision does.
+    virtual void set_train_precision(nn::Precision p) {
+        LSF_CHECK(p == nn::Precision::f32, "this detector has no %s training path", nn::precision_name(p));
+    }
+    virtual nn::Precision train_precision() const { return nn::Precision::f32; }
 };
 
 // MODEL.NAME: SECONDNet or SECONDNetIoU. Weights are initialised from rng.

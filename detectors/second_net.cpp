@@ -60,6 +60,16 @@ void SECONDNet::set_inference_precision(nn::Precision p) {
     dense_head_->set_inference_precision(p);
 }
 
+void SECONDNet::set_train_precision(nn::Precision p) {
+    if (p == nn::Precision::bf16) {
+        require_avx512_bf16(cfg_.model.name + " OPTIMIZATION.PRECISION bf16 (bf16 training)");
+#ifndef LSF_WITH_ONEDNN
+        LSF_FAIL("%s bf16 training needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", cfg_.model.name.c_str());
+#endif
+    }
+    backbone_2d_->set_train_precision(p);
+}
+
 SECONDNetOutput SECONDNet::forward(const std::vector<const sparse::Voxels*>& frames, StageObserver* obs) {
     return forward_rpn(frames, obs);
 }

@@ -43,6 +43,11 @@ public:
     // LSF_FORCE_NO_BF16=1) and in builds without oneDNN.
     void set_inference_precision(nn::Precision p);
     nn::Precision inference_precision() const { return backbone_2d_->inference_precision(); }
+    // The arithmetic of training (OPTIMIZATION.PRECISION): bf16 runs BaseBEVBackbone's training
+    // chains in bf16 mixed precision; everything else, the weights and the gradients stay f32.
+    // Throws as set_inference_precision does.
+    void set_train_precision(nn::Precision p);
+    nn::Precision train_precision() const { return backbone_2d_->train_precision(); }
     BaseBEVBackbone& backbone_2d() { return *backbone_2d_; }
 
 protected:

@@ -45,6 +45,11 @@ void BaseBEVBackbone::set_fused_training(bool on) {
     for (size_t i = 0; i < blocks_->size(); ++i) (*blocks_)[i].set_fused_training(on);
 }
 
+void BaseBEVBackbone::set_train_precision(nn::Precision p) {
+    train_precision_ = p;
+    for (size_t i = 0; i < blocks_->size(); ++i) (*blocks_)[i].set_train_precision(p);
+}
+
 Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
     LSF_CHECK(spatial_features.dim() == 4 && spatial_features.size(1) == input_channels_,
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,

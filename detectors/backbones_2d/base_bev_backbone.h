@@ -35,12 +35,15 @@ public:
     void set_fused_training(bool on);
     void set_inference_precision(nn::Precision p) { precision_ = p; }
     nn::Precision inference_precision() const { return precision_; }
+    // bf16: every block's training chain in bf16 mixed precision (nn/fused/train_chain.h).
+    void set_train_precision(nn::Precision p);
+    nn::Precision train_precision() const { return train_precision_; }
 
 private:
     BaseBEVBackboneConfig cfg_;
     int64_t input_channels_, num_bev_features_ = 0;
     bool fused_inference_ = true;
-    nn::Precision precision_ = nn::Precision::f32;
+    nn::Precision precision_ = nn::Precision::f32, train_precision_ = nn::Precision::f32;
     std::shared_ptr<nn::ModuleList<nn::FusedSequential>> blocks_, deblocks_;
 };
 

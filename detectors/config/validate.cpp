@@ -295,6 +295,8 @@ void validate_config(const DetectorConfig& c) {
     check(o.lr > 0 && o.batch_size_per_gpu >= 1 && o.num_epochs >= 1, "OPTIMIZATION",
           "LR > 0, BATCH_SIZE_PER_GPU >= 1 and NUM_EPOCHS >= 1");
     check(o.moms.size() == 2, "OPTIMIZATION.MOMS", "needs 2 values");
+    check(o.precision == "f32" || o.precision == "bf16", "OPTIMIZATION.PRECISION",
+          "must be f32 or bf16, got '" + o.precision + "'");
     if (c.lsf) validate_lsf_config(*c.lsf, c.source_file);
     validate_self_train_config(c);
     validate_dts_config(c);

@@ -228,6 +228,7 @@ TrainResult train_model(const DetectorConfig& cfg_in, const TrainOptions& o,
     const int B = cfg.optimization.batch_size_per_gpu, E = cfg.optimization.num_epochs;
     Rng init(o.seed);
     std::unique_ptr<Detector3D> det = build_detector(cfg, init);
+    det->set_train_precision(nn::parse_precision(cfg.optimization.precision));
     nn::Module& model = det->module();
     nn::ParamStore store(model);
     std::unique_ptr<nn::Optimizer> opt = nn::build_optimizer(store, cfg.optimization);

@@ -5,6 +5,11 @@
 // (lib/kernels/bn_blocked.h, statistics in double, thread-count independent). This is one level of
 // OpenPCDet BaseBEVBackbone's blocks in training; tested against the layer-by-layer autograd ops
 // (tests/nn/test_fused.cpp). Only compiled with LSF_WITH_ONEDNN.
+// bf16 = true: the mixed-precision training chain (docs/performance.md, "bf16 training"): every conv
+// input and weight rounded to bf16 (oneDNN reorders, round to nearest even), convolutions in bf16 with
+// f32 accumulation and f32 destination, BN + ReLU and its backward in f32 (statistics in double), the
+// BN gradient rounded to bf16 for backward-data (f32 diff_src) and backward-weights (f32 diff_weights).
+// The saved conv inputs are bf16; the weights and every gradient stay f32 (tests/nn/test_fused_bf16.cpp).
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -35,9 +40,11 @@ struct ConvBnChainForward {
 
 // x (B, C, H, W) NCHW -> *out. Returns false (out untouched) when the layers do not chain
 // (ci of a layer != co of the previous one, or != C), a co is not a multiple of 16 or oneDNN has no
-// primitive for a layer.
+// primitive for a layer (with bf16: no native AVX512_BF16 / AMX kernel, never its reference loops
+// or its bf16 emulation on plain AVX-512).
 bool conv_bn_relu_chain_forward_train(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
-                                      const std::vector<ConvBnLayer>& layers, ConvBnChainForward* out);
+                                      const std::vector<ConvBnLayer>& layers, ConvBnChainForward* out,
+                                      bool bf16 = false);
 
 // Gradients of one forward (the same `layers`, with the same weights): dy (B, co_last, Ho, Wo) NCHW
 // -> dx (B, C, H, W) NCHW (skipped when null), and per layer dw[l] (co, ci, k, k), dgamma[l] and

@@ -12,7 +12,7 @@
 namespace lsf::nn {
 namespace {
 
-std::atomic<int64_t> g_inference{0}, g_training{0}, g_fallback{0};
+std::atomic<int64_t> g_inference{0}, g_training{0}, g_fallback{0}, g_training_bf16{0}, g_bf16_fallback{0};
 
 // A training-chain candidate: [ZeroPad2d] Conv2d BatchNorm2d groups only (what the chain is for;
 // whether it can run is forward_train_chain's answer). Deconvolutions and other layers are not.
@@ -28,20 +28,30 @@ bool is_conv_bn_stack(const std::vector<ConvBnGroup>& groups) {
 FusedPathStats fused_path_stats() {
     FusedPathStats s;
     s.fused_inference = g_inference.load(), s.fused_training = g_training.load(), s.fallback = g_fallback.load();
+    s.fused_training_bf16 = g_training_bf16.load(), s.bf16_fallback = g_bf16_fallback.load();
     return s;
 }
 
-void reset_fused_path_stats() { g_inference = 0, g_training = 0, g_fallback = 0; }
+void reset_fused_path_stats() {
+    g_inference = 0, g_training = 0, g_fallback = 0, g_training_bf16 = 0, g_bf16_fallback = 0;
+}
 
 void count_fused_inference() { ++g_inference; }
 
-void report_fallback(const std::string& label, const char* path, const std::string& reason) {
-    ++g_fallback;
+namespace {
+// True the first time this (label, path, reason) is seen in the process.
+bool first_time(const std::string& label, const char* path, const std::string& reason) {
     static std::mutex mu;
     static auto* seen = new std::set<std::string>();  // never destroyed (static order)
     const std::string key = label + '\n' + path + '\n' + reason;
     std::lock_guard<std::mutex> lock(mu);
-    if (!seen->insert(key).second) return;
+    return seen->insert(key).second;
+}
+}  // namespace
+
+void report_fallback(const std::string& label, const char* path, const std::string& reason) {
+    ++g_fallback;
+    if (!first_time(label, path, reason)) return;
     std::fprintf(stderr, "lsf: %s: fused %s path not used: %s; running layer by layer\n", label.c_str(), path,
                  reason.c_str());
 }
@@ -73,9 +83,17 @@ Tensor FusedSequential::forward(const Tensor& x) {
         std::vector<ConvBnGroup> groups;
         if (conv_bn_groups(*this, &groups) && is_conv_bn_stack(groups)) {
             Tensor y;
-            const std::string why = forward_train_chain(groups, x, &y);
+            std::string bf16_why;
+            const std::string why = forward_train_chain(groups, x, &y, train_precision_, &bf16_why);
             if (why.empty()) {
                 ++g_training;
+                if (train_precision_ == Precision::bf16 && bf16_why.empty()) ++g_training_bf16;
+                if (!bf16_why.empty()) {
+                    ++g_bf16_fallback;
+                    if (first_time(label_, "bf16 training", bf16_why))
+                        std::fprintf(stderr, "lsf: %s: bf16 training chain not used: %s; running the f32 chain\n",
+                                     label_.c_str(), bf16_why.c_str());
+                }
                 return y;
             }
             report_fallback(label_, "training", why);

@@ -14,14 +14,18 @@
 #include "lib/core/tensor.h"
 #include "nn/layers.h"
 #include "nn/module.h"
+#include "nn/precision.h"
 
 namespace lsf::nn {
 
 // How often each path ran since the start (or reset_fused_path_stats), process-wide: a fused
 // inference chain (one whole pyramid forward), a fused training chain (one FusedSequential forward),
 // or a fallback (a fused path applied to the mode and was enabled but could not run: layer by layer).
+// Of the training chains, fused_training_bf16 ran in bf16 and bf16_fallback were asked for bf16 but
+// ran the f32 chain (no oneDNN bf16 primitive for the shapes; said once per block and reason).
 struct FusedPathStats {
     int64_t fused_inference = 0, fused_training = 0, fallback = 0;
+    int64_t fused_training_bf16 = 0, bf16_fallback = 0;
 };
 FusedPathStats fused_path_stats();
 void reset_fused_path_stats();
@@ -48,12 +52,16 @@ public:
     // false: never the training chain (the layer-by-layer path, for tests and comparisons).
     void set_fused_training(bool on) { fused_training_ = on; }
     bool fused_training() const { return fused_training_; }
+    // bf16: the training chain in bf16 mixed precision (train_chain.h; f32 weights and gradients).
+    void set_train_precision(Precision p) { train_precision_ = p; }
+    Precision train_precision() const { return train_precision_; }
     // The layers one by one with the two exact fusions (what forward falls back to).
     Tensor forward_layers(const Tensor& x);
 
 private:
     std::string label_;
     bool fused_training_ = true;
+    Precision train_precision_ = Precision::f32;
 };
 
 // Counts one fallback and, the first time this (label, reason) pair is seen in the process, writes

@@ -73,7 +73,8 @@ void record_chain(Tensor& y, const Tensor& x, const Parsed& p, std::shared_ptr<k
 
 }  // namespace
 
-std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Tensor& x, Tensor* y) {
+std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Tensor& x, Tensor* y,
+                                Precision precision, std::string* bf16_fallback) {
     if (x.dtype() != DType::f32 || x.dim() != 4) return "input " + x.str() + " is not (B, C, H, W) f32";
     Parsed p;
     const std::string why = parse_groups(groups, &p);
@@ -82,7 +83,14 @@ std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Te
     LSF_CHECK(x.size(1) == p.layers[0].ci, "Conv2d(%lld): expected (B, %lld, H, W), got %s",
               (long long)p.layers[0].ci, (long long)p.layers[0].ci, x.str().c_str());
     kernels::ConvBnChainForward r;
-    if (!kernels::conv_bn_relu_chain_forward_train(B, x.size(1), x.size(2), x.size(3), x.data<float>(), p.layers, &r))
+    bool ran = false;
+    if (precision == Precision::bf16) {
+        ran = kernels::conv_bn_relu_chain_forward_train(B, x.size(1), x.size(2), x.size(3), x.data<float>(), p.layers,
+                                                        &r, true);
+        if (!ran && bf16_fallback) *bf16_fallback = "oneDNN has no native bf16 primitive for input " + x.str();
+    }
+    if (!ran &&
+        !kernels::conv_bn_relu_chain_forward_train(B, x.size(1), x.size(2), x.size(3), x.data<float>(), p.layers, &r))
         return "oneDNN has no primitive for input " + x.str();
     int64_t h = x.size(2), w = x.size(3);
     for (size_t l = 0; l < p.layers.size(); ++l) {
@@ -100,7 +108,7 @@ std::string forward_train_chain(const std::vector<ConvBnGroup>& groups, const Te
 
 #else
 
-std::string forward_train_chain(const std::vector<ConvBnGroup>&, const Tensor&, Tensor*) {
+std::string forward_train_chain(const std::vector<ConvBnGroup>&, const Tensor&, Tensor*, Precision, std::string*) {
     return "built without oneDNN";
 }
 

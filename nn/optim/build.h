@@ -30,6 +30,7 @@ struct OptimizationConfig {
     bool lr_warmup = false;
     int warmup_epoch = 1;
     double grad_norm_clip = 10;
+    std::string precision = "f32";  // f32 | bf16: the training arithmetic of the dense BEV blocks (nn/precision.h)
 };
 
 template <class V> void visit(OptimizationConfig& c, V&& v) {
@@ -48,6 +49,7 @@ template <class V> void visit(OptimizationConfig& c, V&& v) {
     v("LR_WARMUP", c.lr_warmup);
     v("WARMUP_EPOCH", c.warmup_epoch);
     v("GRAD_NORM_CLIP", c.grad_norm_clip);
+    v("PRECISION", c.precision);
 }
 
 // Sets the optimizer's lr (and momentum) for iteration `it` (OpenPCDet's accumulated_iter).
