@@ -22,6 +22,7 @@
 #include "apps/bench/detector_scaling.h"
 #include "apps/bench/fma_peak.h"
 #include "apps/bench/lsf_bench.h"
+#include "apps/bench/train_precision.h"
 #include "apps/cli.h"
 #include "apps/sensor_profile_yaml.h"
 #include "apps/trainer.h"
@@ -34,6 +35,7 @@
 #include "lib/core/allocator.h"
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
+#include "lib/core/cpu_features.h"
 #include "lib/io/kitti.h"
 #include "lib/io/kitti_dataset.h"
 #include "lib/sim/simulator.h"
@@ -52,9 +54,11 @@ const char* kUsage =
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
     "                          [--lsf [--candidates 64,32,16^]] [--precision f32|bf16]\n"
     "                          [--sweep [--sweep-points N] [--sweep-profiles N]] [--threads-scaling]\n"
-    "                          [--ab-rounds N] [--vs-cfg B.yaml]\n"
+    "                          [--ab-rounds N] [--vs-cfg B.yaml] [--train-precision bf16]\n"
     "  --precision bf16: the eval forward in f32 and in bf16 interleaved (A B A B), per stage, with\n"
     "  the f32 / bf16 ratios and the dense 2-D stages against the FMA and bf16 dot-product peaks\n"
+    "  --train-precision bf16: the training step in f32 and in bf16 mixed precision interleaved\n"
+    "  (A B A B), per part (step, forward, backward, BEV backbone forward, BEV chain backward), alone\n"
     "  --ab-rounds N: the PyTorch peer in N rounds alternating with ours (A B A B), ratio median + range\n"
     "  --vs-cfg B.yaml: the eval forwards of --cfg (A) and of B on the same frame, interleaved A B A B,\n"
     "  per stage and the ratio A / B (median + range); a PV-RCNN side also times its FPS alone after\n"
@@ -427,11 +431,13 @@ int run_vs_cfg(const app::Args& a, const det::DetectorConfig& cfg_a, const std::
 
 int run_bench_detector(int argc, char** argv) {
     app::Args a(argc, argv, {"--cfg", "--data", "--frame", "--reps", "--json", "--threads", "--python", "--candidates",
-                 "--precision", "--sweep-points", "--sweep-profiles", "--ab-rounds", "--vs-cfg"},
+                 "--precision", "--sweep-points", "--sweep-profiles", "--ab-rounds", "--vs-cfg", "--train-precision"},
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help", "--sweep", "--threads-scaling"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
     const bool compare = app::precision_option(a) == nn::Precision::bf16;
+    const bool train_compare = nn::parse_precision(a.str("--train-precision", "f32")) == nn::Precision::bf16;
+    if (train_compare) require_avx512_bf16("--train-precision bf16");
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
     det::DetectorConfig cfg = bench_config(a.str("--cfg"));
     const bool sweep = a.has("--sweep"), scaling = a.has("--threads-scaling");
@@ -454,7 +460,7 @@ int run_bench_detector(int argc, char** argv) {
         return app::run_lsf_bench(cfg, root, what, i, reps, a.str("--candidates", "64,32,16^"));
     }
     const std::vector<double> child_mem =
-        sweep || scaling ? std::vector<double>{} : inference_memory_child(a, root, reps);
+        sweep || scaling || train_compare ? std::vector<double>{} : inference_memory_child(a, root, reps);
     const double fma0 = bench::fma_peak_gflops(0.5), bf16_peak0 = compare ? bench::bf16_dot_peak_gflops(0.5) : 0;
 
     Rng init(0);
@@ -477,6 +483,23 @@ int run_bench_detector(int argc, char** argv) {
                 (long long)batch.frames[0].voxels.num_voxels, (long long)train_batch.frames[0].voxels.num_voxels,
                 omp_get_max_threads(), reps);
 
+    if (train_compare) {  // the f32 / bf16 training comparison alone (apps/bench/train_precision.h)
+        bench::Report rep;
+        rep.begin();
+        rep.kv("config", a.str("--cfg")), rep.kv("threads", double(omp_get_max_threads()));
+        const std::string load0 = load_average();
+        bench::train_precision_ab(*model, train_batch, reps, &rep);
+        const double fma1 = bench::fma_peak_gflops(0.5);
+        const std::string load1 = load_average();
+        std::printf("load average start %s / end %s; FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n",
+                    load0.c_str(), load1.c_str(), fma0, fma1,
+                    std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: the load changed, trust the ratios" : "stable");
+        rep.kv("load_average_start", load0), rep.kv("load_average_end", load1);
+        rep.kv("fma_start_gflops", fma0), rep.kv("fma_end_gflops", fma1);
+        if (a.has("--json")) rep.write(a.str("--json"));
+        if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);
+        return 0;
+    }
     if (sweep || scaling) {  // the scaling reports alone (apps/bench/detector_scaling.h)
         bench::Report rep;
         rep.begin();

@@ -19,6 +19,7 @@
 #include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
+#include "lib/core/cpu_features.h"
 #include "lib/io/kitti_dataset.h"
 #include "lib/io/run_folder.h"
 
@@ -141,6 +142,7 @@ int run_train(int argc, char** argv) {
     if (o.train.epochs > 0) cfg.optimization.num_epochs = o.train.epochs;
     if (o.train.batch_size > 0) cfg.optimization.batch_size_per_gpu = o.train.batch_size;
     det::validate_config(cfg);
+    if (cfg.optimization.precision == "bf16") require_avx512_bf16("OPTIMIZATION.PRECISION bf16 (bf16 training)");
 
     // The splits exist before anything is written (a wrong name is an error, not "every frame").
     auto check_split = [&](const std::string& split, const std::string& what) {

@@ -408,3 +408,18 @@ TEST(Config, ErrorsCausedBySetNameTheOverride) {
     e = error_of([&] { validate_config(a); });
     EXPECT_NE(e.find("config " + file + ": OPTIMIZATION"), std::string::npos) << e;
 }
+
+// OPTIMIZATION.PRECISION (the training arithmetic, docs/configs.md): f32 by default, bf16 by file or
+// --set, anything else refused by validate_config naming the key and the value.
+TEST(Config, OptimizationPrecision) {
+    DetectorConfig c = load_config(cfg_path("kitti_models/second_iou.yaml"));
+    EXPECT_EQ(c.optimization.precision, "f32");
+    EXPECT_EQ(from_text("OPTIMIZATION:\n  PRECISION: bf16\n").optimization.precision, "bf16");
+    apply_overrides(c, {"OPTIMIZATION.PRECISION=bf16"});
+    EXPECT_EQ(c.optimization.precision, "bf16");
+    EXPECT_NO_THROW(validate_config(c));
+    c.optimization.precision = "fp16";
+    const std::string e = error_of([&] { validate_config(c); });
+    EXPECT_NE(e.find("OPTIMIZATION.PRECISION"), std::string::npos) << e;
+    EXPECT_NE(e.find("'fp16'"), std::string::npos) << e;
+}

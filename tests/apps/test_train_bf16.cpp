@@ -1,0 +1,106 @@
+// `lsf train --precision bf16` / OPTIMIZATION.PRECISION bf16 end to end through the built binary
+// (docs/performance.md, "bf16 training"): without the CPU feature (LSF_FORCE_NO_BF16=1) train and
+// `bench detector --train-precision bf16` exit 2 naming AVX512_BF16 before reading any input; on
+// 4 small simulated frames with data/cfgs/sim/second_iou_tiny.yaml a bf16 run trains (finite
+// losses, the resolved config records PRECISION: bf16, checkpoints f32) and a run resumes across
+// precisions (1 epoch f32, then --resume with --precision bf16, and the reverse).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "../cli_util.h"
+#include "lib/core/cpu_features.h"
+#include "lib/io/io_util.h"
+
+namespace fs = std::filesystem;
+using lsf::test::CmdResult;
+using lsf::test::run_lsf;
+
+namespace {
+
+const char* kProfile = R"(sensor:
+  name: kitti-small
+  beams: 32
+  elevation_deg: {min: -23.6, max: 3.2}
+  points_per_beam: 700
+  azimuth_fov_deg: [-50, 50]
+  mount_height: 1.73
+  min_range: 2.5
+  max_range: 60.0
+  range_noise_std: 0.02
+  dropout: 0.03
+  intensity_noise_std: 0.03
+scene:
+  label_fov_deg: [-45, 45]
+  label_max_range: 24.0
+  classes:
+    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
+    Pedestrian: {count: [0, 0]}
+    Cyclist: {count: [0, 0]}
+  clutter: {buildings: [1, 3], walls: [0, 1], poles: [2, 6], trees: [2, 6]}
+  parked_fraction: 0.5
+  ground: {slope_deg_max: 1.0, roughness: 0.02}
+)";
+
+}  // namespace
+
+TEST(TrainBf16Cli, WithoutTheCpuFeatureExits2) {
+    setenv("LSF_FORCE_NO_BF16", "1", 1);
+    const CmdResult t = run_lsf("train --cfg " + lsf::test::kTinyCfg + " --data /nonexistent --precision bf16");
+    const CmdResult s =
+        run_lsf("train --cfg " + lsf::test::kTinyCfg + " --data /nonexistent --set OPTIMIZATION.PRECISION=bf16");
+    const CmdResult b = run_lsf("bench detector --cfg " + lsf::test::kTinyCfg + " --train-precision bf16 --reps 1");
+    unsetenv("LSF_FORCE_NO_BF16");
+    for (const CmdResult* r : {&t, &s, &b}) {
+        EXPECT_EQ(r->code, 2) << r->out;
+        EXPECT_NE(r->out.find("AVX512_BF16"), std::string::npos) << r->out;
+        EXPECT_EQ(r->out.find("nonexistent"), std::string::npos) << "the CPU is checked first: " << r->out;
+    }
+    const CmdResult u = run_lsf("train --cfg " + lsf::test::kTinyCfg + " --data /nonexistent --precision fp16");
+    EXPECT_EQ(u.code, 2) << u.out;
+    EXPECT_NE(u.out.find("unknown precision 'fp16'"), std::string::npos) << u.out;
+}
+
+TEST(TrainBf16Cli, TrainsAndResumesAcrossPrecisions) {
+    if (!lsf::cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU: bf16 training cannot run";
+    char name[48];
+    std::snprintf(name, sizeof name, "lsf_test_train_bf16_%010d", int(getpid()));
+    const std::string tmp = (fs::temp_directory_path() / name).string();
+    fs::create_directories(tmp);
+    ASSERT_EQ(lsf::test::simulate_profile(tmp, kProfile, 4, 0).code, 0);
+    const std::string data = tmp + "/sim";
+    auto args = [&](const std::string& run) { return lsf::test::tiny_train_args(data, tmp + "/" + run); };
+    // bf16 from the start: trains, the resolved config says so, the fused bf16 path ran.
+    const CmdResult a = run_lsf(args("bf16") + " --epochs 1 --precision bf16");
+    ASSERT_EQ(a.code, 0) << a.out;
+    EXPECT_EQ(a.out.find("bf16 training chain not used"), std::string::npos) << a.out;
+    const std::string cfg_text = lsf::read_file_text(tmp + "/bf16/second_iou_tiny.yaml");
+    EXPECT_NE(cfg_text.find("PRECISION: bf16"), std::string::npos) << cfg_text;
+    ASSERT_TRUE(fs::exists(tmp + "/bf16/ckpt/checkpoint_epoch_1.lsf"));
+    // f32 epoch 1, then epoch 2 resumed in bf16; and bf16 epoch 1 resumed in f32.
+    ASSERT_EQ(run_lsf(args("mixed") + " --epochs 1").code, 0);
+    const CmdResult r1 = run_lsf(args("mixed") + " --epochs 2 --resume --precision bf16");
+    ASSERT_EQ(r1.code, 0) << r1.out;
+    EXPECT_TRUE(fs::exists(tmp + "/mixed/ckpt/checkpoint_epoch_2.lsf"));
+    const CmdResult r2 = run_lsf(args("bf16") + " --epochs 2 --resume --precision f32");
+    ASSERT_EQ(r2.code, 0) << r2.out;
+    EXPECT_TRUE(fs::exists(tmp + "/bf16/ckpt/checkpoint_epoch_2.lsf"));
+    EXPECT_EQ(a.out.find("path not used"), std::string::npos) << a.out;
+    // The bf16 arithmetic ran: the first iteration's losses differ from the f32 run's (same seed, data).
+    auto second_line = [](const std::string& path) {
+        std::ifstream f(path);
+        std::string l;
+        std::getline(f, l), std::getline(f, l);
+        return l;
+    };
+    const std::string l16 = second_line(tmp + "/bf16/metrics.csv"), l32 = second_line(tmp + "/mixed/metrics.csv");
+    EXPECT_FALSE(l16.empty());
+    EXPECT_NE(l16, l32) << "bf16 and f32 training gave the same first iteration";
+    // The bf16-trained checkpoint is an ordinary f32 one: lsf test reads it.
+    const CmdResult t = run_lsf("test --ckpt " + tmp + "/bf16/ckpt/checkpoint_epoch_2.lsf --data " + data +
+                                " --split train --out " + tmp + "/eval --no-progress");
+    EXPECT_EQ(t.code, 0) << t.out;
+    fs::remove_all(tmp);
+}
