@@ -40,7 +40,7 @@ public:
     virtual std::vector<std::pair<std::string, Rng*>> rngs() { return {}; }
     // The two-stage API (trunk, proposals, ROI sampling, ROI features), nullptr for one-stage detectors.
     virtual TwoStageDetector* two_stage() { return nullptr; }
-    // The arithmetic of predict (nn/precision.h; f32 by default, training is always f32). bf16 throws
+    // The arithmetic of predict (nn/precision.h; f32 by default; training: set_train_precision). bf16 throws
     // lsf::Error naming the missing CPU feature on CPUs without AVX512_BF16, and for detectors
     // without a bf16 path.
     virtual void set_inference_precision(nn::Precision p) {

@@ -1,6 +1,8 @@
 // The arithmetic of an inference forward (docs/performance.md, "bf16 inference"): f32 everywhere
 // (the default), or bf16 weights and activations through the dense 2-D stages with f32
-// accumulation. Training always runs in f32; a bf16 setting affects eval-mode forwards only.
+// accumulation. The same enum is the training arithmetic (OPTIMIZATION.PRECISION, docs/performance.md,
+// "bf16 training"): bf16 runs the BEV blocks' training chains in bf16 mixed precision, with f32
+// weights, gradients and optimizer; set separately from the inference precision.
 #pragma once
 #include <string>
 
