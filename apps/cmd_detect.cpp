@@ -33,6 +33,8 @@ const char* kDetectUsage =
     "  Prints: class x y z dx dy dz heading score (LiDAR frame, metres / radians). --out: a KITTI\n"
     "  result file (camera frame; --calib, else a nominal KITTI calibration; 2-D boxes clipped to\n"
     "  --image-size, default KITTI's 1242,375). The config comes from the checkpoint unless --cfg.\n"
+    "  The config's FOV_POINTS_ONLY crops the cloud and its TEST.BOX_FILTER.FOV_FILTER drops the boxes\n"
+    "  whose centre is outside the image, both with --calib and --image-size, as `lsf test`.\n"
     "  --precision bf16: the BEV backbone and dense head in bf16 with f32 accumulation (needs a CPU\n"
     "  with AVX512_BF16; docs/performance.md).\n";
 
@@ -109,7 +111,9 @@ int run_detect(int argc, char** argv) {
     det::Detections d = m.det->predict(b).at(0);
     check_finite_detections(d, points, a.str("--ckpt"));
     const det::Detections net = d;  // the network's frame, drawn over its (shifted) input points
-    det::unshift_detections(m.cfg.data_config.shift_coor, &d);  // DATA_CONFIG.SHIFT_COOR
+    // SHIFT_COOR undone; with TEST.BOX_FILTER.FOV_FILTER only the boxes whose centre projects into
+    // the image (as `lsf test`)
+    det::to_dataset_frame(m.cfg.data_config, calib, wh[0], wh[1], &d);
 
     for (size_t i = 0; i < d.boxes.size(); ++i) {
         const Box3D& x = d.boxes[i];

@@ -2,7 +2,7 @@
 // tiny SECOND-IoU trained on 4 small simulated frames is evaluated by `lsf test` with the target
 // domain's settings given as --set overrides of the checkpoint's config: the FOV prediction filter
 // (the filtered result files are exactly the unfiltered lines whose centre projects into the image
-// with 5 px to spare), SHIFT_COOR + EVAL_MODE overall + the test-time anchor of the →KITTI protocol
+// with 5 px to spare, and `lsf detect` filters alike), SHIFT_COOR + EVAL_MODE overall + the test-time anchor of the →KITTI protocol
 // (eval.json's protocol and reported values, one value in every difficulty column, `lsf eval
 // --eval-mode overall` on the same files agreeing), a --target-cfg file (model keys kept, --set
 // winning over it), TEST.EVAL_IN_RANGE (the same APs as `lsf eval` on the in-range lines), and bad
@@ -101,6 +101,18 @@ TEST_F(CrossDomainCli, FovFilterKeepsExactlyTheLinesWhoseCentreIsInTheImage) {
                         &kept, &outside);
     EXPECT_GT(outside, 0u) << "premise: the 25.6 m window reaches beyond the camera's field of view";
     EXPECT_GT(kept, 0u);
+    // `lsf detect` applies the same filter: its result file equals `lsf test`'s, frame by frame.
+    for (const char* id : kIds) {
+        const std::array<int, 2> wh = lsf::read_png_size(data_ + "/training/image_2/" + id + ".png");
+        const std::string out = tmp_ + "/filt_detect_" + id + ".txt";
+        const CmdResult d = run_lsf("detect --ckpt " + ckpt_ + " --points " + data_ + "/training/velodyne/" + id +
+                                    ".bin --calib " + data_ + "/training/calib/" + id + ".txt --image-size " +
+                                    std::to_string(wh[0]) + "," + std::to_string(wh[1]) + " --out " + out +
+                                    " --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0 --set DATA_CONFIG.FOV_POINTS_ONLY=False"
+                                    " --set DATA_CONFIG.TEST.BOX_FILTER.FOV_FILTER=True");
+        ASSERT_EQ(d.code, 0) << d.out;
+        EXPECT_EQ(lsf::read_file_text(out), lsf::read_file_text(results("filt", id))) << id;
+    }
 }
 
 // Real KITTI frames (LSF_REAL_DATA_DIR) as the target, with the shipped Waymo -> KITTI target file:
