@@ -3,9 +3,9 @@
 // `bench detector --train-precision bf16` exit 2 naming AVX512_BF16 before reading any input; on
 // 4 small simulated frames with data/cfgs/sim/second_iou_tiny.yaml a bf16 run trains (finite
 // losses, the resolved config records PRECISION: bf16, checkpoints f32) and a run resumes across
-// precisions (1 epoch f32, then --resume with --precision bf16, and the reverse).
+// precisions (1 epoch f32, then --resume with --precision bf16, and the reverse); `lsf bench detector
+// --train-precision bf16` runs its comparison.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -65,10 +65,7 @@ TEST(TrainBf16Cli, WithoutTheCpuFeatureExits2) {
 
 TEST(TrainBf16Cli, TrainsAndResumesAcrossPrecisions) {
     if (!lsf::cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU: bf16 training cannot run";
-    char name[48];
-    std::snprintf(name, sizeof name, "lsf_test_train_bf16_%010d", int(getpid()));
-    const std::string tmp = (fs::temp_directory_path() / name).string();
-    fs::create_directories(tmp);
+    const std::string tmp = lsf::test::fresh_tmp_dir("train_bf16");
     ASSERT_EQ(lsf::test::simulate_profile(tmp, kProfile, 4, 0).code, 0);
     const std::string data = tmp + "/sim";
     auto args = [&](const std::string& run) { return lsf::test::tiny_train_args(data, tmp + "/" + run); };
@@ -102,5 +99,12 @@ TEST(TrainBf16Cli, TrainsAndResumesAcrossPrecisions) {
     const CmdResult t = run_lsf("test --ckpt " + tmp + "/bf16/ckpt/checkpoint_epoch_2.lsf --data " + data +
                                 " --split train --out " + tmp + "/eval --no-progress");
     EXPECT_EQ(t.code, 0) << t.out;
+    // The benchmark's f32 / bf16 comparison runs and its bf16 side ran the bf16 chains.
+    const CmdResult bench = run_lsf("bench detector --cfg " + lsf::test::kTinyCfg + " --data " + data +
+                                    " --train-precision bf16 --reps 1");
+    EXPECT_EQ(bench.code, 0) << bench.out;
+    EXPECT_NE(bench.out.find("training step f32 vs bf16"), std::string::npos) << bench.out;
+    EXPECT_EQ(bench.out.find("of them in bf16 0,"), std::string::npos) << bench.out;
+    EXPECT_NE(bench.out.find("bf16 fallbacks to f32 0"), std::string::npos) << bench.out;
     fs::remove_all(tmp);
 }
