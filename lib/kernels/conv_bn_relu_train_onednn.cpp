@@ -78,14 +78,14 @@ Layer make_layer(const ConvBnLayer& c, int64_t B, int64_t h, int64_t w, const me
     const auto alg = dnnl::algorithm::convolution_direct;
     dnnl::convolution_forward::primitive_desc fpd(
         dnnl::convolution_forward::desc(dnnl::prop_kind::forward_training, alg,
-                                        src ? *src : blocked_act_md(B, c.ci, h, w, act), w_any, memory::desc({B, c.co, L.ho, L.wo}, dt::f32, tag::nChw16c), strides,
-                                        pad_l, pad_r),
+                                        src ? *src : blocked_act_md(B, c.ci, h, w, act), w_any,
+                                        memory::desc({B, c.co, L.ho, L.wo}, dt::f32, tag::nChw16c), strides, pad_l,
+                                        pad_r),
         attr, cpu_engine());
     if (bf16) require_native_bf16(fpd.impl_info_str());
     L.src_md = fpd.src_desc(), L.dst_md = fpd.dst_desc(), L.w_fwd = fpd.weights_desc();
     L.ddst_md = bf16 ? memory::desc({B, c.co, L.ho, L.wo}, dt::bf16, tag::nChw16c) : L.dst_md;
-    const memory::desc ds_req =
-        diff_src ? *diff_src : bf16 ? blocked_act_md(B, c.ci, h, w, dt::f32) : L.src_md;
+    const memory::desc ds_req = diff_src ? *diff_src : bf16 ? blocked_act_md(B, c.ci, h, w, dt::f32) : L.src_md;
     dnnl::convolution_backward_data::primitive_desc dpd(
         dnnl::convolution_backward_data::desc(alg, ds_req, w_any, L.ddst_md, strides, pad_l, pad_r), attr,
         cpu_engine(), fpd);
