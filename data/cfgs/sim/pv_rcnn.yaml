@@ -75,4 +75,4 @@ MODEL:
 
 OPTIMIZATION:
     BATCH_SIZE_PER_GPU: 2
-    NUM_EPOCHS: 5
+    NUM_EPOCHS: 9  # 5 for SECOND-IoU: the point and RoI-grid heads learn later (README, "PV-RCNN")

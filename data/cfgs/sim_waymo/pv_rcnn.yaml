@@ -22,3 +22,8 @@ MODEL:
                 'unmatched_threshold': 0.45
             }
         ]
+
+OPTIMIZATION:
+    # The table plans' budget. Not yet checked here: on the kitti-like single-domain data
+    # sim/pv_rcnn.yaml passes 80 3D AP only from epoch 6 of its 9.
+    NUM_EPOCHS: 5
