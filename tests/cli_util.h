@@ -69,6 +69,32 @@ scene:
     Cyclist: {count: [0, 0]}
 )";
 
+// kSmallProfile with range noise, dropout, intensity noise, clutter, parked cars and a sloped
+// ground: the frames of the training tests.
+inline const char* const kSmallNoisyProfile = R"(sensor:
+  name: kitti-small
+  beams: 32
+  elevation_deg: {min: -23.6, max: 3.2}
+  points_per_beam: 700
+  azimuth_fov_deg: [-50, 50]
+  mount_height: 1.73
+  min_range: 2.5
+  max_range: 60.0
+  range_noise_std: 0.02
+  dropout: 0.03
+  intensity_noise_std: 0.03
+scene:
+  label_fov_deg: [-45, 45]
+  label_max_range: 24.0
+  classes:
+    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
+    Pedestrian: {count: [0, 0]}
+    Cyclist: {count: [0, 0]}
+  clutter: {buildings: [1, 3], walls: [0, 1], poles: [2, 6], trees: [2, 6]}
+  parked_fraction: 0.5
+  ground: {slope_deg_max: 1.0, roughness: 0.02}
+)";
+
 // Writes `profile` to DIR/profile.yaml and runs `lsf simulate` on it: `frames` training and
 // `val_frames` validation frames of seed 7 into DIR/sim.
 inline CmdResult simulate_profile(const std::string& dir, const std::string& profile, int frames, int val_frames) {

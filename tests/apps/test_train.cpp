@@ -37,30 +37,6 @@ using lsf::test::kNoAug;
 using lsf::test::kTinyCfg;
 using lsf::test::run_lsf;
 
-// 32 beams in front of the car, 4..7 cars inside the tiny config's 25.6 x 25.6 m window.
-const char* kProfile = R"(sensor:
-  name: kitti-small
-  beams: 32
-  elevation_deg: {min: -23.6, max: 3.2}
-  points_per_beam: 700
-  azimuth_fov_deg: [-50, 50]
-  mount_height: 1.73
-  min_range: 2.5
-  max_range: 60.0
-  range_noise_std: 0.02
-  dropout: 0.03
-  intensity_noise_std: 0.03
-scene:
-  label_fov_deg: [-45, 45]
-  label_max_range: 24.0
-  classes:
-    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
-    Pedestrian: {count: [0, 0]}
-    Cyclist: {count: [0, 0]}
-  clutter: {buildings: [1, 3], walls: [0, 1], poles: [2, 6], trees: [2, 6]}
-  parked_fraction: 0.5
-  ground: {slope_deg_max: 1.0, roughness: 0.02}
-)";
 
 // The overfit check: a dense-traffic profile (2.5 m mount, 16-20 cars within 36 m) whose 4 frames
 // of seed 45 hold 50 KITTI-moderate cars, and a config sized to it (80 epochs at LR 0.01).
@@ -78,7 +54,7 @@ protected:
         tmp_ = (fs::temp_directory_path() / name).string();
         fs::create_directories(tmp_);
         data_ = tmp_ + "/sim";
-        const CmdResult r = lsf::test::simulate_profile(tmp_, kProfile, 4, 0);
+        const CmdResult r = lsf::test::simulate_profile(tmp_, lsf::test::kSmallNoisyProfile, 4, 0);
         ASSERT_EQ(r.code, 0) << r.out;
     }
     static void TearDownTestSuite() { fs::remove_all(tmp_); }
@@ -387,7 +363,7 @@ TEST(DetectCli, RealKittiFrameWritesValidResultFile) {
     // not the accuracy of a simulation-trained model on a real frame.
     const std::string tmp = (fs::temp_directory_path() / ("lsf_test_detect_" + std::to_string(getpid()))).string();
     fs::create_directories(tmp);
-    std::ofstream(tmp + "/profile.yaml") << kProfile;
+    std::ofstream(tmp + "/profile.yaml") << lsf::test::kSmallNoisyProfile;
     ASSERT_EQ(run_lsf("simulate --profile " + tmp + "/profile.yaml --frames 1 --seed 3 --out " + tmp + "/sim").code, 0);
     const CmdResult tr = run_lsf("train --cfg " + kTinyCfg + " --data " + tmp + "/sim --out " + tmp + "/run --epochs 3 "
                                  "--no-progress --set MODEL.POST_PROCESSING.SCORE_THRESH=0.0");

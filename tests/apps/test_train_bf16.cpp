@@ -18,33 +18,6 @@ namespace fs = std::filesystem;
 using lsf::test::CmdResult;
 using lsf::test::run_lsf;
 
-namespace {
-
-const char* kProfile = R"(sensor:
-  name: kitti-small
-  beams: 32
-  elevation_deg: {min: -23.6, max: 3.2}
-  points_per_beam: 700
-  azimuth_fov_deg: [-50, 50]
-  mount_height: 1.73
-  min_range: 2.5
-  max_range: 60.0
-  range_noise_std: 0.02
-  dropout: 0.03
-  intensity_noise_std: 0.03
-scene:
-  label_fov_deg: [-45, 45]
-  label_max_range: 24.0
-  classes:
-    Car: {count: [4, 7], length: [3.89, 0.40], width: [1.62, 0.12], height: [1.53, 0.12]}
-    Pedestrian: {count: [0, 0]}
-    Cyclist: {count: [0, 0]}
-  clutter: {buildings: [1, 3], walls: [0, 1], poles: [2, 6], trees: [2, 6]}
-  parked_fraction: 0.5
-  ground: {slope_deg_max: 1.0, roughness: 0.02}
-)";
-
-}  // namespace
 
 TEST(TrainBf16Cli, WithoutTheCpuFeatureExits2) {
     setenv("LSF_FORCE_NO_BF16", "1", 1);
@@ -66,7 +39,7 @@ TEST(TrainBf16Cli, WithoutTheCpuFeatureExits2) {
 TEST(TrainBf16Cli, TrainsAndResumesAcrossPrecisions) {
     if (!lsf::cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU: bf16 training cannot run";
     const std::string tmp = lsf::test::fresh_tmp_dir("train_bf16");
-    ASSERT_EQ(lsf::test::simulate_profile(tmp, kProfile, 4, 0).code, 0);
+    ASSERT_EQ(lsf::test::simulate_profile(tmp, lsf::test::kSmallNoisyProfile, 4, 0).code, 0);
     const std::string data = tmp + "/sim";
     auto args = [&](const std::string& run) { return lsf::test::tiny_train_args(data, tmp + "/" + run); };
     // bf16 from the start: trains, the resolved config says so, the fused bf16 path ran.
