@@ -7,6 +7,8 @@
 // error on CPUs without AVX512_BF16.
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -358,6 +360,21 @@ TEST(FusedBf16Train, RepeatsAreBitIdentical) {
 #endif
 }
 
+// A BaseBEVBackbone-shaped block "TestBlock" in training mode: ZeroPad2d(1) Conv2d(32, 32, 3, pad 0)
+// BN ReLU, then `more` layers Conv2d(32, 32, 3, pad 1) BN ReLU; weights from Rng(3).
+static std::unique_ptr<nn::FusedSequential> test_block(int more) {
+    Rng rng(3);
+    auto seq = std::make_unique<nn::FusedSequential>("TestBlock");
+    seq->add(std::make_shared<nn::ZeroPad2d>(1));
+    for (int l = 0; l <= more; ++l) {
+        seq->add(std::make_shared<nn::Conv2d>(32, 32, 3, 1, l == 0 ? 0 : 1, false, rng));
+        seq->add(std::make_shared<nn::BatchNorm2d>(32));
+        seq->add(std::make_shared<nn::ReLU>());
+    }
+    seq->train();
+    return seq;
+}
+
 // A CPU where oneDNN has no native bf16 kernel (oneDNN capped at plain AVX-512, which has only its
 // bf16 emulation): the kernel declines the bf16 plan, and FusedSequential runs the f32 chain instead,
 // bit for bit, counted as a bf16 fallback. In a fresh process (the ISA cap must precede any oneDNN use).
@@ -372,13 +389,8 @@ TEST(FusedBf16Train, NoNativeBf16KernelFallsBackToTheF32Chain) {
             const Case c = chain_case(32, 9);
             Result r;
             if (run_kernel(c, true, &r)) std::exit(4);  // the bf16 plan must be declined
-            Rng rng(3);
-            nn::FusedSequential seq("TestBlock");
-            seq.add(std::make_shared<nn::ZeroPad2d>(1));
-            seq.add(std::make_shared<nn::Conv2d>(32, 32, 3, 1, 0, false, rng));
-            seq.add(std::make_shared<nn::BatchNorm2d>(32));
-            seq.add(std::make_shared<nn::ReLU>());
-            seq.train();
+            const std::unique_ptr<nn::FusedSequential> block = test_block(0);
+            nn::FusedSequential& seq = *block;
             const Tensor x = test::randn({2, 32, 10, 12}, 4, DType::f32);
             const Tensor y32 = seq.forward(x);
             seq.set_train_precision(nn::Precision::bf16);
@@ -401,16 +413,8 @@ TEST(FusedBf16Train, FusedSequentialSwitch) {
     GTEST_SKIP() << "built without oneDNN: there is no bf16 training chain";
 #else
     if (!cpu_has_avx512_bf16()) GTEST_SKIP() << "no AVX512_BF16 on this CPU: the bf16 training chain cannot run";
-    Rng rng(3);
-    nn::FusedSequential seq("TestBlock");
-    seq.add(std::make_shared<nn::ZeroPad2d>(1));
-    seq.add(std::make_shared<nn::Conv2d>(32, 32, 3, 1, 0, false, rng));
-    seq.add(std::make_shared<nn::BatchNorm2d>(32));
-    seq.add(std::make_shared<nn::ReLU>());
-    seq.add(std::make_shared<nn::Conv2d>(32, 32, 3, 1, 1, false, rng));
-    seq.add(std::make_shared<nn::BatchNorm2d>(32));
-    seq.add(std::make_shared<nn::ReLU>());
-    seq.train();
+    const std::unique_ptr<nn::FusedSequential> block = test_block(1);
+    nn::FusedSequential& seq = *block;
     const Tensor x = test::randn({2, 32, 10, 12}, 4, DType::f32);
     const Tensor y32 = seq.forward(x);
     seq.set_train_precision(nn::Precision::bf16);
