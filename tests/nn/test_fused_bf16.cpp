@@ -7,11 +7,10 @@
 // error on CPUs without AVX512_BF16.
 #include <gtest/gtest.h>
 
-#include <memory>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 
 #include "../test_util.h"
 #include "lib/core/cpu_features.h"
