@@ -53,7 +53,44 @@ void RunLog::line(const std::string& s) {
 nn::Precision precision_option(const Args& a) {
     const nn::Precision p = nn::parse_precision(a.str("--precision", "f32"));
     if (p == nn::Precision::bf16) require_avx512_bf16("--precision bf16");
+    if (p == nn::Precision::int8) require_avx512_vnni("--precision int8");
     return p;
+}
+
+int calib_frames_option(const Args& a) { return int(a.integer("--calib-frames", 8, 1, 100000)); }
+
+void calibrate_int8(det::Detector3D& model, const std::vector<const det::Batch*>& batches, const std::string& what,
+                    FILE* log) {
+    const double t0 = now_s();
+    model.module().eval();
+    model.calibrate_int8(batches);
+    model.set_inference_precision(nn::Precision::int8);
+    const nn::Int8Calibration* c = model.int8_calibration();
+    LSF_CHECK(c, "int8 calibration: the model kept no calibration");
+    std::string ranges;
+    for (float m : c->act_max) ranges += strprintf("%s%.3g", ranges.empty() ? "" : " ", double(m));
+    std::fprintf(log, "int8 calibration: %d frames (%s), %.1f s; max |activation| per quantised tensor (input, then each "
+                "block conv): %s\n", c->frames, what.c_str(), now_s() - t0, ranges.c_str());
+    std::fflush(log);
+}
+
+void calibrate_int8(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
+                    const std::string& split, int frames, FILE* log) {
+    det::DetectionDataset data(cfg, root, false, split);
+    LSF_CHECK(data.size() > 0, "int8 calibration: split '%s' of %s has no frames", split.c_str(), root.c_str());
+    const int64_t n = std::min<int64_t>(frames, data.size());
+    std::vector<det::Batch> batches(static_cast<size_t>(n));
+    std::vector<const det::Batch*> ptrs;
+    std::string ids;
+    for (int64_t i = 0; i < n; ++i) {
+        const int64_t k = i * data.size() / n;
+        batches[size_t(i)].frames.push_back(data.get_item(k, 0, 0));
+        ptrs.push_back(&batches[size_t(i)]);
+        if (i < 4) ids += (ids.empty() ? "" : ", ") + data.frame_id(k);
+    }
+    if (n > 4) ids += ", ...";
+    calibrate_int8(model, ptrs, strprintf("split '%s' of %s, evenly spaced: %s", split.c_str(), root.c_str(),
+                                          ids.c_str()), log);
 }
 
 Calib nominal_calib() {

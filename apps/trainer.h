@@ -38,6 +38,18 @@ private:
 class Args;
 nn::Precision precision_option(const Args& a);
 
+// --precision int8 (docs/performance.md, "int8 inference"): the calibration before the int8
+// forwards, over --calib-frames N (default 8) frames of `split` of the KITTI-format root, taken
+// evenly spaced (frame i N' / N for i < N, N' the split's size: deterministic), each loaded as
+// `lsf test` loads it, predicted in f32 with the activation ranges recorded; then the model is
+// switched to int8. Prints one line saying so (frames, ranges, time).
+int calib_frames_option(const Args& a);
+void calibrate_int8(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
+                    const std::string& split, int frames, FILE* log = stdout);
+// The same on frames already loaded (`lsf detect` on its own cloud, `lsf bench detector`).
+void calibrate_int8(det::Detector3D& model, const std::vector<const det::Batch*>& batches, const std::string& what,
+                    FILE* log = stdout);
+
 // A nominal calibration for frames without one (`lsf detect` on a bare point file): KITTI's axis
 // change (x_cam = -y, y_cam = -z, z_cam = x), R0 = I and a 721.5 px KITTI P2 at (609.6, 172.9).
 Calib nominal_calib();

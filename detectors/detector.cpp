@@ -26,6 +26,37 @@ template <class Net, class Out> std::vector<Detections> post_process_stage(const
     return d;
 }
 
+// Detector3D::calibrate_int8 for the SECOND family: predict in f32 while the BEV backbone records.
+template <class Net> void calibrate_int8_of(Detector3D& d, Net& net, const std::vector<const Batch*>& batches) {
+    LSF_CHECK(!batches.empty(), "int8 calibration: no frames");
+    const nn::Precision p = net.inference_precision();
+    net.set_inference_precision(nn::Precision::f32);
+    nn::Int8Pyramid& q = net.backbone_2d().int8();
+    q.begin_calibration();
+    try {
+        for (const Batch* b : batches) d.predict(*b);
+    } catch (...) {
+        q.end_calibration();
+        throw;
+    }
+    q.end_calibration();
+    q.set_calibration(nn::Int8Calibration(q.calibration()), "BaseBEVBackbone");
+    if (p != nn::Precision::f32) net.set_inference_precision(p);
+}
+
+const nn::Int8Calibration* calibration_of(const BaseBEVBackbone& b) {
+    return b.int8().calibration().frames > 0 && !b.int8().calibrating() ? &b.int8().calibration() : nullptr;
+}
+
+#define LSF_INT8_ADAPTER_METHODS                                                                                 \
+    void calibrate_int8(const std::vector<const Batch*>& b) override { calibrate_int8_of(*this, net_, b); }    \
+    const nn::Int8Calibration* int8_calibration() const override {                                           \
+        return calibration_of(net_.backbone_2d());                                                               \
+    }                                                                                                         \
+    void set_int8_calibration(const nn::Int8Calibration& c) override {                                       \
+        net_.backbone_2d().int8().set_calibration(c, "BaseBEVBackbone");                                      \
+    }
+
 class SECONDNetAdapter : public Detector3D {
 public:
     SECONDNetAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
@@ -49,6 +80,7 @@ public:
     nn::Precision inference_precision() const override { return net_.inference_precision(); }
     void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
     nn::Precision train_precision() const override { return net_.train_precision(); }
+    LSF_INT8_ADAPTER_METHODS
 
 private:
     SECONDNet net_;
@@ -81,6 +113,7 @@ public:
     nn::Precision inference_precision() const override { return net_.inference_precision(); }
     void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
     nn::Precision train_precision() const override { return net_.train_precision(); }
+    LSF_INT8_ADAPTER_METHODS
 
 private:
     SECONDNetIoU net_;

@@ -16,6 +16,7 @@
 #include "detectors/stage_observer.h"
 #include "lib/core/rng.h"
 #include "nn/module.h"
+#include "nn/fused/pyramid.h"
 #include "nn/precision.h"
 
 namespace lsf::det {
@@ -47,6 +48,19 @@ public:
         LSF_CHECK(p == nn::Precision::f32, "this detector has no %s inference path", nn::precision_name(p));
     }
     virtual nn::Precision inference_precision() const { return nn::Precision::f32; }
+    // int8 (docs/performance.md, "int8 inference"): f32 eval forwards of `batches` (the module in eval
+    // mode) that record the BEV backbone's activation ranges, merged by max: the calibration that
+    // set_inference_precision(int8) then needs. The weights are quantised at the first int8 forward.
+    virtual void calibrate_int8(const std::vector<const Batch*>& batches) {
+        (void)batches;
+        LSF_FAIL("this detector has no int8 inference path");
+    }
+    // The calibration (null: none; set_int8_calibration: one saved before, e.g. for the same model).
+    virtual const nn::Int8Calibration* int8_calibration() const { return nullptr; }
+    virtual void set_int8_calibration(const nn::Int8Calibration& c) {
+        (void)c;
+        LSF_FAIL("this detector has no int8 inference path");
+    }
     // The arithmetic of training forwards and backwards (OPTIMIZATION.PRECISION): bf16 runs the BEV
     // backbone's training chains in bf16 mixed precision (f32 weights, gradients and optimizer;
     // docs/performance.md, "bf16 training"). Throws as set_inference_precision does.

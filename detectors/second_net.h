@@ -40,7 +40,9 @@ public:
     // The arithmetic of eval-mode forwards (nn/precision.h): bf16 runs BaseBEVBackbone and
     // AnchorHeadSingle's convs in bf16 with f32 accumulation; the sparse 3-D stages, the box decoding
     // and post-processing stay f32. bf16 throws lsf::Error on CPUs without AVX512_BF16 (or with
-    // LSF_FORCE_NO_BF16=1) and in builds without oneDNN.
+    // LSF_FORCE_NO_BF16=1) and in builds without oneDNN. int8 runs BaseBEVBackbone's quantised chain
+    // (the head stays f32; docs/performance.md, "int8 inference"): it needs AVX512_VNNI
+    // (LSF_FORCE_NO_VNNI=1 switches it off) and a calibration (backbone_2d().int8()) first.
     void set_inference_precision(nn::Precision p);
     nn::Precision inference_precision() const { return backbone_2d_->inference_precision(); }
     // The arithmetic of training (OPTIMIZATION.PRECISION): bf16 runs BaseBEVBackbone's training
@@ -49,6 +51,7 @@ public:
     void set_train_precision(nn::Precision p);
     nn::Precision train_precision() const { return backbone_2d_->train_precision(); }
     BaseBEVBackbone& backbone_2d() { return *backbone_2d_; }
+    const BaseBEVBackbone& backbone_2d() const { return *backbone_2d_; }
 
 protected:
     SECONDNet(const DetectorConfig& cfg, Rng& rng, const char* type_name);  // for SECONDNetIoU

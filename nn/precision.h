@@ -10,15 +10,20 @@
 
 namespace lsf::nn {
 
-enum class Precision { f32, bf16 };
+// int8 (inference only, docs/performance.md, "int8 inference"): post-training quantisation of the
+// same stages, u8 activations and s8 weights with s32 accumulation, from a calibration pass.
+enum class Precision { f32, bf16, int8 };
 
-inline const char* precision_name(Precision p) { return p == Precision::bf16 ? "bf16" : "f32"; }
+inline const char* precision_name(Precision p) {
+    return p == Precision::bf16 ? "bf16" : p == Precision::int8 ? "int8" : "f32";
+}
 
-// "f32" or "bf16" (what --precision takes); anything else is an error naming the value.
+// "f32", "bf16" or "int8" (what --precision takes); anything else is an error naming the value.
 inline Precision parse_precision(const std::string& s) {
     if (s == "f32") return Precision::f32;
     if (s == "bf16") return Precision::bf16;
-    LSF_FAIL("unknown precision '%s' (expected f32 or bf16)", s.c_str());
+    if (s == "int8") return Precision::int8;
+    LSF_FAIL("unknown precision '%s' (expected f32, bf16 or int8)", s.c_str());
 }
 
 }  // namespace lsf::nn

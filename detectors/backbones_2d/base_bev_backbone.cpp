@@ -55,7 +55,7 @@ Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,
               spatial_features.str().c_str());
     nn::PyramidOutput p =
-        nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone", precision_);
+        nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone", precision_, &int8_);
     Backbone2dOutput out;
     out.spatial_features_2d = std::move(p.out);
     out.block_outputs = std::move(p.block_outputs);

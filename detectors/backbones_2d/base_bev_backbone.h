@@ -6,7 +6,8 @@
 // are nn::FusedSequential and the forward is nn::forward_pyramid (nn/fused/): one oneDNN chain in
 // eval mode without autograd, each block one autograd op in training mode.
 // set_fused_inference(false) / set_fused_training(false) force the layer-by-layer path;
-// set_inference_precision(bf16) runs the eval chain in bf16 (nn/precision.h, docs/performance.md).
+// set_inference_precision(bf16) runs the eval chain in bf16 (nn/precision.h, docs/performance.md),
+// int8 the quantised chain once int8() is calibrated.
 #pragma once
 #include <memory>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "detectors/config/schema.h"
 #include "lib/core/rng.h"
 #include "nn/fused/fused_sequential.h"
+#include "nn/fused/pyramid.h"
 #include "nn/module.h"
 #include "nn/precision.h"
 
@@ -35,6 +37,9 @@ public:
     void set_fused_training(bool on);
     void set_inference_precision(nn::Precision p) { precision_ = p; }
     nn::Precision inference_precision() const { return precision_; }
+    // int8 (nn/fused/pyramid.h, Int8Pyramid): the calibration state and the quantised chain.
+    nn::Int8Pyramid& int8() { return int8_; }
+    const nn::Int8Pyramid& int8() const { return int8_; }
     // bf16: every block's training chain in bf16 mixed precision (nn/fused/train_chain.h).
     void set_train_precision(nn::Precision p);
     nn::Precision train_precision() const { return train_precision_; }
@@ -45,6 +50,7 @@ private:
     bool fused_inference_ = true;
     nn::Precision precision_ = nn::Precision::f32, train_precision_ = nn::Precision::f32;
     std::shared_ptr<nn::ModuleList<nn::FusedSequential>> blocks_, deblocks_;
+    nn::Int8Pyramid int8_;
 };
 
 }  // namespace lsf::det

@@ -11,6 +11,7 @@
 #include <dnnl.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -107,10 +108,7 @@ std::unique_ptr<Plan> make_plan(int64_t B, int64_t C, int64_t H, int64_t W, cons
         lp.block_nchw = memory::desc({B, co, h, w}, dt::f32, tag::nchw);
         lp.to_block_out = make_reorder(lp.block.back().dst_md, lp.block_nchw);
         const int64_t kk = int64_t(d.k) * d.k;
-        // The largest group of whole 16-channel blocks, <= 256 conv channels and <= 8 MiB of result.
-        const int64_t max_c = std::max<int64_t>(16, std::min<int64_t>(256, (int64_t(1) << 21) / (B * h * w)));
-        for (int64_t g = d.co; g >= 1 && !lp.group; --g)
-            if (d.co % g == 0 && g * kk <= max_c && (g * kk) % 16 == 0) lp.group = g;
+        lp.group = deblock_group_size(d, B, h, w);
         if (!lp.group) return nullptr;
         ChainConv up;
         up.ci = co, up.co = lp.group * kk, up.k = 1, up.relu = d.relu;
@@ -152,6 +150,14 @@ Plan* get_plan(int64_t B, int64_t C, int64_t H, int64_t W, const std::vector<Cha
     return plans().get(key, [&] { return make_plan(B, C, H, W, levels, Ctot, Ho, Wo, bf16); });
 }
 
+// min and max of p[0, n): exact, so the same for any thread count.
+void range_of(const float* p, int64_t n, float* lo, float* hi) {
+    float a = n ? p[0] : 0.f, b = a;
+#pragma omp parallel for reduction(min : a) reduction(max : b) schedule(static)
+    for (int64_t i = 0; i < n; ++i) a = std::min(a, p[i]), b = std::max(b, p[i]);
+    *lo = a, *hi = b;
+}
+
 // Run one (non-transposed) conv: src (step.src_md) -> a new buffer in step.dst_md, returned.
 std::shared_ptr<uint8_t> run_step(const Step& s, const ChainConv& c, const memory& src, uint8_t* scratch,
                                   dnnl::stream& st) {
@@ -183,6 +189,17 @@ std::shared_ptr<uint8_t> run_step(const Step& s, const ChainConv& c, const memor
                         {DNNL_ARG_SCRATCHPAD, memory(s.scratch_md, cpu_engine(), scratch)}});
     st.wait();
     return dbuf;
+}
+
+}  // namespace
+
+int64_t deblock_group_size(const ChainConv& d, int64_t B, int64_t h, int64_t w) {
+    const int64_t kk = int64_t(d.k) * d.k;
+    // The largest group of whole 16-channel blocks, <= 256 conv channels and <= 8 MiB of result.
+    const int64_t max_c = std::max<int64_t>(16, std::min<int64_t>(256, (int64_t(1) << 21) / (B * h * w)));
+    for (int64_t g = d.co; g >= 1; --g)
+        if (d.co % g == 0 && g * kk <= max_c && (g * kk) % 16 == 0) return g;
+    return 0;
 }
 
 // A transposed conv with k = stride and no padding maps each input pixel to its own k x k output
@@ -225,11 +242,10 @@ void scatter_patches(const float* R, int64_t B, int64_t gkk, int64_t cbs, int64_
         }
 }
 
-}  // namespace
 
 bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
-                               ChainOutput* result, bool bf16) {
+                               ChainOutput* result, bool bf16, ChainStats* stats) {
     if (levels.empty()) return false;
     Plan* p = get_plan(B, C, H, W, levels, Ctot, Ho, Wo, bf16);
     if (!p) return false;
@@ -245,6 +261,10 @@ bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const
         src = memory(p->levels[0].block[0].src_md, cpu_engine(), cur.get());
         p->x_reorder.execute(st, xm, src);
     }
+    if (stats) {
+        stats->act_max.assign(1, 0.f);
+        range_of(x, B * C * H * W, &stats->input_min, &stats->act_max[0]);
+    }
     ChainOutput r;
     for (size_t i = 0; i < levels.size(); ++i) {
         const LevelPlan& lp = p->levels[i];
@@ -252,6 +272,11 @@ bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const
             std::shared_ptr<uint8_t> next = run_step(lp.block[j], levels[i].block[j], src, scratch.get(), st);
             cur = std::move(next);  // frees the layer's source (the caller's x is never freed)
             src = memory(lp.block[j].dst_md, cpu_engine(), cur.get());
+            if (stats) {  // the padded channels of a blocked layout are zeros
+                float lo = 0.f, hi = 0.f;
+                range_of(reinterpret_cast<const float*>(cur.get()), int64_t(lp.block[j].dst_md.get_size() / 4), &lo, &hi);
+                stats->act_max.push_back(std::max(std::abs(lo), hi));
+            }
         }
         r.block_out.push_back(allocate_storage(lp.block_nchw.get_size()));
         memory bo(lp.block_nchw, cpu_engine(), r.block_out.back().get());

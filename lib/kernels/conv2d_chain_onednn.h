@@ -46,9 +46,27 @@ struct ChainOutput {  // buffers from the caching allocator (lib/core/allocator.
 // activation between layers in bf16 (round to nearest even, by oneDNN's reorders), f32 biases and
 // f32 accumulation inside the convolutions; the block outputs and the deblocks' results (the 1x1
 // convs' destinations) are f32, so `result` is f32 as in the f32 chain.
+// stats (f32 chain only; the int8 calibration, conv2d_chain_int8.h): the ranges of the chain's
+// activations as the f32 chain computes them: input_min, and act_max = {max |x|, then the max |.|
+// of every block conv's output in chain order} (post-ReLU outputs are >= 0).
+struct ChainStats {
+    float input_min = 0.f;
+    std::vector<float> act_max;
+};
 bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
-                               ChainOutput* result, bool bf16 = false);
+                               ChainOutput* result, bool bf16 = false, ChainStats* stats = nullptr);
+
+// Shared with the int8 chain (conv2d_chain_int8.h). A transposed conv with k = stride and no padding
+// is, for output channels [o0, o0 + g), a 1x1 conv with g k k channels: its weights wc (g k k, ci)
+// (BN scale folded) and bias bc (g k k).
+void deblock_group_weights(const ChainConv& d, int64_t o0, int64_t g, float* wc, float* bc);
+// The deblock's group size g for a (B, ., h, w) block output (0: no size fits whole 16-channel blocks).
+int64_t deblock_group_size(const ChainConv& d, int64_t B, int64_t h, int64_t w);
+// A 1x1 conv result R (B, gkk / cbs, h w, cbs) -> the k x k patches of output channels [0, g) of y
+// (batch stride y_bs).
+void scatter_patches(const float* R, int64_t B, int64_t gkk, int64_t cbs, int64_t h, int64_t w, int k, float* y,
+                     int64_t y_bs);
 // Number of chain plans created so far (tests check that the fused path ran and reuses its plan).
 int conv_chain_onednn_plan_count();
 

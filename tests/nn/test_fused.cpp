@@ -4,8 +4,12 @@
 // op) vs the layer-by-layer ops (values, running statistics, batch counters, every gradient); the
 // fallbacks (reported once on stderr, counted in FusedPathStats) and BatchNorm::track_batch vs the
 // batch_norm op's own running-statistics update; the BN folding in double vs the unfolded modules,
-// and the bf16 eval chain vs its arithmetic emulated in double and vs the f32 chain.
+// the bf16 eval chain vs its arithmetic emulated in double and vs the f32 chain, and the int8 chain
+// vs its quantised arithmetic (the plain reference of conv2d_chain_int8.h) and vs the f32 chain.
 #include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <algorithm>
 #include <cstdio>
@@ -13,6 +17,7 @@
 #include "../test_util.h"
 #include "lib/core/cpu_features.h"
 #include "lib/kernels/bf16.h"
+#include "lib/kernels/conv2d_chain_int8.h"
 #include "lib/kernels/conv2d_chain_onednn.h"
 #include "lib/kernels/conv_bn_relu_train_onednn.h"
 #include "lib/kernels/norm_softmax_dropout.h"
@@ -84,8 +89,9 @@ struct Pyramid : nn::Module {
             cin = c;
         }
     }
+    nn::Int8Pyramid int8;
     nn::PyramidOutput forward(const Tensor& x) {
-        return nn::forward_pyramid(*blocks, *deblocks, x, fused_inference, label, precision);
+        return nn::forward_pyramid(*blocks, *deblocks, x, fused_inference, label, precision, &int8);
     }
     void set_fused_training(bool on) {
         for (size_t i = 0; i < blocks->size(); ++i) (*blocks)[i].set_fused_training(on);
@@ -455,6 +461,114 @@ TEST(FusedPyramid, Bf16ChainEqualsBf16ReferenceAndF32WithinTolerance) {
         EXPECT_LE(test::max_abs_diff(bf.block_outputs[i], emu.block_outputs[i]),
                   1e-4 * test::max_abs(emu.block_outputs[i])) << "block " << i;
     // Training mode (or recording) ignores the bf16 setting: the f32 autograd path runs.
+    bev.train();
+    const nn::PyramidOutput tr = bev.forward(x);
+    bev.precision = nn::Precision::f32;
+    const nn::PyramidOutput tr32 = bev.forward(x);
+    EXPECT_EQ(test::max_abs_diff(tr.out, tr32.out), 0.0);
+}
+
+#ifdef LSF_WITH_ONEDNN
+// The quantisation helpers on hand values: round half to even, saturation, symmetric s8 rows.
+TEST(Int8Chain, QuantisationHelpersOnHandValues) {
+    EXPECT_EQ(kernels::quantize_u8(2.5f, 1.f), 2);   // half to even
+    EXPECT_EQ(kernels::quantize_u8(3.5f, 1.f), 4);
+    EXPECT_EQ(kernels::quantize_u8(0.49f, 1.f), 0);
+    EXPECT_EQ(kernels::quantize_u8(-3.f, 1.f), 0);   // saturated
+    EXPECT_EQ(kernels::quantize_u8(255.4f, 1.f), 255);
+    EXPECT_EQ(kernels::quantize_u8(1e9f, 1.f), 255);
+    EXPECT_EQ(kernels::quantize_u8(1.f, 100.f), 100);
+    const float w[6] = {1.27f, -0.635f, 0.f, 0.f, 0.f, 0.f};
+    int8_t q[6];
+    float step[2];
+    kernels::quantize_rows_s8(w, 2, 3, q, step);
+    EXPECT_FLOAT_EQ(step[0], 0.01f);
+    EXPECT_EQ(step[1], 1.f);  // a zero row
+    EXPECT_EQ(q[0], 127);
+    EXPECT_EQ(q[1], -64);     // -63.5 -> -64 (half to even)
+    EXPECT_EQ(q[2], 0);
+    EXPECT_EQ(q[3], 0);
+}
+#endif
+
+// Calibrated, the int8 chain against (1) its quantised arithmetic run by the plain reference
+// (integer accumulation, the same float steps, bias, scales and roundings): equal bit for bit, every
+// output and every block output (measured: all equal; a rounding done in another order would flip
+// single u8 quanta); (2) the f32 chain, within the stated int8 tolerance: 2e-2 of the output scale
+// over 7 quantised layers (measured 5.0e-3); (3) the calibration is deterministic: the same ranges
+// for the frames in another order and on one thread.
+TEST(FusedPyramid, Int8ChainEqualsInt8ReferenceAndF32WithinTolerance) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no int8 path";
+#endif
+    if (!cpu_has_avx512_vnni()) GTEST_SKIP() << "no AVX512_VNNI on this CPU";
+    Rng rng(19);
+    Pyramid bev(48, {32, 64}, rng, "Int8Pyramid");
+    randomize_bn(bev, 500);
+    bev.eval();
+    // Post-ReLU-like inputs (>= 0, a third of them zero), as HeightCompression's output.
+    auto frame = [](uint64_t seed) {
+        Tensor x = test::randn({1, 48, 20, 22}, seed, DType::f32);
+        for (int64_t i = 0; i < x.numel(); ++i) x.data<float>()[i] = std::max(0.f, x.data<float>()[i] + 0.4f);
+        return x;
+    };
+    const Tensor x = frame(21);
+    NoGradGuard ng;
+    EXPECT_THROW({ bev.precision = nn::Precision::int8; bev.forward(x); }, Error) << "int8 without a calibration";
+    bev.precision = nn::Precision::f32;
+    std::vector<Tensor> calib{frame(31), frame(32), frame(33)};
+    auto calibrate = [&](const std::vector<int>& order) {
+        bev.int8.begin_calibration();
+        for (int i : order) bev.forward(calib[size_t(i)]);
+        bev.int8.end_calibration();
+        return bev.int8.calibration();
+    };
+    const nn::Int8Calibration c1 = calibrate({0, 1, 2});
+    const nn::Int8Calibration c2 = calibrate({2, 0, 1});
+#ifdef _OPENMP
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+#endif
+    const nn::Int8Calibration c3 = calibrate({1, 2, 0});
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    ASSERT_EQ(c1.act_max.size(), size_t(1 + 3 + 4));  // the input, then 3 + 4 block convs
+    EXPECT_EQ(c1.frames, 3);
+    EXPECT_EQ(c1.act_max, c2.act_max);
+    EXPECT_EQ(c1.act_max, c3.act_max);
+    EXPECT_EQ(c1.input_min, 0.f);
+    bev.int8.set_calibration(c1, "Int8Pyramid");
+
+    const nn::PyramidOutput f32 = bev.forward(x);
+    bev.precision = nn::Precision::int8;
+    const nn::PyramidOutput q = bev.forward(x);
+    for (const std::string& impl : bev.int8.implementations())
+        EXPECT_EQ(impl.rfind("ref", 0), std::string::npos) << impl;
+    std::printf("[int8 pyramid] oneDNN implementations: %s ...\n", bev.int8.implementations().at(0).c_str());
+    nn::PyramidOutput ref;
+    ASSERT_EQ(bev.int8.run_reference(*bev.blocks, *bev.deblocks, x, &ref), "");
+    ASSERT_EQ(q.out.shape(), f32.out.shape());
+    ASSERT_EQ(q.out.dtype(), DType::f32);
+    const double scale = test::max_abs(f32.out);
+    ASSERT_GT(scale, 0.1);
+    int64_t differ = 0;
+    for (int64_t i = 0; i < q.out.numel(); ++i) differ += q.out.data<float>()[i] != ref.out.data<float>()[i];
+    const double e_ref = test::max_abs_diff(q.out, ref.out), e_f32 = test::max_abs_diff(q.out, f32.out);
+    std::printf("[int8 pyramid] %lld of %lld outputs differ from the reference (max %.2e of the output scale); "
+                "max |int8 - f32| / max = %.2e\n", (long long)differ, (long long)q.out.numel(), e_ref / scale,
+                e_f32 / scale);
+    EXPECT_EQ(differ, 0);
+    EXPECT_EQ(e_ref, 0.0);
+    EXPECT_LE(e_f32, 2e-2 * scale);
+    EXPECT_GT(e_f32, 1e-4 * scale) << "the int8 chain looks like f32";
+    for (size_t i = 0; i < 2; ++i) {
+        int64_t d = 0;
+        for (int64_t k = 0; k < q.block_outputs[i].numel(); ++k)
+            d += q.block_outputs[i].data<float>()[k] != ref.block_outputs[i].data<float>()[k];
+        EXPECT_EQ(d, 0) << "block " << i;
+    }
+    // Training mode (or recording) ignores the int8 setting: the f32 autograd path runs.
     bev.train();
     const nn::PyramidOutput tr = bev.forward(x);
     bev.precision = nn::Precision::f32;
