@@ -52,11 +52,12 @@ namespace {
 const char* kUsage =
     "usage: lsf bench detector --cfg CFG.yaml [--data ROOT] [--frame ID] [--reps N] [--json FILE]\n"
     "                          [--threads N] [--no-backward] [--no-torch] [--python /usr/bin/python3]\n"
-    "                          [--lsf [--candidates 64,32,16^]] [--precision f32|bf16]\n"
+    "                          [--lsf [--candidates 64,32,16^]] [--precision f32|bf16|int8]\n"
     "                          [--sweep [--sweep-points N] [--sweep-profiles N]] [--threads-scaling]\n"
     "                          [--ab-rounds N] [--vs-cfg B.yaml] [--train-precision bf16]\n"
     "  --precision bf16: the eval forward in f32 and in bf16 interleaved (A B A B), per stage, with\n"
-    "  the f32 / bf16 ratios and the dense 2-D stages against the FMA and bf16 dot-product peaks\n"
+    "  the f32 / bf16 ratios and the dense 2-D stages against the FMA and bf16 dot-product peaks\n"    "  --precision int8: the same with int8 (and bf16 where the CPU has it) interleaved (A B C A B C),\n"
+    "  int8 calibrated on the benchmark frame, against the int8 (vpdpbusd) dot-product peak\n"
     "  --train-precision bf16: the training step in f32 and in bf16 mixed precision interleaved\n"
     "  (A B A B), per part (step, forward, backward, BEV backbone forward, BEV chain backward), alone\n"
     "  --ab-rounds N: the PyTorch peer in N rounds alternating with ours (A B A B), ratio median + range\n"
@@ -160,27 +161,32 @@ std::vector<StageRow> time_forward(det::Detector3D& model, const det::Batch& bat
     return rows;
 }
 
-// --precision bf16: eval-mode predict in f32 and in bf16 on the same frame, interleaved A B A B
-// (two warm-ups of each), stage by stage; the f32 rows double as the forward rows of the report.
+// --precision bf16 | int8: eval-mode predict in f32 and in the other precisions on the same frame,
+// interleaved A B A B (A B C A B C with int8 and bf16; two warm-ups of each), stage by stage; the
+// f32 rows double as the forward rows of the report.
 struct PrecisionRows {
-    std::vector<StageRow> f32, bf16;
-    size_t boxes_f32 = 0, boxes_bf16 = 0;
+    std::vector<nn::Precision> precs;            // precs[0] = f32
+    std::vector<std::vector<StageRow>> rows;     // per precision
+    std::vector<size_t> boxes;
 };
-PrecisionRows time_forward_precisions(det::Detector3D& model, const det::Batch& batch, int reps, RateSamples* rates,
+PrecisionRows time_forward_precisions(det::Detector3D& model, const det::Batch& batch,
+                                      const std::vector<nn::Precision>& precs, int reps, RateSamples* rates,
                                       std::vector<double>* faults) {
     model.module().eval();
     PrecisionRows out;
+    out.precs = precs;
+    out.rows.resize(precs.size());
+    out.boxes.resize(precs.size());
     for (int r = 0; r < reps + 2; ++r)
-        for (nn::Precision p : {nn::Precision::f32, nn::Precision::bf16}) {
-            model.set_inference_precision(p);
-            const bool is_f32 = p == nn::Precision::f32;
+        for (size_t k = 0; k < precs.size(); ++k) {
+            model.set_inference_precision(precs[k]);
+            const bool is_f32 = k == 0;
             det::StageTimer t;
             const long f0 = minor_faults();
-            (is_f32 ? out.boxes_f32 : out.boxes_bf16) = model.predict(batch, &t)[0].boxes.size();
+            out.boxes[k] = model.predict(batch, &t)[0].boxes.size();
             if (r < 2) continue;  // warm-ups
             if (is_f32) faults->push_back(double(minor_faults() - f0));
-            std::vector<StageRow>& rows = is_f32 ? out.f32 : out.bf16;
-            append_stages(t, &rows);
+            append_stages(t, &out.rows[k]);
             if (is_f32) rates->sample();
         }
     model.set_inference_precision(nn::Precision::f32);
@@ -188,32 +194,58 @@ PrecisionRows time_forward_precisions(det::Detector3D& model, const det::Batch& 
 }
 
 // The comparison table: per stage median [min - max] of each precision and of the per-repetition
-// ratio f32 / bf16; the dense 2-D stages' GFLOP/s against the same run's FMA and bf16 peaks.
-void print_precisions(const PrecisionRows& p, double bev_macs, double head_macs, double fma, double bf16_peak) {
+// ratios f32 / other; the dense 2-D stages' rates against the same run's FMA peak and the
+// precision's dot-product peak (bf16: vdpbf16ps GFLOP/s; int8: vpdpbusd GOP/s, 2 OP per MAC).
+void print_precisions(const PrecisionRows& p, double bev_macs, double head_macs, double fma, double bf16_peak,
+                      double vnni_peak) {
     auto range = [](const std::vector<double>& v, double scale) {
         return strprintf("%7.1f [%6.1f - %6.1f]", scale * median_of(v), scale * min_of(v),
                          scale * *std::max_element(v.begin(), v.end()));
     };
-    std::printf("\nforward f32 vs bf16, interleaved A B A B (%zu repetitions each; median [min - max])\n",
-                p.f32.empty() ? size_t(0) : p.f32[0].t.s.size());
-    std::printf("  %-18s %-27s %-27s %s\n", "stage", "f32 ms", "bf16 ms", "f32 / bf16 per repetition");
-    for (size_t k = 0; k < p.f32.size() && k < p.bf16.size(); ++k) {
-        std::vector<double> ratio;
-        for (size_t i = 0; i < p.f32[k].t.s.size() && i < p.bf16[k].t.s.size(); ++i)
-            ratio.push_back(p.f32[k].t.s[i] / std::max(p.bf16[k].t.s[i], 1e-9));
-        std::printf("  %-18s %-27s %-27s %s\n", p.f32[k].name.c_str(), range(p.f32[k].t.s, 1e3).c_str(),
-                    range(p.bf16[k].t.s, 1e3).c_str(), ratio.empty() ? "" : strprintf("%.2f [%.2f - %.2f]",
-                    median_of(ratio), min_of(ratio), *std::max_element(ratio.begin(), ratio.end())).c_str());
+    std::string names, header = strprintf("  %-18s %-27s", "stage", "f32 ms");
+    for (size_t k = 0; k < p.precs.size(); ++k) {
+        names += std::string(k ? " vs " : "") + nn::precision_name(p.precs[k]);
+        if (k) header += strprintf(" %-27s", (std::string(nn::precision_name(p.precs[k])) + " ms").c_str());
     }
-    for (size_t k = 0; k < p.f32.size() && k < p.bf16.size(); ++k) {
-        const double macs = p.f32[k].name == "backbone_2d" ? bev_macs : p.f32[k].name == "dense_head" ? head_macs : 0;
+    for (size_t k = 1; k < p.precs.size(); ++k)
+        header += strprintf(" %-27s", (std::string("f32 / ") + nn::precision_name(p.precs[k]) + " per repetition").c_str());
+    std::printf("\nforward %s, interleaved A B A B (%zu repetitions each; median [min - max])\n", names.c_str(),
+                p.rows[0].empty() ? size_t(0) : p.rows[0][0].t.s.size());
+    std::printf("%s\n", header.c_str());
+    const std::vector<StageRow>& f = p.rows[0];
+    for (size_t s = 0; s < f.size(); ++s) {
+        std::string line = strprintf("  %-18s %-27s", f[s].name.c_str(), range(f[s].t.s, 1e3).c_str());
+        for (size_t k = 1; k < p.precs.size(); ++k)
+            line += strprintf(" %-27s", s < p.rows[k].size() ? range(p.rows[k][s].t.s, 1e3).c_str() : "-");
+        for (size_t k = 1; k < p.precs.size() && s < p.rows[k].size(); ++k) {
+            std::vector<double> ratio;
+            for (size_t i = 0; i < f[s].t.s.size() && i < p.rows[k][s].t.s.size(); ++i)
+                ratio.push_back(f[s].t.s[i] / std::max(p.rows[k][s].t.s[i], 1e-9));
+            line += ratio.empty() ? " -" : strprintf(" %-27s", strprintf("%.2f [%.2f - %.2f]", median_of(ratio),
+                                                     min_of(ratio), *std::max_element(ratio.begin(), ratio.end())).c_str());
+        }
+        std::printf("%s\n", line.c_str());
+    }
+    for (size_t s = 0; s < f.size(); ++s) {
+        const double macs = f[s].name == "backbone_2d" ? bev_macs : f[s].name == "dense_head" ? head_macs : 0;
         if (macs <= 0) continue;
-        const double g32 = 2 * macs / median_of(p.f32[k].t.s) * 1e-9, g16 = 2 * macs / median_of(p.bf16[k].t.s) * 1e-9;
-        std::printf("  %s (%.2f GMAC): f32 %.0f GFLOP/s = %.0f %% of the FMA peak; bf16 %.0f GFLOP/s = %.0f %% of "
-                    "the FMA peak, %.0f %% of the bf16 dot-product peak\n", p.f32[k].name.c_str(), macs / 1e9, g32,
-                    100 * g32 / fma, g16, 100 * g16 / fma, bf16_peak > 0 ? 100 * g16 / bf16_peak : 0.0);
+        const double g32 = 2 * macs / median_of(f[s].t.s) * 1e-9;
+        std::string line = strprintf("  %s (%.2f GMAC): f32 %.0f GFLOP/s = %.0f %% of the FMA peak", f[s].name.c_str(),
+                                     macs / 1e9, g32, 100 * g32 / fma);
+        for (size_t k = 1; k < p.precs.size() && s < p.rows[k].size(); ++k) {
+            const double g = 2 * macs / median_of(p.rows[k][s].t.s) * 1e-9;
+            const bool int8 = p.precs[k] == nn::Precision::int8;
+            const double peak = int8 ? vnni_peak : bf16_peak;
+            line += strprintf("; %s %.0f G%s/s = %.0f %% of the FMA peak, %.0f %% of the %s dot-product peak",
+                              nn::precision_name(p.precs[k]), g, int8 ? "OP" : "FLOP", 100 * g / fma,
+                              peak > 0 ? 100 * g / peak : 0.0, nn::precision_name(p.precs[k]));
+        }
+        std::printf("%s\n", line.c_str());
     }
-    std::printf("  detections: f32 %zu boxes, bf16 %zu boxes\n", p.boxes_f32, p.boxes_bf16);
+    std::string boxes = "  detections:";
+    for (size_t k = 0; k < p.precs.size(); ++k)
+        boxes += strprintf("%s %s %zu boxes", k ? "," : "", nn::precision_name(p.precs[k]), p.boxes[k]);
+    std::printf("%s\n", boxes.c_str());
 }
 
 // Training-mode forward + loss, and backward, per repetition (gradients land in the ParamStore).
@@ -435,7 +467,11 @@ int run_bench_detector(int argc, char** argv) {
                 {"--no-backward", "--no-torch", "--inference-child", "--lsf", "--help", "--sweep", "--threads-scaling"});
     if (a.has("--help")) return std::printf("%s", kUsage), 0;
     app::set_threads(a);
-    const bool compare = app::precision_option(a) == nn::Precision::bf16;
+    const nn::Precision cmp_precision = app::precision_option(a);
+    const bool compare = cmp_precision != nn::Precision::f32, int8 = cmp_precision == nn::Precision::int8;
+    std::vector<nn::Precision> precs{nn::Precision::f32};  // int8 runs beside bf16 where the CPU has it
+    if (cmp_precision == nn::Precision::bf16 || (int8 && cpu_has_avx512_bf16())) precs.push_back(nn::Precision::bf16);
+    if (int8) precs.push_back(nn::Precision::int8);
     const bool train_compare = nn::parse_precision(a.str("--train-precision", "f32")) == nn::Precision::bf16;
     if (train_compare) require_avx512_bf16("--train-precision bf16");
     const int reps = int(a.integer("--reps", 3, 1, 1000000));
@@ -462,6 +498,7 @@ int run_bench_detector(int argc, char** argv) {
     const std::vector<double> child_mem =
         sweep || scaling || train_compare ? std::vector<double>{} : inference_memory_child(a, root, reps);
     const double fma0 = bench::fma_peak_gflops(0.5), bf16_peak0 = compare ? bench::bf16_dot_peak_gflops(0.5) : 0;
+    const double vnni_peak0 = int8 ? bench::vnni_dot_peak_gops(0.5) : 0;
 
     Rng init(0);
     std::unique_ptr<det::Detector3D> model = det::build_detector(cfg, init);
@@ -530,9 +567,10 @@ int run_bench_detector(int argc, char** argv) {
     RateSamples fwd_rates, train_rates;
     std::vector<double> fwd_faults, train_faults;
     PrecisionRows prec;
-    if (compare) prec = time_forward_precisions(*model, batch, reps, &fwd_rates, &fwd_faults), boxes = prec.boxes_f32;
+    if (int8) app::calibrate_int8(*model, {&batch}, "the benchmark frame");
+    if (compare) prec = time_forward_precisions(*model, batch, precs, reps, &fwd_rates, &fwd_faults), boxes = prec.boxes[0];
     const std::vector<StageRow> fwd =
-        compare ? prec.f32 : time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
+        compare ? prec.rows[0] : time_forward(*model, batch, reps, &boxes, &fwd_rates, &fwd_faults);
     const double infer_peak_mb = double(allocator_stats().peak_in_use) / 1048576.0, infer_rss = bench::peak_rss_mb();
     std::printf("\nforward (eval, batch 1; read + voxelise %.1f ms, %zu boxes; %.0f minor page faults per repetition, "
                 "median)   min ms   median ms\n", load_ms, boxes, median_of(fwd_faults));
@@ -627,9 +665,14 @@ int run_bench_detector(int argc, char** argv) {
         const double head_macs = double(c.H * c.W) * double(c.head_out) *
                                  double(std::accumulate(cfg.model.backbone_2d.num_upsample_filters.begin(),
                                                         cfg.model.backbone_2d.num_upsample_filters.end(), 0));
-        print_precisions(prec, c.macs - head_macs, head_macs, std::max(fma0, fma1), std::max(bf16_peak0, bf16_peak1));
+        const double vnni_peak1 = int8 ? bench::vnni_dot_peak_gops(0.5) : 0;
+        print_precisions(prec, c.macs - head_macs, head_macs, std::max(fma0, fma1), std::max(bf16_peak0, bf16_peak1),
+                         std::max(vnni_peak0, vnni_peak1));
         std::printf("bf16 dot-product peak (vdpbf16ps, 12 chains per thread) start %.1f / end %.1f GFLOP/s\n",
                     bf16_peak0, bf16_peak1);
+        if (int8)
+            std::printf("int8 dot-product peak (vpdpbusd, 12 chains per thread) start %.1f / end %.1f GOP/s\n",
+                        vnni_peak0, vnni_peak1);
     }
     std::printf("FMA calibration start %.1f / end %.1f GFLOP/s (%s)\n", fma0, fma1,
                 std::fabs(fma1 - fma0) > 0.1 * fma0 ? "DIFFERS > 10 %: discard this run" : "stable");
@@ -670,15 +713,20 @@ int run_bench_detector(int argc, char** argv) {
         rep.kv("fma_end_gflops", fma1);
         rep.kv("fused_inference", double(fp.fused_inference)), rep.kv("fused_training", double(fp.fused_training));
         rep.kv("fused_fallback", double(fp.fallback));
-        for (size_t k = 0; compare && k < prec.f32.size() && k < prec.bf16.size(); ++k) {
-            std::vector<double> ratio;
-            for (size_t i = 0; i < prec.f32[k].t.s.size() && i < prec.bf16[k].t.s.size(); ++i)
-                ratio.push_back(prec.f32[k].t.s[i] / std::max(prec.bf16[k].t.s[i], 1e-9));
-            rep.kv("bf16_forward_median_ms/" + prec.bf16[k].name, prec.bf16[k].t.med_ms());
-            rep.kv("f32_forward_median_ms/" + prec.f32[k].name, prec.f32[k].t.med_ms());
-            rep.kv("f32_over_bf16_median/" + prec.f32[k].name, ratio.empty() ? 0.0 : median_of(ratio));
+        for (size_t q = 1; compare && q < prec.precs.size(); ++q) {
+            const std::vector<StageRow>&f = prec.rows[0], &o = prec.rows[q];
+            const std::string name = nn::precision_name(prec.precs[q]);
+            for (size_t k = 0; k < f.size() && k < o.size(); ++k) {
+                std::vector<double> ratio;
+                for (size_t i = 0; i < f[k].t.s.size() && i < o[k].t.s.size(); ++i)
+                    ratio.push_back(f[k].t.s[i] / std::max(o[k].t.s[i], 1e-9));
+                rep.kv(name + "_forward_median_ms/" + o[k].name, o[k].t.med_ms());
+                if (q == 1) rep.kv("f32_forward_median_ms/" + f[k].name, f[k].t.med_ms());
+                rep.kv("f32_over_" + name + "_median/" + f[k].name, ratio.empty() ? 0.0 : median_of(ratio));
+            }
         }
         if (compare) rep.kv("bf16_dot_peak_start_gflops", bf16_peak0);
+        if (int8) rep.kv("vnni_dot_peak_start_gops", vnni_peak0);
         rep.write(a.str("--json"));
     }
     if (root.rfind("/tmp/lsf_bench_detector.", 0) == 0) fs::remove_all(root);

@@ -68,6 +68,20 @@ __attribute__((target("avx512f,avx512bf16"))) double bf16_chains(int64_t iters) 
     g_sink = g_sink + _mm512_reduce_add_ps(s);
     return double(iters) * 12 * 64;
 }
+
+// `iters` steps of 12 vpdpbusd chains (u8 x s8, 4 products summed into each of 16 s32 lanes per
+// instruction = 64 multiply-adds = 128 OP; acc += 4 per lane and step, wrapping harmlessly).
+__attribute__((target("avx512f,avx512vnni"))) double vnni_chains(int64_t iters) {
+    __m512i a[12];
+    for (int k = 0; k < 12; ++k) a[k] = _mm512_set1_epi32(k);
+    const __m512i u = _mm512_set1_epi8(1), w = _mm512_set1_epi8(1);
+    for (int64_t i = 0; i < iters; ++i)
+        for (int k = 0; k < 12; ++k) a[k] = _mm512_dpbusd_epi32(a[k], u, w);
+    __m512i s = a[0];
+    for (int k = 1; k < 12; ++k) s = _mm512_add_epi32(s, a[k]);
+    g_sink = g_sink + float(_mm512_reduce_add_epi32(s));
+    return double(iters) * 12 * 128;
+}
 #endif
 
 // Every thread runs chunks of `chains` until its own clock passes `seconds`; the sum of the rates.
@@ -94,6 +108,16 @@ double bf16_dot_peak_gflops(double seconds) {
 #if defined(__x86_64__)
     if (!cpu_has_avx512_bf16()) return 0;
     return per_thread_rate(seconds, bf16_chains);
+#else
+    (void)seconds;
+    return 0;
+#endif
+}
+
+double vnni_dot_peak_gops(double seconds) {
+#if defined(__x86_64__)
+    if (!cpu_has_avx512_vnni()) return 0;
+    return per_thread_rate(seconds, vnni_chains);
 #else
     (void)seconds;
     return 0;

@@ -13,5 +13,9 @@ const char* fma_peak_isa();  // "avx512f zmm", "avx2 ymm" or "scalar"
 // 12 independent vdpbf16ps chains on zmm registers (32 bf16 products summed into 16 f32 lanes per
 // instruction = 64 FLOP) for about `seconds`; 0 when the CPU lacks AVX512_BF16.
 double bf16_dot_peak_gflops(double seconds);
+// The int8 dot-product peak the int8 inference path is reported against: 12 independent vpdpbusd
+// chains per thread (64 u8 x s8 multiply-adds = 128 OP per instruction), in GOP/s; 0 without
+// AVX512_VNNI.
+double vnni_dot_peak_gops(double seconds);
 
 }  // namespace lsf::bench

@@ -255,6 +255,29 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
     EXPECT_EQ(det1, read_file_text(tmp_ + "/test/final_result/data/000001.txt"));
     EXPECT_TRUE(fs::exists(tmp_ + "/det1.png"));
 
+    // --precision int8: `lsf test` calibrates itself on the split (here all 4 frames, --calib-frames 4)
+    // and says so; the overfit model keeps its AP within 1.5 points of f32's; `lsf detect
+    // --precision int8` calibrated on --calib-data finds as many cars as f32 within 2.
+    if (lsf::cpu_has_avx512_vnni()) {
+        const CmdResult t8 = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + dense +
+                                     " --split train --out " + tmp_ + "/test_int8 --precision int8 --calib-frames 4"
+                                     " --no-progress");
+        ASSERT_EQ(t8.code, 0) << t8.out;
+        EXPECT_NE(t8.out.find("int8 calibration: 4 frames (split 'train'"), std::string::npos) << t8.out;
+        const double ap8 = car_3d_r40_moderate(t8.out);
+        std::printf("overfit model, Car 3D AP_R40 moderate: f32 %.2f, int8 %.2f\n", ap, ap8);
+        EXPECT_GE(ap8, ap - 1.5) << t8.out;
+        const std::string det = "detect --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --points " + f +
+                                "/velodyne/000001.bin --calib " + f + "/calib/000001.txt";
+        const CmdResult e32 = run_lsf(det), e8 = run_lsf(det + " --precision int8 --calib-data " + dense +
+                                                         " --calib-split train");
+        ASSERT_EQ(e8.code, 0) << e8.out;
+        EXPECT_NE(e8.out.find("int8 calibration: 4 frames"), std::string::npos) << e8.out;
+        const long n32 = long(printed_boxes(e32.out).size()), n8 = long(printed_boxes(e8.out).size());
+        EXPECT_GT(n8, 8);
+        EXPECT_LE(std::labs(n8 - n32), 2) << e8.out;
+    }
+
     // The same frame with --precision bf16 (BEV backbone and dense head in bf16) against f32.
     const std::string detect = "detect --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --points " + f +
                                "/velodyne/000001.bin --calib " + f + "/calib/000001.txt";
@@ -320,6 +343,20 @@ TEST(PrecisionCli, Bf16WithoutTheCpuFeatureExits2) {
     const CmdResult u = run_lsf("detect --ckpt /nonexistent.lsf --points /nonexistent.bin --precision fp16");
     EXPECT_EQ(u.code, 2) << u.out;
     EXPECT_NE(u.out.find("unknown precision 'fp16'"), std::string::npos) << u.out;
+}
+
+// --precision int8 without AVX512_VNNI (forced off): exit 2 naming the feature, before any input is read.
+TEST(PrecisionCli, Int8WithoutTheCpuFeatureExits2) {
+    setenv("LSF_FORCE_NO_VNNI", "1", 1);
+    const CmdResult d = run_lsf("detect --ckpt /nonexistent.lsf --points /nonexistent.bin --precision int8");
+    const CmdResult t = run_lsf("test --ckpt /nonexistent.lsf --data /nonexistent --precision int8");
+    const CmdResult b = run_lsf("bench detector --cfg " + kTinyCfg + " --precision int8 --reps 1 --no-torch");
+    unsetenv("LSF_FORCE_NO_VNNI");
+    for (const CmdResult* r : {&d, &t, &b}) {
+        EXPECT_EQ(r->code, 2) << r->out;
+        EXPECT_NE(r->out.find("AVX512_VNNI"), std::string::npos) << r->out;
+        EXPECT_EQ(r->out.find("nonexistent"), std::string::npos) << "the CPU is checked first: " << r->out;
+    }
 }
 
 TEST_F(TrainCli, ResumeIsExact) {

@@ -258,3 +258,50 @@ TEST(SecondNet, Bf16InferencePrecision) {
     const SECONDNetOutput again = net.forward(vox);
     EXPECT_EQ(test::max_abs_diff(again.rpn.box_preds, f32.rpn.box_preds), 0.0) << "f32 is unchanged";
 }
+
+// The embedders' API of the int8 path (docs/performance.md, "int8 inference"): refused without the
+// CPU feature (forced off), refused before a calibration, and as a training precision; calibrated
+// on two unit-scale BEV maps, the BEV backbone's output stays f32 and within the int8 tolerance of
+// f32 (3e-2 of its scale), the head runs f32 on it, and f32 is unchanged afterwards.
+TEST(SecondNet, Int8InferencePrecision) {
+    DetectorConfig c = tiny_second();
+    Rng rng(47);
+    SECONDNet net(c, rng);
+    setenv("LSF_FORCE_NO_VNNI", "1", 1);
+    EXPECT_THROW(net.set_inference_precision(nn::Precision::int8), Error);
+    unsetenv("LSF_FORCE_NO_VNNI");
+    EXPECT_EQ(net.inference_precision(), nn::Precision::f32);
+    EXPECT_THROW(net.set_train_precision(nn::Precision::int8), Error);
+    if (!cpu_has_avx512_vnni()) GTEST_SKIP() << "no AVX512_VNNI on this CPU";
+    EXPECT_THROW(net.set_inference_precision(nn::Precision::int8), Error) << "int8 before a calibration";
+
+    net.eval();
+    NoGradGuard ng;
+    auto bev = [](uint64_t seed) {  // post-ReLU like HeightCompression's output
+        Tensor x = test::randn({1, 64, 32, 32}, seed, DType::f32);
+        for (int64_t i = 0; i < x.numel(); ++i) x.data<float>()[i] = std::max(0.f, x.data<float>()[i]);
+        return x;
+    };
+    const Tensor x = bev(5);
+    const Backbone2dOutput m32 = net.backbone_2d().forward(x);
+    nn::Int8Pyramid& q = net.backbone_2d().int8();
+    q.begin_calibration();
+    for (uint64_t s : {6, 7}) net.backbone_2d().forward(bev(s));
+    q.end_calibration();
+    q.set_calibration(nn::Int8Calibration(q.calibration()), "BaseBEVBackbone");
+    EXPECT_EQ(q.calibration().frames, 2);
+    net.set_inference_precision(nn::Precision::int8);
+    EXPECT_EQ(net.inference_precision(), nn::Precision::int8);
+    const Backbone2dOutput m8 = net.backbone_2d().forward(x);
+    const DenseHeadOutput h8 = net.dense_head().forward(m8.spatial_features_2d);
+    ASSERT_EQ(m8.spatial_features_2d.dtype(), DType::f32);
+    ASSERT_EQ(h8.box_preds.dtype(), DType::f32);
+    const double scale = test::max_abs(m32.spatial_features_2d),
+                 err = test::max_abs_diff(m8.spatial_features_2d, m32.spatial_features_2d);
+    std::printf("[SECONDNet int8] spatial_features_2d: max |int8 - f32| = %.2e of max %.2e\n", err, scale);
+    EXPECT_GT(err, 0.0) << "int8 did not run";
+    EXPECT_LE(err, 3e-2 * scale);
+    net.set_inference_precision(nn::Precision::f32);
+    const Backbone2dOutput again = net.backbone_2d().forward(x);
+    EXPECT_EQ(test::max_abs_diff(again.spatial_features_2d, m32.spatial_features_2d), 0.0) << "f32 is unchanged";
+}
