@@ -209,28 +209,19 @@ dnnl::reorder scaled_reorder(const memory::desc& from, const memory::desc& to, f
 // Rows [r0, r0 + rows) of c on a (B, c.ci, h, w) u8 source (layout *src, or the primitive's pick).
 Step make_step(const Int8Conv& c, int64_t r0, int64_t rows, int64_t B, int64_t h, int64_t w, const memory::desc* src) {
     Step s;
-    const int64_t k = c.k, st = c.stride, p = c.pad;
-    s.ho = (h + 2 * p - k) / st + 1, s.wo = (w + 2 * p - k) / st + 1;
-    const memory::dims strides{st, st}, pad_l{p, p};
-    const memory::dims pad_r{(s.ho - 1) * st + k - h - p, (s.wo - 1) * st + k - w - p};
+    const int64_t k = c.k;
+    const ConvGeometry g = conv_geometry(h, w, k, c.stride, c.pad);
+    s.ho = g.ho, s.wo = g.wo;
     const memory::desc src_md = src ? *src : memory::desc({B, c.ci, h, w}, dt::u8, tag::any);
     const memory::desc w_user({rows, c.ci, k, k}, dt::s8, tag::oihw), w_any({rows, c.ci, k, k}, dt::s8, tag::any);
     const memory::desc dst_md({B, rows, s.ho, s.wo}, c.u8_out ? dt::u8 : dt::f32, tag::any);
     s.b_md = memory::desc({rows}, dt::f32, tag::x);
-    dnnl::primitive_attr attr;
-    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    dnnl::primitive_attr attr;  // the output scales baked in (oneDNN 2.x: the bias before them)
     attr.set_output_scales(1 << 1, std::vector<float>(c.out_scale.begin() + r0, c.out_scale.begin() + r0 + rows));
-    if (c.relu) {
-        dnnl::post_ops po;
-        po.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
-        attr.set_post_ops(po);
-    }
-    dnnl::convolution_forward::desc d(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src_md,
-                                      w_any, s.b_md, dst_md, strides, pad_l, pad_r);
-    dnnl::convolution_forward::primitive_desc pd(d, attr, cpu_engine());
+    // int8 only where oneDNN has a JIT kernel, never its reference loops
+    const dnnl::convolution_forward::primitive_desc pd =
+        conv_inference_pd(src_md, w_any, s.b_md, dst_md, g, c.relu, attr, "int8 convolution without a JIT kernel");
     s.impl = pd.impl_info_str();
-    if (s.impl.rfind("ref", 0) == 0)  // int8 only where oneDNN has a JIT kernel, never its reference loops
-        throw dnnl::error(dnnl_unimplemented, "int8 convolution without a JIT kernel");
     s.src_md = pd.src_desc(), s.w_md = pd.weights_desc(), s.dst_md = pd.dst_desc();
     s.scratch_md = pd.scratchpad_desc();
     s.prim = dnnl::convolution_forward(pd);

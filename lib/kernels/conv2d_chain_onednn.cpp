@@ -57,27 +57,17 @@ struct Plan {
 // weights and activations of type `act` (f32 or bf16), destination of type `out`, f32 bias.
 Step make_step(const ChainConv& c, int64_t B, int64_t h, int64_t w, const memory::desc* src, dt act, dt out) {
     Step s;
-    const int64_t k = c.k, st = c.stride, p = c.pad;
-    s.ho = (h + 2 * p - k) / st + 1, s.wo = (w + 2 * p - k) / st + 1;
-    const memory::dims strides{st, st}, pad_l{p, p};
-    const memory::dims pad_r{(s.ho - 1) * st + k - h - p, (s.wo - 1) * st + k - w - p};  // floor of the tail
+    const int64_t k = c.k;
+    const ConvGeometry g = conv_geometry(h, w, k, c.stride, c.pad);
+    s.ho = g.ho, s.wo = g.wo;
     s.w_user = memory::desc({c.co, c.ci, k, k}, dt::f32, tag::oihw);
     s.b_md = memory::desc({c.co}, dt::f32, tag::x);
     const memory::desc src_md = src ? *src : blocked_act_md(B, c.ci, h, w, act);
     const memory::desc w_any({c.co, c.ci, k, k}, act, tag::any), dst_md = blocked_act_md(B, c.co, s.ho, s.wo, out);
-    dnnl::primitive_attr attr;
-    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
-    if (c.relu) {
-        dnnl::post_ops po;
-        po.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
-        attr.set_post_ops(po);
-    }
-    dnnl::convolution_forward::desc d(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src_md,
-                                      w_any, s.b_md, dst_md, strides, pad_l, pad_r);
-    dnnl::convolution_forward::primitive_desc pd(d, attr, cpu_engine());
     // bf16 only where oneDNN has a JIT kernel (jit_bf16 / brgconv on AVX512_BF16), never its reference loops.
-    if (act == dt::bf16 && std::string(pd.impl_info_str()).rfind("ref", 0) == 0)
-        throw dnnl::error(dnnl_unimplemented, "bf16 convolution without a JIT kernel");
+    const dnnl::convolution_forward::primitive_desc pd =
+        conv_inference_pd(src_md, w_any, s.b_md, dst_md, g, c.relu, dnnl::primitive_attr(),
+                          act == dt::bf16 ? "bf16 convolution without a JIT kernel" : nullptr);
     s.src_md = pd.src_desc(), s.w_md = pd.weights_desc(), s.dst_md = pd.dst_desc();
     s.scratch_md = pd.scratchpad_desc();
     s.prim = dnnl::convolution_forward(pd);

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace lsf::kernels {
@@ -30,6 +31,43 @@ inline dnnl::memory::desc blocked_act_md(int64_t B, int64_t c, int64_t h, int64_
                                          dnnl::memory::data_type dt = dnnl::memory::data_type::f32) {
     using tag = dnnl::memory::format_tag;
     return dnnl::memory::desc({B, c, h, w}, dt, c % 16 == 0 ? tag::nChw16c : tag::any);
+}
+
+// The output size and paddings of a k x k convolution with stride st and padding p on an h x w input
+// (the bottom / right padding is what the floor of the output size leaves of p).
+struct ConvGeometry {
+    int64_t ho = 0, wo = 0;
+    dnnl::memory::dims strides, pad_l, pad_r;
+};
+inline ConvGeometry conv_geometry(int64_t h, int64_t w, int64_t k, int64_t st, int64_t p) {
+    ConvGeometry g;
+    g.ho = (h + 2 * p - k) / st + 1, g.wo = (w + 2 * p - k) / st + 1;
+    g.strides = {st, st}, g.pad_l = {p, p};
+    g.pad_r = {(g.ho - 1) * st + k - h - p, (g.wo - 1) * st + k - w - p};
+    return g;
+}
+
+// The forward_inference convolution the chains run: `attr` (e.g. holding output scales) plus a user
+// scratchpad and, with relu, ReLU as an eltwise post-op. refuse_ref: throw dnnl::error (`what`) when
+// oneDNN would run its reference loops (the bf16 and int8 chains never use those).
+inline dnnl::convolution_forward::primitive_desc conv_inference_pd(const dnnl::memory::desc& src,
+                                                                   const dnnl::memory::desc& wei,
+                                                                   const dnnl::memory::desc& bias,
+                                                                   const dnnl::memory::desc& dst, const ConvGeometry& g,
+                                                                   bool relu, dnnl::primitive_attr attr,
+                                                                   const char* refuse_ref = nullptr) {
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    if (relu) {
+        dnnl::post_ops po;
+        po.append_eltwise(1.f, dnnl::algorithm::eltwise_relu, 0.f, 0.f);
+        attr.set_post_ops(po);
+    }
+    dnnl::convolution_forward::desc d(dnnl::prop_kind::forward_inference, dnnl::algorithm::convolution_direct, src,
+                                      wei, bias, dst, g.strides, g.pad_l, g.pad_r);
+    dnnl::convolution_forward::primitive_desc pd(d, attr, cpu_engine());
+    if (refuse_ref && std::string(pd.impl_info_str()).rfind("ref", 0) == 0)
+        throw dnnl::error(dnnl_unimplemented, refuse_ref);
+    return pd;
 }
 
 // Plans (primitives + layouts for one shape) keyed by a vector of integers, created on first use by
