@@ -30,7 +30,7 @@ const char* kDetectUsage =
     "usage: lsf detect --ckpt CKPT --points FILE [--format auto|kitti|nuscenes|pcd|ply]\n"
     "                  [--calib CALIB.txt] [--image-size 1242,375] [--out RESULT.txt] [--render OUT.png]\n"
     "                  [--render-score 0.3] [--cfg CFG] [--set K=V ...] [--threads N] [--precision f32|bf16|int8]\n"
-    "                  [--calib-data ROOT [--calib-split S] [--calib-frames 8]]\n"
+    "                  [--calib-data ROOT [--calib-split S] [--calib-frames 8] [--save-calib FILE] | --calib-file FILE]\n"
     "  Prints: class x y z dx dy dz heading score (LiDAR frame, metres / radians). --out: a KITTI\n"
     "  result file (camera frame; --calib, else a nominal KITTI calibration; 2-D boxes clipped to\n"
     "  --image-size, default KITTI's 1242,375). The config comes from the checkpoint unless --cfg.\n"
@@ -39,7 +39,8 @@ const char* kDetectUsage =
     "  --precision bf16: the BEV backbone and dense head in bf16 with f32 accumulation (needs a CPU\n"
     "  with AVX512_BF16; docs/performance.md).\n"
     "  --precision int8: the BEV backbone quantised (needs AVX512_VNNI), calibrated on --calib-data ROOT\n"
-    "  (--calib-split, default the config's test split; --calib-frames 8), else on the input cloud itself.\n";
+    "  (--calib-split, default the config's test split; --calib-frames 8) or read from --calib-file\n"
+    "  (`lsf test --save-calib`), else on the input cloud itself.\n";
 
 std::array<int, 2> parse_image_size(const std::string& s) {
     int w = 0, h = 0;
@@ -80,7 +81,7 @@ int run_detect(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--points", "--format", "--calib", "--image-size", "--out", "--render", "--render-score",
                  "--cfg", "--cfg_file", "--set", "--threads", "--precision", "--calib-data", "--calib-split",
-                 "--calib-frames"},
+                 "--calib-frames", "--calib-file", "--save-calib"},
                 {"--help"});
     if (a.has("--help")) {
         std::fputs(kDetectUsage, stdout);
@@ -94,10 +95,10 @@ int run_detect(int argc, char** argv) {
         for (const char* i : {"--ckpt", "--points", "--calib", "--cfg", "--cfg_file"})
             if (a.has(o) && a.has(i)) check_not_same(a.str(o), a.str(i), strprintf("detect: %s", o));
     det::LoadedDetector m = det::load_detector(a.str("--ckpt"), cfg_path, a.all("--set"));
+    const bool calib_given = a.has("--calib-data") || a.has("--calib-file");
     if (precision != nn::Precision::int8) m.det->set_inference_precision(precision);
-    else if (a.has("--calib-data"))
-        app::calibrate_int8(*m.det, m.cfg, a.str("--calib-data"),
-                            a.str("--calib-split", m.cfg.data_config.data_split.test), app::calib_frames_option(a), stderr);
+    else if (calib_given)
+        app::int8_from_options(a, *m.det, m.cfg, a.str("--calib-data", ""), m.cfg.data_config.data_split.test, stderr);
     const std::string points = a.str("--points");
     PointCloud pc = read_point_cloud(points, point_format_from_name(a.str("--format", "auto")));
     enforce_point_limits(pc, det::point_limits(m.cfg), det::out_of_limits_policy(m.cfg), points);
@@ -115,7 +116,7 @@ int run_detect(int argc, char** argv) {
     if (b.frames[0].voxels.num_voxels == 0)
         std::fprintf(stderr, "warning: %s: no point inside POINT_CLOUD_RANGE; the detections come from the "
                      "network's biases alone\n", points.c_str());
-    if (precision == nn::Precision::int8 && !a.has("--calib-data")) {  // calibrated on its own input
+    if (precision == nn::Precision::int8 && !calib_given) {  // calibrated on its own input
         std::fprintf(stderr, "lsf detect: int8 calibration on the input cloud itself (no --calib-data)\n");
         app::calibrate_int8(*m.det, {&b}, points, stderr);
     }

@@ -24,7 +24,8 @@ namespace {
 const char* kTestUsage =
     "usage: lsf test --ckpt CKPT --data ROOT [--split val] [--out DIR] [--render N] [--render-score 0.3]\n"
     "                [--cfg CFG] [--target-cfg DATASET.yaml] [--set K=V ...] [--no-eval] [--threads N]\n"
-    "                [--no-progress] [--precision f32|bf16|int8 [--calib-frames 8] [--calib-split S] [--calib-data ROOT]]\n"
+    "                [--no-progress] [--precision f32|bf16|int8 [--calib-frames 8] [--calib-split S] [--calib-data ROOT]\n"
+    "                [--save-calib FILE | --calib-file FILE]]\n"
     "  Writes DIR/final_result/data/NNNNNN.txt (KITTI results), DIR/result.txt (AP table),\n"
     "  DIR/eval.json (AP_R40, protocol, reported values; docs/eval.md) and DIR/bev/NNNNNN.png (the\n"
     "  first N frames: ground truth green, detections red). The config comes from the checkpoint\n"
@@ -40,7 +41,8 @@ const char* kTestUsage =
     "  with AVX512_BF16; docs/performance.md).\n"
     "  --precision int8: the BEV backbone quantised (u8 activations, s8 weights, s32 accumulation;\n"
     "  needs a CPU with AVX512_VNNI), calibrated first on --calib-frames frames of the evaluated split\n"
-    "  (or of --calib-split of --calib-data ROOT), evenly spaced (docs/performance.md, \"int8 inference\").\n";
+    "  (or of --calib-split of --calib-data ROOT), evenly spaced (docs/performance.md, \"int8 inference\");\n"
+    "  --save-calib FILE writes that calibration, --calib-file FILE uses one instead of calibrating.\n";
 
 void print_timings(const app::StageTimes& t) {
     const double n = double(std::max<int64_t>(t.frames, 1));
@@ -91,7 +93,7 @@ int run_test(int argc, char** argv) {
     app::Args a(argc, argv,
                 {"--ckpt", "--data", "--split", "--out", "--render", "--render-score", "--cfg", "--cfg_file",
                  "--set", "--threads", "--target-cfg", "--precision", "--calib-frames", "--calib-split",
-                 "--calib-data"},
+                 "--calib-data", "--calib-file", "--save-calib"},
                 {"--no-eval", "--no-progress", "--help"});
     if (a.has("--help")) {
         std::fputs(kTestUsage, stdout);
@@ -117,8 +119,7 @@ int run_test(int argc, char** argv) {
     const std::string root = data.empty() ? m.cfg.data_config.data_path : data;
     const std::string split = split_opt.empty() ? m.cfg.data_config.data_split.test : split_opt;
     if (precision == nn::Precision::int8)
-        app::calibrate_int8(*m.det, m.cfg, a.str("--calib-data", root), a.str("--calib-split", split),
-                            app::calib_frames_option(a));
+        app::int8_from_options(a, *m.det, m.cfg, root, split);
     else m.det->set_inference_precision(precision);
     const std::string out = !out_opt.empty() ? out_opt :
         (fs::path(ckpt).parent_path() / ".." / "eval" / fs::path(ckpt).stem() / split).lexically_normal().string();

@@ -74,6 +74,66 @@ void calibrate_int8(det::Detector3D& model, const std::vector<const det::Batch*>
     std::fflush(log);
 }
 
+void write_int8_calibration(const std::string& path, const nn::Int8Calibration& c) {
+    std::string t = strprintf("lsf-int8-calibration 1\nframes %d\ninput_min %.9g\nact_max", c.frames,
+                              double(c.input_min));
+    for (float m : c.act_max) t += strprintf(" %.9g", double(m));
+    write_file_atomic(path, t + "\n");
+}
+
+nn::Int8Calibration read_int8_calibration(const std::string& path) {
+    const std::vector<std::string> lines = split_lines(read_file_text(path));
+    nn::Int8Calibration c;
+    bool frames = false, input_min = false;
+    auto number = [&](const std::string& v, size_t line) {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        LSF_CHECK(end && *end == 0 && std::isfinite(x), "%s:%zu: '%s' is not a number", path.c_str(), line, v.c_str());
+        return x;
+    };
+    for (size_t i = 0; i < lines.size(); ++i) {
+        const std::vector<std::string> w = split_blanks(lines[i]);
+        if (i == 0) {
+            LSF_CHECK(w.size() == 2 && w[0] == "lsf-int8-calibration" && w[1] == "1",
+                      "%s:1: not an int8 calibration file (expected 'lsf-int8-calibration 1')", path.c_str());
+            continue;
+        }
+        if (w.empty()) continue;
+        if (w[0] == "frames" && w.size() == 2) c.frames = int(number(w[1], i + 1)), frames = true;
+        else if (w[0] == "input_min" && w.size() == 2) c.input_min = float(number(w[1], i + 1)), input_min = true;
+        else if (w[0] == "act_max" && w.size() >= 2)
+            for (size_t k = 1; k < w.size(); ++k) c.act_max.push_back(float(number(w[k], i + 1)));
+        else LSF_FAIL("%s:%zu: unexpected line '%s' (frames, input_min, act_max)", path.c_str(), i + 1, lines[i].c_str());
+    }
+    LSF_CHECK(!lines.empty(), "%s: empty file, not an int8 calibration", path.c_str());
+    LSF_CHECK(frames && input_min && !c.act_max.empty() && c.frames > 0,
+              "%s: an int8 calibration needs 'frames' (> 0), 'input_min' and 'act_max' lines", path.c_str());
+    return c;
+}
+
+void use_int8_calibration(det::Detector3D& model, const std::string& path, FILE* log) {
+    const nn::Int8Calibration c = read_int8_calibration(path);
+    try {
+        model.set_int8_calibration(c);
+        model.set_inference_precision(nn::Precision::int8);
+    } catch (const Error& e) {
+        LSF_FAIL("%s: %s", path.c_str(), e.what());
+    }
+    std::fprintf(log, "int8 calibration: read from %s (%d frames, %zu ranges)\n", path.c_str(), c.frames,
+                 c.act_max.size());
+    std::fflush(log);
+}
+
+void int8_from_options(const Args& a, det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
+                       const std::string& split, FILE* log) {
+    if (a.has("--calib-file")) return use_int8_calibration(model, a.str("--calib-file"), log);
+    calibrate_int8(model, cfg, a.str("--calib-data", root), a.str("--calib-split", split), calib_frames_option(a), log);
+    if (a.has("--save-calib")) {
+        write_int8_calibration(a.str("--save-calib"), *model.int8_calibration());
+        std::fprintf(log, "int8 calibration written to %s\n", a.str("--save-calib").c_str());
+    }
+}
+
 void calibrate_int8(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
                     const std::string& split, int frames, FILE* log) {
     det::DetectionDataset data(cfg, root, false, split);

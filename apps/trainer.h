@@ -46,6 +46,16 @@ nn::Precision precision_option(const Args& a);
 int calib_frames_option(const Args& a);
 void calibrate_int8(det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
                     const std::string& split, int frames, FILE* log = stdout);
+// The calibration as a small text file (written to a temp file + rename): "lsf-int8-calibration 1",
+// then "frames N", "input_min V" and "act_max V ..." lines (%.9g: the floats round-trip exactly).
+// read_int8_calibration errors name the file and line; use_int8_calibration sets it on the model
+// (checked against it, errors naming the file) and switches the model to int8.
+void write_int8_calibration(const std::string& path, const nn::Int8Calibration& c);
+nn::Int8Calibration read_int8_calibration(const std::string& path);
+void use_int8_calibration(det::Detector3D& model, const std::string& path, FILE* log = stdout);
+// --calib-file FILE: use_int8_calibration; else calibrate_int8 on (root, split), then --save-calib FILE.
+void int8_from_options(const Args& a, det::Detector3D& model, const det::DetectorConfig& cfg, const std::string& root,
+                       const std::string& split, FILE* log = stdout);
 // The same on frames already loaded (`lsf detect` on its own cloud, `lsf bench detector`).
 void calibrate_int8(det::Detector3D& model, const std::vector<const det::Batch*>& batches, const std::string& what,
                     FILE* log = stdout);

@@ -54,6 +54,9 @@ const nn::Int8Calibration* calibration_of(const BaseBEVBackbone& b) {
         return calibration_of(net_.backbone_2d());                                                               \
     }                                                                                                         \
     void set_int8_calibration(const nn::Int8Calibration& c) override {                                       \
+        LSF_CHECK(c.act_max.size() == net_.backbone_2d().int8_ranges(),                                       \
+                  "int8 calibration: %zu ranges, this model's BaseBEVBackbone takes %zu", c.act_max.size(),     \
+                  net_.backbone_2d().int8_ranges());                                                          \
         net_.backbone_2d().int8().set_calibration(c, "BaseBEVBackbone");                                      \
     }
 

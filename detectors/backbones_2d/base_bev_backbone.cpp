@@ -41,6 +41,12 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
     }
 }
 
+size_t BaseBEVBackbone::int8_ranges() const {
+    size_t n = 1;
+    for (int l : cfg_.layer_nums) n += size_t(l) + 1;  // the strided first conv + LAYER_NUMS convs
+    return n;
+}
+
 void BaseBEVBackbone::set_fused_training(bool on) {
     for (size_t i = 0; i < blocks_->size(); ++i) (*blocks_)[i].set_fused_training(on);
 }

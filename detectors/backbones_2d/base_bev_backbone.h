@@ -40,6 +40,8 @@ public:
     // int8 (nn/fused/pyramid.h, Int8Pyramid): the calibration state and the quantised chain.
     nn::Int8Pyramid& int8() { return int8_; }
     const nn::Int8Pyramid& int8() const { return int8_; }
+    // The number of calibrated ranges its int8 chain takes: the input, then every block conv.
+    size_t int8_ranges() const;
     // bf16: every block's training chain in bf16 mixed precision (nn/fused/train_chain.h).
     void set_train_precision(nn::Precision p);
     nn::Precision train_precision() const { return train_precision_; }

@@ -259,11 +259,30 @@ TEST_F(TrainCli, OverfitsFourFramesAndDetectAgreesWithTest) {
     // and says so; the overfit model keeps its AP within 1.5 points of f32's; `lsf detect
     // --precision int8` calibrated on --calib-data finds as many cars as f32 within 2.
     if (lsf::cpu_has_avx512_vnni()) {
-        const CmdResult t8 = run_lsf("test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + dense +
-                                     " --split train --out " + tmp_ + "/test_int8 --precision int8 --calib-frames 4"
-                                     " --no-progress");
+        const std::string test8 = "test --ckpt " + run + "/ckpt/checkpoint_epoch_80.lsf --data " + dense +
+                                  " --split train --precision int8 --no-progress";
+        const CmdResult t8 = run_lsf(test8 + " --out " + tmp_ + "/test_int8 --calib-frames 4 --save-calib " + tmp_ +
+                                     "/int8.calib");
         ASSERT_EQ(t8.code, 0) << t8.out;
         EXPECT_NE(t8.out.find("int8 calibration: 4 frames (split 'train'"), std::string::npos) << t8.out;
+        // The saved calibration, read back, gives the same results to the byte; a broken one is refused
+        // naming the file and line.
+        const CmdResult r8 = run_lsf(test8 + " --out " + tmp_ + "/test_int8_file --calib-file " + tmp_ + "/int8.calib");
+        ASSERT_EQ(r8.code, 0) << r8.out;
+        EXPECT_NE(r8.out.find("int8 calibration: read from"), std::string::npos) << r8.out;
+        EXPECT_EQ(read_file_text(tmp_ + "/test_int8/result.txt"), read_file_text(tmp_ + "/test_int8_file/result.txt"));
+        for (int i = 0; i < 4; ++i)
+            EXPECT_EQ(read_file_text(tmp_ + "/test_int8/final_result/data/" + frame_id(i) + ".txt"),
+                      read_file_text(tmp_ + "/test_int8_file/final_result/data/" + frame_id(i) + ".txt"));
+        std::string calib = read_file_text(tmp_ + "/int8.calib");
+        lsf::write_file_atomic(tmp_ + "/bad.calib", calib.substr(0, calib.find("act_max")) + "act_max 1 x\n");
+        const CmdResult b8 = run_lsf(test8 + " --out " + tmp_ + "/test_int8_bad --calib-file " + tmp_ + "/bad.calib");
+        EXPECT_EQ(b8.code, 2) << b8.out;
+        EXPECT_NE(b8.out.find("bad.calib:4: 'x' is not a number"), std::string::npos) << b8.out;
+        lsf::write_file_atomic(tmp_ + "/short.calib", calib.substr(0, calib.find("act_max")) + "act_max 1 2\n");
+        const CmdResult s8 = run_lsf(test8 + " --out " + tmp_ + "/test_int8_short --calib-file " + tmp_ + "/short.calib");
+        EXPECT_EQ(s8.code, 2) << s8.out;
+        EXPECT_NE(s8.out.find("short.calib: int8 calibration: 2 ranges"), std::string::npos) << s8.out;
         const double ap8 = car_3d_r40_moderate(t8.out);
         std::printf("overfit model, Car 3D AP_R40 moderate: f32 %.2f, int8 %.2f\n", ap, ap8);
         EXPECT_GE(ap8, ap - 1.5) << t8.out;
