@@ -15,7 +15,7 @@
 // Two implementations side by side: int8_chain_forward_ref (plain loops over NCHW, the arithmetic
 // above, the oracle of the tests) and Int8ChainOnednn (oneDNN 2.x u8 x s8 convolutions, nhwc u8
 // activations from layer to layer, brgconv:avx512_core_vnni on a CPU with AVX512_VNNI; a primitive
-// that would fall to oneDNN's reference implementation is refused). tests/kernels/test_int8_chain.cpp.
+// that would fall to oneDNN's reference implementation is refused). Tested in tests/nn/test_fused.cpp.
 #pragma once
 #include <cstdint>
 #include <map>

@@ -264,6 +264,7 @@ std::string Int8Pyramid::calibrate(const ModuleList<FusedSequential>& blocks,
 
 std::string Int8Pyramid::run(const ModuleList<FusedSequential>& blocks, const ModuleList<FusedSequential>& deblocks,
                              const Tensor& x, PyramidOutput* out) {
+    if (cal_.frames == 0) return "it has no calibration (Detector3D::calibrate_int8 first)";
     FoldedPyramid fp;
     std::string why = fold_pyramid(blocks, deblocks, x, &fp);
     if (!why.empty()) return why;

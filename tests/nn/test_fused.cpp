@@ -575,3 +575,34 @@ TEST(FusedPyramid, Int8ChainEqualsInt8ReferenceAndF32WithinTolerance) {
     const nn::PyramidOutput tr32 = bev.forward(x);
     EXPECT_EQ(test::max_abs_diff(tr.out, tr32.out), 0.0);
 }
+
+// The same bit-for-bit agreement on a batch of 2 and channel counts that are not multiples of 16
+// (40 -> 24, 48; oneDNN pads its blocked weights), calibrated on the batch itself.
+TEST(FusedPyramid, Int8ChainEqualsReferenceOnABatchAndOddChannels) {
+#ifndef LSF_WITH_ONEDNN
+    GTEST_SKIP() << "built without oneDNN: there is no int8 path";
+#endif
+    if (!cpu_has_avx512_vnni()) GTEST_SKIP() << "no AVX512_VNNI on this CPU";
+    Rng rng(23);
+    Pyramid bev(40, {24, 48}, rng, "Int8PyramidOdd");
+    randomize_bn(bev, 600);
+    bev.eval();
+    Tensor x = test::randn({2, 40, 16, 18}, 41, DType::f32);
+    for (int64_t i = 0; i < x.numel(); ++i) x.data<float>()[i] = std::max(0.f, x.data<float>()[i]);
+    NoGradGuard ng;
+    bev.int8.begin_calibration();
+    const nn::PyramidOutput f32 = bev.forward(x);
+    bev.int8.end_calibration();
+    EXPECT_EQ(bev.int8.calibration().frames, 2);
+    bev.int8.set_calibration(nn::Int8Calibration(bev.int8.calibration()), "Int8PyramidOdd");
+    bev.precision = nn::Precision::int8;
+    const nn::PyramidOutput q = bev.forward(x);
+    nn::PyramidOutput ref;
+    ASSERT_EQ(bev.int8.run_reference(*bev.blocks, *bev.deblocks, x, &ref), "");
+    ASSERT_EQ(q.out.shape(), ref.out.shape());
+    EXPECT_EQ(test::max_abs_diff(q.out, ref.out), 0.0);
+    for (size_t i = 0; i < 2; ++i) EXPECT_EQ(test::max_abs_diff(q.block_outputs[i], ref.block_outputs[i]), 0.0) << i;
+    const double scale = test::max_abs(f32.out), e = test::max_abs_diff(q.out, f32.out);
+    std::printf("[int8 pyramid, batch 2, odd channels] max |int8 - f32| / max = %.2e\n", e / scale);
+    EXPECT_LE(e, 2e-2 * scale);
+}
