@@ -232,7 +232,6 @@ void scatter_patches(const float* R, int64_t B, int64_t gkk, int64_t cbs, int64_
         }
 }
 
-
 bool conv_chain_forward_onednn(int64_t B, int64_t C, int64_t H, int64_t W, const float* x,
                                const std::vector<ChainLevel>& levels, int64_t Ctot, int64_t Ho, int64_t Wo,
                                ChainOutput* result, bool bf16, ChainStats* stats) {
