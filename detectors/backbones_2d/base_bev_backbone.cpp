@@ -41,6 +41,12 @@ BaseBEVBackbone::BaseBEVBackbone(const BaseBEVBackboneConfig& cfg, int64_t input
     }
 }
 
+size_t BaseBEVBackbone::int8_ranges() const {
+    size_t n = 1;
+    for (int l : cfg_.layer_nums) n += size_t(l) + 1;  // the strided first conv + LAYER_NUMS convs
+    return n;
+}
+
 void BaseBEVBackbone::set_fused_training(bool on) {
     for (size_t i = 0; i < blocks_->size(); ++i) (*blocks_)[i].set_fused_training(on);
 }
@@ -55,7 +61,7 @@ Backbone2dOutput BaseBEVBackbone::forward(const Tensor& spatial_features) {
               "BaseBEVBackbone: expected spatial_features (B, %lld, H, W), got %s", (long long)input_channels_,
               spatial_features.str().c_str());
     nn::PyramidOutput p =
-        nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone", precision_);
+        nn::forward_pyramid(*blocks_, *deblocks_, spatial_features, fused_inference_, "BaseBEVBackbone", precision_, &int8_);
     Backbone2dOutput out;
     out.spatial_features_2d = std::move(p.out);
     out.block_outputs = std::move(p.block_outputs);
