@@ -19,7 +19,6 @@
 #include "detectors/train_utils/divergence.h"
 #include "detectors/train_utils/train_utils.h"
 #include "lib/core/check.h"
-#include "lib/core/cpu_features.h"
 #include "lib/io/kitti_dataset.h"
 #include "lib/io/run_folder.h"
 
@@ -114,7 +113,8 @@ int run_train(int argc, char** argv) {
     const std::string cfg_path = a.str(a.one_of({"--cfg", "--cfg_file"}), "");
     LSF_CHECK(!cfg_path.empty(), "train: --cfg CFG.yaml is required (lsf train --help)");
     const bool has_precision = a.has("--precision");
-    const nn::Precision precision = app::precision_option(a);  // the CPU is checked before any input is read
+    const nn::Precision precision = nn::parse_precision(a.str("--precision", "f32"));
+    LSF_CHECK(precision != nn::Precision::int8, "train: --precision int8 is an inference precision (lsf test, lsf detect)");
     // Every option is read (and range-checked) before the config; -1 = "not given" (the config's value).
     app::TrainAppOptions o;
     o.train.epochs = int(a.integer("--epochs", -1, 1, 1000000));
@@ -142,7 +142,9 @@ int run_train(int argc, char** argv) {
     if (o.train.epochs > 0) cfg.optimization.num_epochs = o.train.epochs;
     if (o.train.batch_size > 0) cfg.optimization.batch_size_per_gpu = o.train.batch_size;
     det::validate_config(cfg);
-    if (cfg.optimization.precision == "bf16") require_avx512_bf16("OPTIMIZATION.PRECISION bf16 (bf16 training)");
+    // The CPU checked once, for the precision the config resolved to, before any data is read.
+    nn::require_precision(nn::parse_precision(cfg.optimization.precision),
+                          "OPTIMIZATION.PRECISION " + cfg.optimization.precision + " (training)");
 
     // The splits exist before anything is written (a wrong name is an error, not "every frame").
     auto check_split = [&](const std::string& split, const std::string& what) {

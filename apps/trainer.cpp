@@ -17,7 +17,6 @@
 #include "detectors/datasets/dataset.h"
 #include "lib/core/check.h"
 #include "lib/core/clock.h"
-#include "lib/core/cpu_features.h"
 #include "lib/eval/eval_report.h"
 #include "lib/geometry/transforms.h"
 #include "lib/io/io_util.h"
@@ -52,8 +51,7 @@ void RunLog::line(const std::string& s) {
 // ---------------- result files ----------------
 nn::Precision precision_option(const Args& a) {
     const nn::Precision p = nn::parse_precision(a.str("--precision", "f32"));
-    if (p == nn::Precision::bf16) require_avx512_bf16("--precision bf16");
-    if (p == nn::Precision::int8) require_avx512_vnni("--precision int8");
+    nn::require_precision(p, std::string("--precision ") + nn::precision_name(p));
     return p;
 }
 

@@ -33,8 +33,9 @@ private:
     bool echo_;
 };
 
-// --precision f32|bf16 of `lsf detect`, `lsf test` and `lsf bench detector` (default f32); bf16 is
-// checked against the CPU here (lsf::Error naming the missing feature: exit 2) before any work.
+// --precision f32|bf16|int8 of `lsf detect`, `lsf test` and `lsf bench detector` (default f32),
+// checked against the CPU here (nn::require_precision: lsf::Error naming the missing feature, exit 2)
+// before any work.
 class Args;
 nn::Precision precision_option(const Args& a);
 

@@ -26,44 +26,51 @@ template <class Net, class Out> std::vector<Detections> post_process_stage(const
     return d;
 }
 
-// Detector3D::calibrate_int8 for the SECOND family: predict in f32 while the BEV backbone records.
-template <class Net> void calibrate_int8_of(Detector3D& d, Net& net, const std::vector<const Batch*>& batches) {
-    LSF_CHECK(!batches.empty(), "int8 calibration: no frames");
-    const nn::Precision p = net.inference_precision();
-    net.set_inference_precision(nn::Precision::f32);
-    nn::Int8Pyramid& q = net.backbone_2d().int8();
-    q.begin_calibration();
-    try {
-        for (const Batch* b : batches) d.predict(*b);
-    } catch (...) {
-        q.end_calibration();
-        throw;
-    }
-    q.end_calibration();
-    q.set_calibration(nn::Int8Calibration(q.calibration()), "BaseBEVBackbone");
-    if (p != nn::Precision::f32) net.set_inference_precision(p);
-}
-
-const nn::Int8Calibration* calibration_of(const BaseBEVBackbone& b) {
-    return b.int8().calibration().frames > 0 && !b.int8().calibrating() ? &b.int8().calibration() : nullptr;
-}
-
-#define LSF_INT8_ADAPTER_METHODS                                                                                 \
-    void calibrate_int8(const std::vector<const Batch*>& b) override { calibrate_int8_of(*this, net_, b); }    \
-    const nn::Int8Calibration* int8_calibration() const override {                                           \
-        return calibration_of(net_.backbone_2d());                                                               \
-    }                                                                                                         \
-    void set_int8_calibration(const nn::Int8Calibration& c) override {                                       \
-        LSF_CHECK(c.act_max.size() == net_.backbone_2d().int8_ranges(),                                       \
-                  "int8 calibration: %zu ranges, this model's BaseBEVBackbone takes %zu", c.act_max.size(),     \
-                  net_.backbone_2d().int8_ranges());                                                          \
-        net_.backbone_2d().int8().set_calibration(c, "BaseBEVBackbone");                                      \
-    }
-
-class SECONDNetAdapter : public Detector3D {
+// What SECONDNet's and SECONDNetIoU's adapters share: the module, the precisions and int8 (the
+// calibration: f32 predicts while the BEV backbone records its activation ranges).
+template <class Net> class SecondFamilyAdapter : public Detector3D {
 public:
-    SECONDNetAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
+    SecondFamilyAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
     nn::Module& module() override { return net_; }
+    void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
+    nn::Precision inference_precision() const override { return net_.inference_precision(); }
+    void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
+    nn::Precision train_precision() const override { return net_.train_precision(); }
+
+    void calibrate_int8(const std::vector<const Batch*>& batches) override {
+        LSF_CHECK(!batches.empty(), "int8 calibration: no frames");
+        const nn::Precision p = net_.inference_precision();
+        net_.set_inference_precision(nn::Precision::f32);
+        nn::Int8Pyramid& q = net_.backbone_2d().int8();
+        q.begin_calibration();
+        try {
+            for (const Batch* b : batches) predict(*b);
+        } catch (...) {
+            q.end_calibration();
+            throw;
+        }
+        q.end_calibration();
+        q.set_calibration(nn::Int8Calibration(q.calibration()), "BaseBEVBackbone");
+        if (p != nn::Precision::f32) net_.set_inference_precision(p);
+    }
+    const nn::Int8Calibration* int8_calibration() const override {
+        const nn::Int8Pyramid& q = net_.backbone_2d().int8();
+        return q.calibration().frames > 0 && !q.calibrating() ? &q.calibration() : nullptr;
+    }
+    void set_int8_calibration(const nn::Int8Calibration& c) override {
+        LSF_CHECK(c.act_max.size() == net_.backbone_2d().int8_ranges(),
+                  "int8 calibration: %zu ranges, this model's BaseBEVBackbone takes %zu", c.act_max.size(),
+                  net_.backbone_2d().int8_ranges());
+        net_.backbone_2d().int8().set_calibration(c, "BaseBEVBackbone");
+    }
+
+protected:
+    Net net_;
+};
+
+class SECONDNetAdapter : public SecondFamilyAdapter<SECONDNet> {
+public:
+    using SecondFamilyAdapter::SecondFamilyAdapter;
     LossTerms training_loss(const Batch& b, StageObserver* obs) override {
         const SECONDNetOutput o = net_.forward(b.voxels(), obs);
         begin_stage(obs, "loss");
@@ -78,21 +85,11 @@ public:
         NoGradGuard ng;
         return post_process_stage(net_, net_.forward(b.voxels(), obs), obs);
     }
-
-    void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
-    nn::Precision inference_precision() const override { return net_.inference_precision(); }
-    void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
-    nn::Precision train_precision() const override { return net_.train_precision(); }
-    LSF_INT8_ADAPTER_METHODS
-
-private:
-    SECONDNet net_;
 };
 
-class SECONDNetIoUAdapter : public Detector3D {
+class SECONDNetIoUAdapter : public SecondFamilyAdapter<SECONDNetIoU> {
 public:
-    SECONDNetIoUAdapter(const DetectorConfig& cfg, Rng& rng) : net_(cfg, rng) {}
-    nn::Module& module() override { return net_; }
+    using SecondFamilyAdapter::SecondFamilyAdapter;
     LossTerms training_loss(const Batch& b, StageObserver* obs) override {
         const std::vector<GtBoxes> gt = b.gt();
         const SECONDNetIoUOutput o = net_.forward_iou(b.voxels(), &gt, obs);
@@ -112,14 +109,6 @@ public:
     }
     std::vector<std::pair<std::string, Rng*>> rngs() override { return {{"roi_sampler", &net_.roi_sampler_rng()}}; }
     TwoStageDetector* two_stage() override { return &net_; }
-    void set_inference_precision(nn::Precision p) override { net_.set_inference_precision(p); }
-    nn::Precision inference_precision() const override { return net_.inference_precision(); }
-    void set_train_precision(nn::Precision p) override { net_.set_train_precision(p); }
-    nn::Precision train_precision() const override { return net_.train_precision(); }
-    LSF_INT8_ADAPTER_METHODS
-
-private:
-    SECONDNetIoU net_;
 };
 
 class PVRCNNAdapter : public Detector3D {

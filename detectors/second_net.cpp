@@ -3,7 +3,6 @@
 
 #include "detectors/config/config.h"
 #include "detectors/config/grid_info.h"
-#include "lib/core/cpu_features.h"
 
 namespace lsf::det {
 
@@ -50,32 +49,17 @@ SECONDNetOutput SECONDNet::forward_rpn(const std::vector<const sparse::Voxels*>&
 }
 
 void SECONDNet::set_inference_precision(nn::Precision p) {
-    if (p == nn::Precision::bf16) {
-        require_avx512_bf16(cfg_.model.name + " --precision bf16");
-#ifndef LSF_WITH_ONEDNN
-        LSF_FAIL("%s --precision bf16 needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", cfg_.model.name.c_str());
-#endif
-    }
-    if (p == nn::Precision::int8) {
-        require_avx512_vnni(cfg_.model.name + " --precision int8");
-#ifndef LSF_WITH_ONEDNN
-        LSF_FAIL("%s --precision int8 needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", cfg_.model.name.c_str());
-#endif
+    nn::require_precision(p, cfg_.model.name + " --precision " + nn::precision_name(p));
+    if (p == nn::Precision::int8)
         LSF_CHECK(backbone_2d_->int8().calibration().frames > 0 && !backbone_2d_->int8().calibrating(),
                   "%s --precision int8 needs a calibration first (Detector3D::calibrate_int8)", cfg_.model.name.c_str());
-    }
     backbone_2d_->set_inference_precision(p);
     dense_head_->set_inference_precision(p);
 }
 
 void SECONDNet::set_train_precision(nn::Precision p) {
     LSF_CHECK(p != nn::Precision::int8, "%s: int8 is an inference precision, not a training one", cfg_.model.name.c_str());
-    if (p == nn::Precision::bf16) {
-        require_avx512_bf16(cfg_.model.name + " OPTIMIZATION.PRECISION bf16 (bf16 training)");
-#ifndef LSF_WITH_ONEDNN
-        LSF_FAIL("%s bf16 training needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", cfg_.model.name.c_str());
-#endif
-    }
+    nn::require_precision(p, cfg_.model.name + " OPTIMIZATION.PRECISION " + nn::precision_name(p) + " (training)");
     backbone_2d_->set_train_precision(p);
 }
 

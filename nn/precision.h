@@ -7,6 +7,7 @@
 #include <string>
 
 #include "lib/core/check.h"
+#include "lib/core/cpu_features.h"
 
 namespace lsf::nn {
 
@@ -24,6 +25,19 @@ inline Precision parse_precision(const std::string& s) {
     if (s == "bf16") return Precision::bf16;
     if (s == "int8") return Precision::int8;
     LSF_FAIL("unknown precision '%s' (expected f32, bf16 or int8)", s.c_str());
+}
+
+// Throws lsf::Error when this CPU or build cannot run p: bf16 needs AVX512_BF16, int8 AVX512_VNNI
+// (lib/core/cpu_features.h), both a build with oneDNN. `what` names the setting that asked for it.
+// The commands call it before reading any input (so they exit 2 at once); the detectors again for
+// embedders.
+inline void require_precision(Precision p, const std::string& what) {
+    if (p == Precision::f32) return;
+    if (p == Precision::bf16) require_avx512_bf16(what);
+    if (p == Precision::int8) require_avx512_vnni(what);
+#ifndef LSF_WITH_ONEDNN
+    LSF_FAIL("%s needs oneDNN (this build has LSF_WITH_ONEDNN=OFF)", what.c_str());
+#endif
 }
 
 }  // namespace lsf::nn

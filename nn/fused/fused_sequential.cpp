@@ -39,21 +39,23 @@ void reset_fused_path_stats() {
 void count_fused_inference() { ++g_inference; }
 
 namespace {
-// True the first time this (label, path, reason) is seen in the process.
-bool first_time(const std::string& label, const char* path, const std::string& reason) {
+// "lsf: LABEL: WHAT not used: REASON; INSTEAD" to stderr, the first time this (label, what, reason)
+// is seen in the process.
+void warn_once(const std::string& label, const std::string& what, const std::string& reason, const char* instead) {
     static std::mutex mu;
     static auto* seen = new std::set<std::string>();  // never destroyed (static order)
-    const std::string key = label + '\n' + path + '\n' + reason;
-    std::lock_guard<std::mutex> lock(mu);
-    return seen->insert(key).second;
+    const std::string key = label + '\n' + what + '\n' + reason;
+    {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!seen->insert(key).second) return;
+    }
+    std::fprintf(stderr, "lsf: %s: %s not used: %s; %s\n", label.c_str(), what.c_str(), reason.c_str(), instead);
 }
 }  // namespace
 
 void report_fallback(const std::string& label, const char* path, const std::string& reason) {
     ++g_fallback;
-    if (!first_time(label, path, reason)) return;
-    std::fprintf(stderr, "lsf: %s: fused %s path not used: %s; running layer by layer\n", label.c_str(), path,
-                 reason.c_str());
+    warn_once(label, std::string("fused ") + path + " path", reason, "running layer by layer");
 }
 
 bool conv_bn_groups(const Sequential& seq, std::vector<ConvBnGroup>* out) {
@@ -90,9 +92,7 @@ Tensor FusedSequential::forward(const Tensor& x) {
                 if (train_precision_ == Precision::bf16 && bf16_why.empty()) ++g_training_bf16;
                 if (!bf16_why.empty()) {
                     ++g_bf16_fallback;
-                    if (first_time(label_, "bf16 training", bf16_why))
-                        std::fprintf(stderr, "lsf: %s: bf16 training chain not used: %s; running the f32 chain\n",
-                                     label_.c_str(), bf16_why.c_str());
+                    warn_once(label_, "bf16 training chain", bf16_why, "running the f32 chain");
                 }
                 return y;
             }
