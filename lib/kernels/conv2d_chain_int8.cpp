@@ -303,7 +303,7 @@ std::vector<std::string> Int8ChainOnednn::implementations() const {
 bool Int8ChainOnednn::forward(int64_t B, int64_t C, int64_t H, int64_t W, const float* x, int64_t Ho, int64_t Wo,
                               ChainOutput* result, std::string* why) {
     std::lock_guard<std::mutex> lock(mu_);
-    const std::vector<int64_t> key{B, C, H, W, Ho, Wo};
+    const std::vector<int64_t> key{B, C, H, W, Ho, Wo, primitive_threads()};  // onednn_engine.h
     auto it = plans_.find(key);
     if (it == plans_.end()) {
         std::unique_ptr<Plan> p;

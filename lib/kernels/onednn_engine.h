@@ -4,6 +4,9 @@
 // LSF_WITH_ONEDNN.
 #pragma once
 #include <dnnl.hpp>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <cstdint>
 #include <map>
@@ -70,12 +73,25 @@ inline dnnl::convolution_forward::primitive_desc conv_inference_pd(const dnnl::m
     return pd;
 }
 
-// Plans (primitives + layouts for one shape) keyed by a vector of integers, created on first use by
-// make(), which returns nullptr or throws dnnl::error when oneDNN cannot run the shape; that
-// answer is cached too. Thread-safe; plans live as long as the cache (make it a leaked static).
+// The OpenMP thread count a oneDNN primitive created now will use: a primitive keeps the count it
+// was created with (its work split), so a cache key must hold it, or a primitive made at one thread
+// runs on one thread after omp_set_num_threads(2).
+inline int64_t primitive_threads() {
+#ifdef _OPENMP
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+}
+
+// Plans (primitives + layouts for one shape) keyed by a vector of integers and the thread count
+// (primitive_threads), created on first use by make(), which returns nullptr or throws dnnl::error
+// when oneDNN cannot run the shape; that answer is cached too. Thread-safe; plans live as long as
+// the cache (make it a leaked static).
 template <class Plan> class PlanCache {
 public:
-    template <class Make> Plan* get(const std::vector<int64_t>& key, Make make) {
+    template <class Make> Plan* get(std::vector<int64_t> key, Make make) {
+        key.push_back(primitive_threads());
         std::lock_guard<std::mutex> lock(mu_);
         auto it = plans_.find(key);
         if (it != plans_.end()) return it->second.get();

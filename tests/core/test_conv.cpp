@@ -225,4 +225,23 @@ TEST(Conv2dOnednn, PrimitivesAreCachedByShape) {
     conv2d(randn({1, 8, 7, 6}, 3, DType::f32), w, Tensor(), 1, 1);
     EXPECT_EQ(kernels::conv2d_onednn_cache_size(), n + 1);
 }
+
+// A oneDNN primitive keeps the thread count it was created with, so the cache keys on it: after
+// omp_set_num_threads(k) the same shape gets a primitive of its own (one made at 1 thread would
+// run the 2-thread forward on one thread), and going back reuses the first.
+TEST(Conv2dOnednn, PrimitivesAreCachedPerThreadCount) {
+    const int saved = omp_get_max_threads();
+    Tensor x = randn({1, 8, 9, 6}, 4, DType::f32), w = randn({8, 8, 3, 3}, 5, DType::f32);
+    omp_set_num_threads(1);
+    const Tensor y1 = conv2d(x, w, Tensor(), 1, 1);
+    const int n = kernels::conv2d_onednn_cache_size();
+    omp_set_num_threads(2);
+    const Tensor y2 = conv2d(x, w, Tensor(), 1, 1);
+    EXPECT_EQ(kernels::conv2d_onednn_cache_size(), n + 1) << "the 2-thread call reused the 1-thread primitive";
+    omp_set_num_threads(1);
+    conv2d(x, w, Tensor(), 1, 1);
+    EXPECT_EQ(kernels::conv2d_onednn_cache_size(), n + 1);
+    omp_set_num_threads(saved);
+    EXPECT_TENSOR_NEAR(y1, y2, 1e-5);
+}
 #endif
